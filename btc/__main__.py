@@ -1,0 +1,3 @@
+from btc.compiler.cli import main
+
+main()

@@ -1,0 +1,40 @@
+"""What ``btc check`` prints about a program."""
+
+from __future__ import annotations
+
+from btc.runtime.tree import count_nodes, count_params
+
+from ._exprs import describe
+from ._lower import label
+
+
+def describe_program(program, graph) -> str:
+    lines = [f"{program.path}: ok"]
+    task = program.task
+    if task is not None:
+        act = task.action
+        if act.discrete:
+            names = f" ({', '.join(act.names)})" if act.names else ""
+            action = f"{act.n} discrete actions{names}"
+        else:
+            action = f"continuous action vec[{act.n}] in [{', '.join(f'{l:g}' for l in act.low)}] .. [{', '.join(f'{h:g}' for h in act.high)}]"
+        lines.append(f"task {task.name}: {task.env_id}, observation {describe(task.obs_shape)}, {action}")
+        lines.append("inputs:")
+        width = max(len(i.name) for i in task.inputs)
+        for i in task.inputs:
+            comps = f"  {', '.join(i.components)}" if i.components else ""
+            lines.append(f"  {i.name:<{width}}  {describe(i.expr.shape)}{comps}")
+    if program.grammar is not None:
+        g = program.grammar
+        lines.append(f"grammar (start symbol {g.start}):")
+        width = max(len(n) for n in g.rules)
+        for name, prods in g.rules.items():
+            lines.append(f"  {name:<{width}} := " + " | ".join(label(p) for p in prods))
+    if graph is not None:
+        lines.append(
+            f"derivation graph at depth {graph.depth}: {len(graph.positions)} nodes, {len(graph.sites)} node calls, "
+            f"{graph.n_params()} parameters ({graph.n_arch_params()} architecture weights ω, {graph.n_node_params()} node parameters θ)"
+        )
+    for tree in program.trees:
+        lines.append(f"tree {tree.name}: {count_nodes(tree.root)} nodes, {count_params(tree.root)} parameters")
+    return "\n".join(lines)

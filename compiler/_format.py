@@ -1,0 +1,37 @@
+"""The one place numbers are turned into text, for every backend.
+
+``exact`` gives the shortest decimal that parses back to the same 64-bit float, so
+printed trees round-trip bit for bit; ``readable`` is for people."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def exact(x: float) -> str:
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"cannot print non-finite number {x}")
+    if x == 0:
+        return "-0" if math.copysign(1.0, x) < 0 else "0"
+    if x.is_integer() and abs(x) < 1e16:
+        return str(int(x))
+    return repr(x)
+
+
+def exact_array(value) -> str:
+    value = np.asarray(value, dtype=np.float64)
+    if value.ndim == 0:
+        return exact(value)
+    return "[" + ", ".join(exact_array(v) for v in value) + "]"
+
+
+def readable(x: float) -> str:
+    x = float(x)
+    if x == 0:
+        return "0.00"
+    if abs(x) >= 0.005:
+        return f"{x:.2f}"
+    return f"{x:.1e}"

@@ -1,0 +1,333 @@
+"""Text → AST.  lark parses with ``grammar/bt.lark``; a transformer builds the dataclasses
+of :mod:`.ast`.  Every failure, from bytes that are not text to a missing brace, becomes a
+:class:`CompileError` at the place it happened."""
+
+from __future__ import annotations
+
+import ast as pyast
+from functools import lru_cache
+
+import lark
+from lark import Token, v_args
+from lark.visitors import Transformer_NonRecursive
+
+from btc import grammar
+
+from . import ast
+from ._source import CompileError, Source, Span
+
+MAX_LINE = 10_000  # characters
+MAX_NESTING = 64  # open brackets
+MAX_DEPTH = 200  # syntax-tree depth
+
+
+@lru_cache(maxsize=1)
+def _parser() -> lark.Lark:
+    return lark.Lark(grammar.source(), parser="lalr", propagate_positions=True, maybe_placeholders=True)
+
+
+def parse_bytes(path: str, data: bytes) -> ast.Module:
+    return parse_text(path, decode(path, data))
+
+
+def decode(path: str, data: bytes) -> str:
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        prefix = data[: e.start].decode("utf-8", errors="replace")
+        source = Source(path, prefix + "?")
+        raise CompileError(
+            Span.at(source, len(prefix)),
+            f"this file is not UTF-8 text (byte 0x{data[e.start]:02x}); .bt files are UTF-8",
+        ) from None
+    return text[1:] if text.startswith("\ufeff") else text
+
+
+def parse_text(path: str, text: str) -> ast.Module:
+    source = Source(path, text)
+    _check_raw(source)
+    try:
+        tree = _parser().parse(text)
+    except lark.exceptions.UnexpectedInput as e:
+        raise _syntax_error(source, e) from None
+    _check_depth(source, tree)
+    return _ToAst(source).transform(tree)
+
+
+def _check_raw(source: Source) -> None:
+    text = source.text
+    nul = text.find("\x00")
+    if nul >= 0:
+        raise CompileError(Span.at(source, nul), "NUL byte in the source: is this a binary file?")
+    offset = 0
+    for line in text.split("\n"):
+        if len(line) > MAX_LINE:
+            raise CompileError(
+                Span.at(source, offset + MAX_LINE),
+                f"line is {len(line)} characters long; the limit is {MAX_LINE}",
+            )
+        offset += len(line) + 1
+    depth, i, n = 0, 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        if c == '"':
+            j = i + 1
+            while j < n and text[j] not in '"\n':
+                j += 2 if text[j] == "\\" else 1
+            i = j + 1
+            continue
+        if c in "([{":
+            depth += 1
+            if depth > MAX_NESTING:
+                raise CompileError(Span.at(source, i), f"brackets nested more than {MAX_NESTING} deep")
+        elif c in ")]}":
+            depth = max(0, depth - 1)
+        i += 1
+
+
+def _check_depth(source: Source, tree: lark.Tree) -> None:
+    stack = [(tree, 1)]
+    while stack:
+        node, d = stack.pop()
+        if d > MAX_DEPTH:
+            meta = node.meta
+            span = Span(source, meta.line, meta.column, meta.line, meta.column + 1)
+            raise CompileError(span, f"expression nested more than {MAX_DEPTH} deep; split it with 'let'")
+        stack.extend((c, d + 1) for c in node.children if isinstance(c, lark.Tree))
+
+
+_FRIENDLY = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "STRING": "a string",
+    "NODE_KIND": "'condition' or 'action'",
+    "$END": "the end of the file",
+}
+
+
+def _describe_terminal(name: str) -> str:
+    if name in _FRIENDLY:
+        return _FRIENDLY[name]
+    for t in _parser().terminals:
+        if t.name == name:
+            if isinstance(t.pattern, lark.lexer.PatternStr):
+                return f"'{t.pattern.value}'"
+            return name.lower()
+    return name.lower()
+
+
+def _expected(names) -> str:
+    described = sorted({_describe_terminal(n) for n in names})
+    if not described:
+        return ""
+    if len(described) == 1:
+        return described[0]
+    return ", ".join(described[:-1]) + " or " + described[-1]
+
+
+def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput) -> CompileError:
+    if isinstance(e, lark.exceptions.UnexpectedCharacters):
+        offset = e.pos_in_stream
+        char = source.text[offset]
+        return CompileError(Span.at(source, offset), f"unexpected character {char!r}")
+    if isinstance(e, lark.exceptions.UnexpectedEOF) or getattr(e, "token", None) is None or e.token.type == "$END":
+        offset = len(source.text.rstrip())
+        expected = _expected(getattr(e, "expected", ()) or ())
+        msg = "unexpected end of file" + (f": expected {expected}" if expected else "")
+        return CompileError(Span.at(source, max(0, offset - 1)), msg)
+    token: Token = e.token
+    expected = _expected(e.expected)
+    what = f"'{token.value}'" if token.type != "NAME" else f"name '{token.value}'"
+    span = Span(source, token.line, token.column, token.line, token.column + len(token.value))
+    return CompileError(span, f"unexpected {what}: expected {expected}")
+
+
+class _ToAst(Transformer_NonRecursive):
+    def __init__(self, source: Source):
+        super().__init__(visit_tokens=False)
+        self.source = source
+
+    def _span(self, meta) -> Span:
+        return Span(self.source, meta.line, meta.column, meta.end_line, meta.end_column)
+
+    def _tok(self, token: Token) -> Span:
+        return Span(self.source, token.line, token.column, token.end_line, token.end_column)
+
+    def _name(self, token: Token) -> ast.Name:
+        return ast.Name(self._tok(token), str(token))
+
+    # ---- items
+    @v_args(meta=True)
+    def start(self, meta, items):
+        return ast.Module(None, items)
+
+    @v_args(meta=True)
+    def import_decl(self, meta, children):
+        (tok,) = children
+        return ast.Import(self._span(meta), ast.String(self._tok(tok), self._unquote(tok)))
+
+    @v_args(meta=True)
+    def task_block(self, meta, children):
+        name, *stmts = children
+        inputs = [s for s in stmts if isinstance(s, ast.InputDecl)]
+        settings = [s for s in stmts if isinstance(s, ast.Setting)]
+        return ast.TaskBlock(self._span(meta), self._name(name), inputs, settings)
+
+    @v_args(meta=True)
+    def input_decl(self, meta, children):
+        name, expr, components = children
+        return ast.InputDecl(self._span(meta), self._name(name), expr, components)
+
+    def name_list(self, children):
+        return [self._name(t) for t in children if t is not None]
+
+    @v_args(meta=True)
+    def setting(self, meta, children):
+        name, value = children
+        return ast.Setting(self._span(meta), self._name(name), value)
+
+    @v_args(meta=True)
+    def grammar_block(self, meta, rules):
+        return ast.GrammarBlock(self._span(meta), rules)
+
+    @v_args(meta=True)
+    def rule(self, meta, children):
+        name, *productions = children
+        return ast.Rule(self._span(meta), self._name(name), productions)
+
+    @v_args(meta=True)
+    def symbol(self, meta, children):
+        (tok,) = children
+        return ast.Symbol(self._tok(tok), str(tok))
+
+    @v_args(meta=True)
+    def synth_block(self, meta, settings):
+        return ast.SynthBlock(self._span(meta), settings)
+
+    @v_args(meta=True)
+    def tree_block(self, meta, children):
+        name, root = children
+        return ast.TreeBlock(self._span(meta), self._name(name), root)
+
+    @v_args(meta=True)
+    def control(self, meta, children):
+        kind, *nodes = children
+        return ast.Control(self._span(meta), self._name(kind), nodes)
+
+    @v_args(meta=True)
+    def node_def(self, meta, children):
+        kind, name, *rest = children
+        formals = [c for c in rest if isinstance(c, ast.Formal)]
+        params = [p for c in rest if isinstance(c, list) for p in c]
+        lets = [c for c in rest if isinstance(c, ast.Let)]
+        body = rest[-1]
+        return ast.NodeDef(self._span(meta), str(kind), self._name(name), formals, params, lets, body)
+
+    @v_args(meta=True)
+    def formal(self, meta, children):
+        name, type_ = children
+        return ast.Formal(self._span(meta), self._name(name), type_)
+
+    @v_args(meta=True)
+    def type(self, meta, children):
+        name, *dims = children
+        return ast.TypeExpr(self._span(meta), self._name(name), [d for d in dims if d is not None])
+
+    def param_decl(self, items):
+        return items
+
+    @v_args(meta=True)
+    def param_item(self, meta, children):
+        name, type_, init = children
+        return ast.ParamItem(self._span(meta), self._name(name), type_, init)
+
+    @v_args(meta=True)
+    def init_random(self, meta, children):
+        return ast.RandomInit(self._span(meta), children[0])
+
+    @v_args(meta=True)
+    def init_value(self, meta, children):
+        return ast.ValueInit(self._span(meta), children[0])
+
+    @v_args(meta=True)
+    def let_decl(self, meta, children):
+        name, expr = children
+        return ast.Let(self._span(meta), self._name(name), expr)
+
+    def return_stmt(self, children):
+        return children[0]
+
+    # ---- expressions
+    @v_args(meta=True)
+    def call(self, meta, children):
+        func, *args = children
+        args = [a for a in args if a is not None]
+        positional = [a for a in args if not isinstance(a, ast.Keyword)]
+        keywords = [a for a in args if isinstance(a, ast.Keyword)]
+        if keywords:
+            first_kw = args.index(keywords[0])
+            late = [a for a in args[first_kw:] if not isinstance(a, ast.Keyword)]
+            if late:
+                raise CompileError(late[0].span, "positional argument after a keyword argument")
+        return ast.Call(self._span(meta), self._name(func), positional, keywords)
+
+    @v_args(meta=True)
+    def keyword(self, meta, children):
+        name, value = children
+        return ast.Keyword(self._span(meta), self._name(name), value)
+
+    def _binop(op):
+        @v_args(meta=True)
+        def method(self, meta, children):
+            lhs, rhs = children
+            return ast.BinOp(self._span(meta), op, lhs, rhs)
+
+        return method
+
+    add = _binop("+")
+    sub = _binop("-")
+    mul = _binop("*")
+    div = _binop("/")
+    matmul = _binop("@")
+    ge = _binop(">=")
+
+    @v_args(meta=True)
+    def neg(self, meta, children):
+        return ast.Neg(self._span(meta), children[0])
+
+    @v_args(meta=True)
+    def index(self, meta, children):
+        base, sub = children
+        return ast.Index(self._span(meta), base, sub)
+
+    @v_args(meta=True)
+    def slice(self, meta, children):
+        start, stop = children
+        return ast.SliceSpec(self._span(meta), start, stop)
+
+    @v_args(meta=True)
+    def vector(self, meta, children):
+        return ast.Vector(self._span(meta), [c for c in children if c is not None])
+
+    def number(self, children):
+        (tok,) = children
+        text = str(tok)
+        return ast.Number(self._tok(tok), float(text.replace("_", "")), text)
+
+    def string(self, children):
+        (tok,) = children
+        return ast.String(self._tok(tok), self._unquote(tok))
+
+    def name(self, children):
+        (tok,) = children
+        return self._name(tok)
+
+    def _unquote(self, tok: Token) -> str:
+        try:
+            return pyast.literal_eval(str(tok))
+        except (ValueError, SyntaxError):
+            raise CompileError(self._tok(tok), "invalid escape in string") from None

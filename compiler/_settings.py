@@ -1,0 +1,115 @@
+"""The ``synth`` block's settings: every one with its type, default and meaning.  The CLI
+overrides some of them (``--seed``, ``--steps``, ``--depth``, ``--extract``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from . import ast
+from ._exprs import constant, suggest
+from ._source import CompileError
+
+
+@dataclass(frozen=True)
+class Setting:
+    kind: type  # int | float | "extract"
+    default: object
+    doc: str
+    low: float | None = None
+
+
+SYNTH_SETTINGS = {
+    "depth": Setting(int, 3, "derivation-graph depth bound d (levels of nodes, root = 1)", 1),
+    "search": Setting(int, 100_000, "environment steps of architecture search", 0),
+    "finetune": Setting(int, 50_000, "environment steps of fine-tuning the extracted tree", 0),
+    "extract": Setting("extract", ("fallback", 0.1, "ascending"), "fallback(threshold = λ, order = ascending) or greedy()"),
+    "seed": Setting(int, 0, "random seed: the same file and seed give the same tree", 0),
+    "temperature": Setting(float, 1.0, "gate temperature of the soft semantics during search", 0),
+    "envs": Setting(int, 8, "parallel environments", 1),
+    "rollout": Setting(int, 128, "steps per environment per PPO update", 1),
+    "lr": Setting(float, 0.01, "learning rate of the node parameters θ", 0),
+    "arch_lr": Setting(float, 0.01, "learning rate of the architecture weights ω", 0),
+    "critic_lr": Setting(float, 0.001, "learning rate of the critic", 0),
+    "gamma": Setting(float, 0.99, "discount factor", 0),
+    "gae_lambda": Setting(float, 0.95, "GAE λ", 0),
+    "epochs": Setting(int, 4, "PPO epochs per update", 1),
+    "minibatches": Setting(int, 4, "PPO minibatches per epoch", 1),
+    "clip": Setting(float, 0.2, "PPO clip range", 0),
+    "entropy": Setting(float, 0.0, "entropy bonus of the action distribution", 0),
+    "eval_episodes": Setting(int, 1000, "episodes of the final hard-tree evaluation", 1),
+}
+
+
+def defaults() -> dict:
+    return {name: s.default for name, s in SYNTH_SETTINGS.items()}
+
+
+def check_synth(block: ast.SynthBlock | None) -> dict:
+    out = defaults()
+    if block is None:
+        return out
+    seen: dict = {}
+    for item in block.settings:
+        name = item.name.id
+        spec = SYNTH_SETTINGS.get(name)
+        if spec is None:
+            raise CompileError(
+                item.name.span,
+                f"unknown synth setting '{name}'" + (suggest(name, SYNTH_SETTINGS) or "; the settings are " + ", ".join(SYNTH_SETTINGS)),
+            )
+        if name in seen:
+            raise CompileError(item.name.span, f"synth setting '{name}' is set twice")
+        seen[name] = item
+        out[name] = _value(name, spec, item.value)
+    return out
+
+
+def _value(name: str, spec: Setting, node):
+    if spec.kind == "extract":
+        return check_extract(node)
+    value = constant(node, f"synth setting '{name}'")
+    if value.shape != ():
+        raise CompileError(node.span, f"synth setting '{name}' takes a number")
+    v = float(value)
+    if spec.kind is int:
+        if v != int(v):
+            raise CompileError(node.span, f"synth setting '{name}' takes a whole number")
+        v = int(v)
+    if spec.low is not None and v < spec.low:
+        raise CompileError(node.span, f"synth setting '{name}' must be >= {spec.low:g}")
+    return v
+
+
+def check_extract(node) -> tuple:
+    if not isinstance(node, ast.Call) or node.func.id not in ("fallback", "greedy"):
+        raise CompileError(node.span, "extract takes fallback(threshold = 0.1) or greedy()")
+    if node.args:
+        raise CompileError(node.args[0].span, f"{node.func.id}() takes keyword arguments only")
+    if node.func.id == "greedy":
+        if node.keywords:
+            raise CompileError(node.keywords[0].span, "greedy() takes no arguments")
+        return ("greedy",)
+    threshold, order = 0.1, "ascending"
+    for kw in node.keywords:
+        if kw.name.id == "threshold":
+            threshold = float(constant(kw.value, "threshold"))
+            if not 0 <= threshold <= 1:
+                raise CompileError(kw.value.span, "threshold is a probability gap, between 0 and 1")
+        elif kw.name.id == "order":
+            if not isinstance(kw.value, ast.Name) or kw.value.id not in ("ascending", "descending"):
+                raise CompileError(kw.value.span, "order is ascending or descending (of probability)")
+            order = kw.value.id
+        else:
+            raise CompileError(kw.name.span, f"fallback() has no option '{kw.name.id}'; it has threshold and order")
+    return ("fallback", threshold, order)
+
+
+def parse_extract_option(text: str) -> tuple:
+    """``--extract`` on the command line: ``greedy``, ``fallback`` or ``fallback:0.2``."""
+    if text == "greedy":
+        return ("greedy",)
+    kind, _, rest = text.partition(":")
+    if kind != "fallback":
+        raise ValueError("expected greedy, fallback or fallback:THRESHOLD[:ORDER]")
+    threshold, _, order = rest.partition(":")
+    return ("fallback", float(threshold) if threshold else 0.1, order or "ascending")

@@ -1,0 +1,158 @@
+"""The ``btc`` command line.
+
+Exit status: 0 success, 1 a mistake in the user's input (reported as
+``file:line:col: error: …``), 2 a usage error (click's), 3 an internal error of btc.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import sys
+import traceback
+
+import click
+
+from ._source import CompileError
+
+EXIT_USER = 1
+EXIT_INTERNAL = 3
+
+
+def fail(message: str) -> None:
+    raise CompileError(None, message)
+
+
+def reports_errors(fn):
+    """Turn a CompileError into its report on stderr and exit status 1; an unexpected
+    exception into a one-line internal error (BTC_DEBUG=1 shows the traceback)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except CompileError as e:
+            click.echo(e.report(), err=True)
+            sys.exit(EXIT_USER)
+        except KeyboardInterrupt:
+            click.echo("btc: interrupted", err=True)
+            sys.exit(130)
+        except (click.exceptions.Exit, click.ClickException, SystemExit):
+            raise
+        except Exception as e:  # a bug in btc: say so, briefly
+            if os.environ.get("BTC_DEBUG"):
+                traceback.print_exc()
+            click.echo(f"btc: internal error: {type(e).__name__}: {e} (set BTC_DEBUG=1 for the traceback)", err=True)
+            sys.exit(EXIT_INTERNAL)
+
+    return wrapper
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="btc", prog_name="btc")
+def main():
+    """btc, a behavior tree compiler.
+
+    Write a task, a grammar of behavior trees and node definitions in a .bt file;
+    btc synthesizes a tree for it, scores it, prints it and generates code for it.
+
+    \b
+    Examples:
+      btc check examples/cartpole.bt
+      btc eval examples/cartpole_hand.bt --episodes 100
+      btc show examples/cartpole_hand.bt
+    """
+
+
+def _load(path: str):
+    from . import load
+
+    return load(path)
+
+
+def _tree(program, name: str | None):
+    if not program.trees:
+        fail(f"{program.path} has no tree block: write one, or run `btc synth {program.path} -o DIR` to make one")
+    if name is None:
+        return program.trees[0]
+    for tree in program.trees:
+        if tree.name == name:
+            return tree
+    fail(f"{program.path} has no tree '{name}'; it has " + ", ".join(t.name for t in program.trees))
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@reports_errors
+def check(file):
+    """Check FILE and describe it: the task, its inputs, the grammar, and the size of
+    the derivation graph at the depth bound.
+
+    \b
+    Example:
+      btc check examples/cartpole.bt
+    """
+    from . import lower
+    from ._describe import describe_program
+
+    program = _load(file)
+    graph = lower(program.grammar, program.synth["depth"]) if program.grammar else None
+    click.echo(describe_program(program, graph))
+
+
+@main.command("eval")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--episodes", "-n", default=100, show_default=True, type=click.IntRange(min=1), help="Episodes to run.")
+@click.option("--seed", default=0, show_default=True, type=int, help="Episode i starts from reset(seed = SEED + i).")
+@click.option("--env", "env_id", default=None, help="Another gymnasium id to run the tree in (generalisation).")
+@click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@reports_errors
+def eval_(file, episodes, seed, env_id, tree_name, as_json):
+    """Run FILE's tree in its environment and score it: mean ± std of the return over
+    the episodes, the mean episode length, and the success rate where the task defines
+    success.  Scores come from the discrete tree, ticked by the interpreter.
+
+    \b
+    Examples:
+      btc eval examples/cartpole_hand.bt
+      btc eval out/cartpole.bt --episodes 1000 --json
+      btc eval examples/mountaincar.bt --env MountainCar-v0 --seed 7
+    """
+    from btc.runtime.evaluate import run_episodes
+    from btc.runtime.tick import TreePolicy
+
+    from ._check import check_env_override
+
+    program = _load(file)
+    tree = _tree(program, tree_name)
+    if env_id is not None:
+        check_env_override(program.task, env_id)
+    score = run_episodes(TreePolicy(program.task, tree.root), program.task, episodes, seed, env_id)
+    if as_json:
+        click.echo(json.dumps(score.as_dict()))
+        return
+    env = env_id or program.task.env_id
+    line = f"{tree.name} on {env}: {score.mean:.2f} ± {score.std:.2f} over {episodes} episodes, mean length {score.mean_length:.1f}"
+    if score.success_rate is not None:
+        line += f", success rate {100 * score.success_rate:.1f}%"
+    click.echo(line)
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
+@reports_errors
+def show(file, tree_name):
+    """Print FILE's tree for people: conditions as formulas over the inputs' names,
+    actions by name where the task declares them.
+
+    \b
+    Example:
+      btc show examples/cartpole_hand.bt
+    """
+    from ._show import show_text
+
+    program = _load(file)
+    click.echo(show_text(_tree(program, tree_name), program.task), nl=False)

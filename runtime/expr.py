@@ -1,0 +1,336 @@
+"""Typed expression IR for node bodies, call arguments and task inputs.
+
+Every expression carries its static shape: ``()`` for a real, ``(n,)`` for a vector,
+``(m, n)`` for a matrix.  Values may carry any number of leading batch dimensions; the
+static shape always describes the trailing ones.  The same IR is evaluated with numpy
+(the tick interpreter) and with torch (the soft semantics), through a small table of
+array operations, so the two can never drift apart.
+
+History operators (``integral``, ``prev``) appear as :class:`History` nodes.  The
+compiler guarantees their operand depends on no parameter, so their values are
+parameter-free features that the runtime computes once per tick and passes in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+Shape = tuple
+
+
+@dataclass(frozen=True, eq=False)
+class Expr:
+    shape: Shape
+
+
+@dataclass(frozen=True, eq=False)
+class Const(Expr):
+    value: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Ref(Expr):
+    """A named value: ``obs``, a task input, a node argument or a parameter."""
+
+    name: str
+    kind: str  # "obs" | "input" | "arg" | "param"
+
+
+@dataclass(frozen=True, eq=False)
+class Call(Expr):
+    fn: str
+    args: tuple
+
+
+@dataclass(frozen=True, eq=False)
+class BinOp(Expr):
+    op: str  # + - * / @
+    lhs: Expr
+    rhs: Expr
+
+
+@dataclass(frozen=True, eq=False)
+class Neg(Expr):
+    operand: Expr
+
+
+@dataclass(frozen=True, eq=False)
+class Index(Expr):
+    base: Expr
+    index: int
+
+
+@dataclass(frozen=True, eq=False)
+class Slice(Expr):
+    base: Expr
+    start: int
+    stop: int
+
+
+@dataclass(frozen=True, eq=False)
+class Stack(Expr):
+    """A vector (or matrix) literal ``[a, b, …]``."""
+
+    items: tuple
+
+
+@dataclass(frozen=True, eq=False)
+class History(Expr):
+    """``integral(e)`` or ``prev(e)``; ``slot`` numbers the node's history features."""
+
+    op: str  # "integral" | "prev"
+    operand: Expr
+    slot: int
+
+
+# Functions callable in expressions: name -> (arity, kind).  The checker uses the kind to
+# infer shapes; the evaluator below implements each one for numpy and torch.
+ELEMENTWISE = ("exp", "log", "tanh", "sin", "cos", "abs", "sqrt", "sigmoid", "relu", "sign")
+FUNCTIONS = {
+    **{name: 1 for name in ELEMENTWISE},
+    "dot": 2,
+    "norm": 1,
+    "sum": 1,
+    "mean": 1,
+    "softmax": 1,
+    "atan2": 2,
+    "min": 2,
+    "max": 2,
+    "clip": 3,
+}
+
+
+class _Numpy:
+    """Array operations for numpy values."""
+
+    @staticmethod
+    def asarray(v):
+        return np.asarray(v, dtype=np.float64)
+
+    stack = staticmethod(lambda items, axis: np.stack(np.broadcast_arrays(*items), axis=axis))
+    matmul = staticmethod(np.matmul)
+    sum = staticmethod(lambda v, axis: np.sum(v, axis=axis))
+    atan2 = staticmethod(np.arctan2)
+    minimum = staticmethod(np.minimum)
+    maximum = staticmethod(np.maximum)
+    clip = staticmethod(lambda v, lo, hi: np.minimum(np.maximum(v, lo), hi))
+    exp = staticmethod(np.exp)
+    log = staticmethod(np.log)
+    tanh = staticmethod(np.tanh)
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
+    abs = staticmethod(np.abs)
+    sqrt = staticmethod(np.sqrt)
+    sign = staticmethod(np.sign)
+    sigmoid = staticmethod(lambda v: 0.5 * (1.0 + np.tanh(0.5 * v)))
+    relu = staticmethod(lambda v: np.maximum(v, 0.0))
+
+    @staticmethod
+    def softmax(v):
+        z = np.exp(v - np.max(v, axis=-1, keepdims=True))
+        return z / np.sum(z, axis=-1, keepdims=True)
+
+
+def _torch_ops():
+    import torch
+
+    class _Torch:
+        """Array operations for torch tensors (imported only when the soft model is used)."""
+
+        @staticmethod
+        def asarray(v):
+            if isinstance(v, torch.Tensor):
+                return v
+            return torch.as_tensor(np.asarray(v), dtype=torch.get_default_dtype())
+
+        @staticmethod
+        def stack(items, axis):
+            return torch.stack(torch.broadcast_tensors(*items), dim=axis)
+
+        matmul = staticmethod(torch.matmul)
+        sum = staticmethod(lambda v, axis: torch.sum(v, dim=axis))
+        atan2 = staticmethod(torch.atan2)
+        minimum = staticmethod(torch.minimum)
+        maximum = staticmethod(torch.maximum)
+        clip = staticmethod(lambda v, lo, hi: torch.minimum(torch.maximum(v, lo), hi))
+        exp = staticmethod(torch.exp)
+        log = staticmethod(torch.log)
+        tanh = staticmethod(torch.tanh)
+        sin = staticmethod(torch.sin)
+        cos = staticmethod(torch.cos)
+        abs = staticmethod(torch.abs)
+        sqrt = staticmethod(torch.sqrt)
+        sign = staticmethod(torch.sign)
+        sigmoid = staticmethod(torch.sigmoid)
+        relu = staticmethod(torch.relu)
+        softmax = staticmethod(lambda v: torch.softmax(v, dim=-1))
+
+    return _Torch
+
+
+NUMPY = _Numpy
+_TORCH = None
+
+
+def torch_ops():
+    global _TORCH
+    if _TORCH is None:
+        _TORCH = _torch_ops()
+    return _TORCH
+
+
+def _lift(value, from_rank: int, to_rank: int):
+    """Add trailing unit axes so a lower-rank operand broadcasts against a higher one."""
+    for _ in range(to_rank - from_rank):
+        value = value[..., None]
+    return value
+
+
+def evaluate(expr: Expr, env: Mapping[str, Any], xp=NUMPY, history: Mapping[int, Any] | None = None):
+    """Evaluate ``expr``; ``env`` maps every :class:`Ref` name to its value."""
+    return _Evaluator(env, xp, history or {}).eval(expr)
+
+
+class _Evaluator:
+    def __init__(self, env, xp, history):
+        self.env, self.xp, self.history = env, xp, history
+
+    def eval(self, e: Expr):
+        method: Callable = getattr(self, "_" + type(e).__name__)
+        return method(e)
+
+    def _Const(self, e: Const):
+        return self.xp.asarray(e.value)
+
+    def _Ref(self, e: Ref):
+        return self.env[e.name]
+
+    def _History(self, e: History):
+        return self.history[e.slot]
+
+    def _Neg(self, e: Neg):
+        return -self.eval(e.operand)
+
+    def _Index(self, e: Index):
+        return self.eval(e.base)[..., e.index]
+
+    def _Slice(self, e: Slice):
+        return self.eval(e.base)[..., e.start : e.stop]
+
+    def _Stack(self, e: Stack):
+        items = [self.eval(item) for item in e.items]
+        return self.xp.stack(items, axis=-1 - len(e.items[0].shape))
+
+    def _BinOp(self, e: BinOp):
+        a, b = self.eval(e.lhs), self.eval(e.rhs)
+        ra, rb = len(e.lhs.shape), len(e.rhs.shape)
+        if e.op == "@":
+            return _matmul(self.xp, a, b, ra, rb)
+        r = max(ra, rb)
+        a, b = _lift(a, ra, r), _lift(b, rb, r)
+        if e.op == "+":
+            return a + b
+        if e.op == "-":
+            return a - b
+        if e.op == "*":
+            return a * b
+        return a / b
+
+    def _Call(self, e: Call):
+        xp = self.xp
+        args = [self.eval(a) for a in e.args]
+        ranks = [len(a.shape) for a in e.args]
+        fn = e.fn
+        if fn in ELEMENTWISE:
+            return getattr(xp, fn)(args[0])
+        if fn == "dot":
+            r = max(ranks)
+            return xp.sum(_lift(args[0], ranks[0], r) * _lift(args[1], ranks[1], r), -1)
+        if fn == "norm":
+            return xp.sqrt(xp.sum(args[0] * args[0], -1))
+        if fn == "sum":
+            return xp.sum(args[0], -1)
+        if fn == "mean":
+            return xp.sum(args[0], -1) / e.args[0].shape[-1]
+        if fn == "softmax":
+            return xp.softmax(args[0])
+        r = max(ranks)
+        lifted = [_lift(a, k, r) for a, k in zip(args, ranks)]
+        if fn == "atan2":
+            return xp.atan2(*lifted)
+        if fn == "min":
+            return xp.minimum(*lifted)
+        if fn == "max":
+            return xp.maximum(*lifted)
+        if fn == "clip":
+            return xp.clip(*lifted)
+        raise AssertionError(f"unknown function {fn}")
+
+
+def _matmul(xp, a, b, ra, rb):
+    if ra == 2 and rb == 1:
+        return xp.matmul(a, b[..., None])[..., 0]
+    if ra == 1 and rb == 2:
+        return xp.matmul(a[..., None, :], b)[..., 0, :]
+    if ra == 1 and rb == 1:
+        return xp.sum(a * b, -1)
+    return xp.matmul(a, b)
+
+
+def refs(expr: Expr) -> set:
+    """The (kind, name) pairs an expression reads."""
+    out: set = set()
+    _walk(expr, lambda e: out.add((e.kind, e.name)) if isinstance(e, Ref) else None)
+    return out
+
+
+def _walk(e: Expr, visit) -> None:
+    visit(e)
+    for child in children(e):
+        _walk(child, visit)
+
+
+def children(e: Expr) -> tuple:
+    if isinstance(e, (BinOp,)):
+        return (e.lhs, e.rhs)
+    if isinstance(e, (Neg, History)):
+        return (e.operand,)
+    if isinstance(e, (Index, Slice)):
+        return (e.base,)
+    if isinstance(e, Stack):
+        return e.items
+    if isinstance(e, Call):
+        return e.args
+    return ()
+
+
+def histories(expr: Expr) -> list:
+    """The history nodes of an expression, in slot order."""
+    out: list = []
+    _walk(expr, lambda e: out.append(e) if isinstance(e, History) else None)
+    return sorted(out, key=lambda h: h.slot)
+
+
+def substitute(expr: Expr, env: Mapping[str, Expr]) -> Expr:
+    """Replace argument references by expressions (used to turn a history operand
+    inside a node body into a feature over the task's inputs)."""
+    if isinstance(expr, Ref) and expr.kind == "arg":
+        return env[expr.name]
+    if isinstance(expr, BinOp):
+        return BinOp(expr.shape, expr.op, substitute(expr.lhs, env), substitute(expr.rhs, env))
+    if isinstance(expr, Neg):
+        return Neg(expr.shape, substitute(expr.operand, env))
+    if isinstance(expr, History):
+        return History(expr.shape, expr.op, substitute(expr.operand, env), expr.slot)
+    if isinstance(expr, Index):
+        return Index(expr.shape, substitute(expr.base, env), expr.index)
+    if isinstance(expr, Slice):
+        return Slice(expr.shape, substitute(expr.base, env), expr.start, expr.stop)
+    if isinstance(expr, Stack):
+        return Stack(expr.shape, tuple(substitute(i, env) for i in expr.items))
+    if isinstance(expr, Call):
+        return Call(expr.shape, expr.fn, tuple(substitute(a, env) for a in expr.args))
+    return expr

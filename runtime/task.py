@@ -1,0 +1,101 @@
+"""The task IR: which environment, which inputs the nodes read, and the action type."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .expr import NUMPY, Expr, evaluate
+
+
+@dataclass(eq=False)
+class Input:
+    name: str
+    expr: Expr  # over ``obs``
+    components: tuple = ()  # names of the components, from ``as [...]``
+
+    @property
+    def width(self) -> int:
+        return int(np.prod(self.expr.shape)) if self.expr.shape else 1
+
+
+@dataclass(eq=False)
+class ActionSpace:
+    """A discrete space (``n`` actions; the policy's value is one logit per action) or a
+    continuous box (``n`` = dimension; the value is the action, clipped to the bounds)."""
+
+    discrete: bool
+    n: int
+    low: np.ndarray | None = None
+    high: np.ndarray | None = None
+    names: tuple = ()
+    default: int = 0  # discrete only: the action of a tick that runs no action node
+
+    @property
+    def shape(self) -> tuple:
+        return (self.n,)
+
+    def default_value(self) -> np.ndarray:
+        """The policy value of a tick in which no action node runs."""
+        if self.discrete:
+            return default_logits(self.n, self.default)
+        return np.clip(np.zeros(self.n), self.low, self.high)
+
+    def to_env(self, value):
+        """Turn a policy value (logits or action vector) into an environment action."""
+        value = np.asarray(value)
+        if self.discrete:
+            return np.argmax(value, axis=-1)
+        return np.clip(value, self.low, self.high).astype(np.float32)
+
+    def name_of(self, index: int) -> str:
+        return self.names[index] if self.names else str(index)
+
+
+def default_logits(n: int, default: int) -> np.ndarray:
+    """Logits whose argmax is ``default``: the soft semantics mixes these in where no
+    action runs, so its output's argmax agrees with the hard tree's default action."""
+    out = np.zeros(n)
+    out[default] = 1.0
+    return out
+
+
+@dataclass(frozen=True)
+class SuccessRule:
+    """When an episode counts as a success: it terminated (reached the goal, not cut off
+    by the time limit), or its return reached a threshold."""
+
+    kind: str  # "terminated" | "return"
+    threshold: float = 0.0
+
+    def __call__(self, episode_return: float, terminated: bool) -> bool:
+        if self.kind == "terminated":
+            return bool(terminated)
+        return episode_return >= self.threshold
+
+
+@dataclass(eq=False)
+class Task:
+    name: str
+    env_id: str
+    env_kwargs: dict
+    obs_shape: tuple
+    inputs: list
+    action: ActionSpace
+    success: SuccessRule | None = None
+    adapter: str = "gym"
+    settings: dict = field(default_factory=dict)
+
+    def input(self, name: str) -> Input:
+        return next(i for i in self.inputs if i.name == name)
+
+    def make_env(self, env_id: str | None = None, **kwargs):
+        from .envs import make_env
+
+        return make_env(self.adapter, env_id or self.env_id, {**self.env_kwargs, **kwargs})
+
+    def input_values(self, obs, xp=NUMPY) -> dict:
+        """Every input's value for an observation (or a batch of them)."""
+        obs = xp.asarray(obs)
+        return {i.name: evaluate(i.expr, {"obs": obs}, xp) for i in self.inputs}
