@@ -380,9 +380,14 @@ class Checker:
                 given_params[key] = kw
             else:
                 options = formals + template.param_names
+                listing = "; ".join(
+                    f"its {what}: {', '.join(names)}"
+                    for what, names in (("arguments", formals), ("parameters", template.param_names))
+                    if names
+                )
                 raise CompileError(
                     kw.name.span,
-                    f"'{name}' has no argument or parameter '{key}'" + (suggest(key, options) or f"; it has {', '.join(options)}"),
+                    f"'{name}' has no argument or parameter '{key}'" + (suggest(key, options) or f"; {listing}"),
                 )
         for f in formals:
             if f not in bound:

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from btc.runtime.graph import DerivationGraph, GControl, GRef, GSite, Position, Production
 
-from ._check import Grammar, PCall, PControl, PSymbol, min_heights
+from ._check import Grammar, PCall, PSymbol, min_heights
+from ._print import expr_text
 
 
 def lower(grammar: Grammar, depth: int) -> DerivationGraph:
@@ -57,5 +58,5 @@ def label(p) -> str:
     if isinstance(p, PSymbol):
         return p.name
     if isinstance(p, PCall):
-        return p.node.name + "(" + ", ".join(p.args) + ")"
+        return p.node.name + "(" + ", ".join(expr_text(e) for e in p.args.values()) + ")"
     return p.kind + "(" + ", ".join(label(c) for c in p.children) + ")"

@@ -67,7 +67,17 @@ def _check_raw(source: Source) -> None:
                 f"line is {len(line)} characters long; the limit is {MAX_LINE}",
             )
         offset += len(line) + 1
-    depth, i, n = 0, 0, len(text)
+    too_deep, _ = _scan_brackets(text)
+    if too_deep is not None:
+        raise CompileError(Span.at(source, too_deep), f"brackets nested more than {MAX_NESTING} deep")
+
+
+def _scan_brackets(text: str):
+    """Brackets outside comments and strings: the offset of the first one nested deeper
+    than MAX_NESTING (or None), and the offsets of those never closed."""
+    stack: list = []
+    too_deep = None
+    i, n = 0, len(text)
     while i < n:
         c = text[i]
         if c == "#":
@@ -81,12 +91,18 @@ def _check_raw(source: Source) -> None:
             i = j + 1
             continue
         if c in "([{":
-            depth += 1
-            if depth > MAX_NESTING:
-                raise CompileError(Span.at(source, i), f"brackets nested more than {MAX_NESTING} deep")
-        elif c in ")]}":
-            depth = max(0, depth - 1)
+            stack.append(i)
+            if len(stack) > MAX_NESTING and too_deep is None:
+                too_deep = i
+        elif c in ")]}" and stack:
+            stack.pop()
         i += 1
+    return too_deep, stack
+
+
+def _unclosed_bracket(text: str):
+    _, stack = _scan_brackets(text)
+    return stack[-1] if stack else None
 
 
 def _check_depth(source: Source, tree: lark.Tree) -> None:
@@ -120,8 +136,14 @@ def _describe_terminal(name: str) -> str:
     return name.lower()
 
 
+OPERATORS = {"'*'", "'+'", "'-'", "'/'", "'@'", "'>='", "'['"}
+
+
 def _expected(names) -> str:
-    described = sorted({_describe_terminal(n) for n in names})
+    described = {_describe_terminal(n) for n in names}
+    if len(described & OPERATORS) > 1:  # after a complete expression: say so, not all seven
+        described = (described - OPERATORS - {"'='"}) | {"an operator"}
+    described = sorted(described, key=lambda d: (d.startswith("a"), d))
     if not described:
         return ""
     if len(described) == 1:
@@ -135,6 +157,10 @@ def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput) -> Compile
         char = source.text[offset]
         return CompileError(Span.at(source, offset), f"unexpected character {char!r}")
     if isinstance(e, lark.exceptions.UnexpectedEOF) or getattr(e, "token", None) is None or e.token.type == "$END":
+        unclosed = _unclosed_bracket(source.text)
+        if unclosed is not None:
+            char = source.text[unclosed]
+            return CompileError(Span.at(source, unclosed), f"this '{char}' is never closed: the file ends first")
         offset = len(source.text.rstrip())
         expected = _expected(getattr(e, "expected", ()) or ())
         msg = "unexpected end of file" + (f": expected {expected}" if expected else "")

@@ -54,7 +54,7 @@ class CompileError(Exception):
         if self.span is None:
             return f"{self.path or 'btc'}: error: {self.message}"
         s = self.span
-        text = s.source.line(s.line).expandtabs(1)
+        text = "".join(c if c.isprintable() else "?" for c in s.source.line(s.line).expandtabs(1))
         width = (s.end_col - s.col) if s.end_line == s.line else len(text) - s.col + 1
         width = max(1, min(width, max(1, len(text) - s.col + 1)))
         caret = " " * (s.col - 1) + "^" + "~" * (width - 1)
