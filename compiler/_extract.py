@@ -1,0 +1,159 @@
+"""Extraction: a trained derivation graph → one discrete behavior tree (paper §3.3,
+Algorithm 1 and appendix B).
+
+The trained weights come as plain data: ``omega`` maps a position's index to the logits
+over its productions (positions with a single production need no entry), ``theta`` maps
+a call site's index to its parameter values.
+
+``fallback`` extraction (Algorithm 1) walks the positions breadth first from the root.
+At each position it keeps every production whose probability softmax(ω) is within λ of
+the most likely one (p ≥ p_max − λ, so λ = 0 keeps exact ties only); several kept
+productions are wrapped in a Fallback with no condition, ordered by ascending probability
+(the paper's order: the likeliest is the last resort) or descending, ties in the order
+the grammar lists them.  The kept productions' child positions join the queue.  Finally
+a new Fallback root puts a catch-all action behind the tree.
+
+The catch-all is the standard library's ``constant()`` (the graph's own instance when the
+grammar uses it), with ``a`` set to the task's default value
+(:meth:`~btc.runtime.task.ActionSpace.default_value`).  A tick in which the tree runs no
+action yields the default action anyway, so the catch-all changes nothing in the hard
+semantics as extracted; it only gives fine-tuning a parameter for the ticks in which no
+other action runs (the paper's "action node to capture unexpected actions").  Pruning
+(:mod:`btc.runtime.prune`) removes it again where it never runs.
+
+``greedy`` extraction (the paper's ablation) keeps the most likely production everywhere
+(the first on ties) and adds no catch-all.
+
+A position shared by several kept productions is extracted once but appears, as a copy
+with its own parameter arrays, under each of them: the result is a tree, and fine-tuning
+may move the copies apart.  The result is simplified by :func:`btc.runtime.simplify.simplify`,
+which provably leaves the hard semantics unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from btc.runtime.graph import DerivationGraph, GControl, GRef, GSite
+from btc.runtime.simplify import simplify
+from btc.runtime.tree import Fallback, Leaf, Sequence
+
+ORDERS = ("ascending", "descending")
+
+
+@dataclass(frozen=True)
+class Choice:
+    """What extraction kept at one position: production indices in tree order, and the
+    probabilities of all the position's productions."""
+
+    position: int
+    kept: tuple
+    probs: tuple
+
+
+def probabilities(graph: DerivationGraph, omega: dict, index: int) -> np.ndarray:
+    n = graph.positions[index].n_choices
+    if n == 1 and index not in omega:
+        return np.ones(1)
+    logits = np.asarray(omega[index], dtype=np.float64).reshape(-1)
+    if logits.shape != (n,):
+        raise ValueError(f"position {index} has {n} productions but ω gives {logits.size} logits")
+    e = np.exp(logits - logits.max())
+    return e / e.sum()
+
+
+def identify(probs: np.ndarray, method: tuple) -> tuple:
+    """The IDENTIFY function of Algorithm 1: the productions kept at a position, in the
+    order they go under the position's Fallback."""
+    if method[0] == "greedy":
+        return (int(np.argmax(probs)),)
+    _, threshold, order = method
+    if order not in ORDERS:
+        raise ValueError(f"order is one of {ORDERS}, not {order!r}")
+    top = probs.max()
+    kept = [i for i, p in enumerate(probs) if p >= top - threshold]
+    sign = 1.0 if order == "ascending" else -1.0
+    return tuple(sorted(kept, key=lambda i: (sign * probs[i], i)))
+
+
+def choices(graph: DerivationGraph, omega: dict, method: tuple = ("fallback", 0.1, "ascending")) -> dict:
+    """Breadth first from the root: {position index: Choice} for every position reached."""
+    out: dict = {}
+    queue = [0]
+    while queue:
+        index = queue.pop(0)
+        if index in out:
+            continue
+        probs = probabilities(graph, omega, index)
+        kept = identify(probs, method)
+        out[index] = Choice(index, kept, tuple(float(p) for p in probs))
+        for k in kept:
+            queue.extend(refs(graph.positions[index].productions[k].body))
+    return out
+
+
+def refs(pattern) -> list:
+    """The child positions a production refers to, left to right."""
+    if isinstance(pattern, GRef):
+        return [pattern.position]
+    if isinstance(pattern, GControl):
+        return [r for c in pattern.children for r in refs(c)]
+    return []
+
+
+def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: tuple = ("fallback", 0.1, "ascending")):
+    """The extracted tree's root.  ``method`` is the ``extract`` synth setting:
+    ``("fallback", λ, order)`` or ``("greedy",)``."""
+    chosen = choices(graph, omega, method)
+
+    def position(index: int):
+        prods = graph.positions[index].productions
+        trees = [pattern(prods[k].body) for k in chosen[index].kept]
+        return trees[0] if len(trees) == 1 else Fallback(trees)
+
+    def pattern(p):
+        if isinstance(p, GRef):
+            return position(p.position)
+        if isinstance(p, GSite):
+            return Leaf(p.node, dict(p.args), site_params(p, theta))
+        children = [pattern(c) for c in p.children]
+        return Sequence(children) if p.kind == "seq" else Fallback(children)
+
+    root = position(0)
+    if method[0] != "greedy":
+        root = Fallback([root, catch_all(graph, task)])
+    return simplify(root)
+
+
+def site_params(site: GSite, theta: dict) -> dict:
+    values = theta[site.index]
+    return {
+        spec.name: np.array(values[spec.name], dtype=np.float64).reshape(spec.shape)
+        for spec in site.node.params
+    }
+
+
+def catch_all(graph: DerivationGraph, task) -> Leaf:
+    """``constant(a = default value)``: acts exactly as a tick that runs no action."""
+    node = next((s.node for s in graph.sites if _is_stdlib_constant(s.node)), None)
+    if node is None:
+        node = stdlib_constant(task)
+    return Leaf(node, {}, {"a": np.array(task.action.default_value(), dtype=np.float64)})
+
+
+def _is_stdlib_constant(node) -> bool:
+    # User files cannot redefine a standard-library node, so the name identifies it.
+    return node.name == "constant" and node.kind == "action" and not node.args
+
+
+def stdlib_constant(task):
+    from . import ast
+    from ._check import _stdlib_module, slice_text
+    from ._nodes import NodeTemplate
+
+    module = _stdlib_module()
+    item = next(i for i in module.items if isinstance(i, ast.NodeDef) and i.name.id == "constant")
+    template = NodeTemplate(item, slice_text(item.span.source, item.span), from_stdlib=True)
+    return template.instantiate((), task.action)

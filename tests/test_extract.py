@@ -1,0 +1,184 @@
+"""Extraction (paper Algorithm 1) over hand-set ω on the CartPole grammar, the catch-all,
+the simplification it applies, and the print → parse → tick round trip."""
+
+import numpy as np
+import pytest
+
+from btc import compiler
+from btc.compiler._extract import catch_all, choices, extract
+from btc.runtime.simplify import simplify
+from btc.runtime.tick import TreePolicy
+from btc.runtime.tree import Fallback, Leaf, Sequence, Tree, leaves, structure
+
+from conftest import EXAMPLES
+
+CARTPOLE = compiler.load(str(EXAMPLES / "cartpole.bt"))
+
+PID_PROGRAM = """
+task pendulum {
+    env     = gym("Pendulum-v1")
+    input s = obs as [cos_theta, sin_theta, theta_dot]
+    actions = [torque]
+}
+grammar {
+    BT   := seq(Cond, BT) | fallback(Cond, BT, BT) | Act
+    Cond := affine(s)
+    Act  := constant() | pid(s, goal = [1, 0, 0])
+}
+"""
+
+
+def graph_and_theta(program, depth, seed=0):
+    graph = compiler.lower(program.grammar, depth)
+    rng = np.random.default_rng(seed)
+    theta = {s.index: s.initial_params(rng) for s in graph.sites}
+    for s in graph.sites:  # actions that differ, so that trees that differ act differently
+        if s.node.name == "constant":
+            theta[s.index]["a"] = rng.normal(size=s.node.param("a").shape)
+    return graph, theta
+
+
+def dominant_omega(graph, seed=0):
+    rng = np.random.default_rng(seed)
+    omega = {}
+    for pos in graph.positions:
+        if pos.n_choices > 1:
+            logits = rng.normal(size=pos.n_choices)
+            logits[rng.integers(pos.n_choices)] += 10.0
+            omega[pos.index] = logits
+    return omega
+
+
+def actions(task, root, observations):
+    policy = TreePolicy(task, root)
+    policy.reset()
+    return np.array([policy.value(o) for o in observations])
+
+
+def observations(n, width, seed=0):
+    return np.random.default_rng(seed).normal(size=(n, width))
+
+
+@pytest.mark.parametrize("depth", [2, 3, 4])
+def test_one_dominant_production_makes_fallback_extraction_greedy_plus_catch_all(depth):
+    graph, theta = graph_and_theta(CARTPOLE, depth)
+    omega = dominant_omega(graph, seed=depth)
+    greedy = extract(graph, omega, theta, CARTPOLE.task, ("greedy",))
+    fallback = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 0.1, "ascending"))
+    expected = simplify(Fallback([greedy, catch_all(graph, CARTPOLE.task)]))
+    assert structure(fallback) == structure(expected)
+    assert all(len(c.kept) == 1 for c in choices(graph, omega).values())
+
+
+def tie_at_root(graph, gap):
+    """At the root: seq(Cond, BT) and Act close, fallback(...) unlikely; elsewhere Act."""
+    labels = [p.label for p in graph.root.productions]
+    omega = {}
+    for pos in graph.positions:
+        if pos.n_choices > 1:
+            omega[pos.index] = np.array([-10.0 if p.label != "Act" else 10.0 for p in pos.productions])
+    p_act = 0.5
+    probs = {"seq(Cond, BT)": p_act - gap, "Act": p_act, "fallback(Cond, BT, BT)": 1 - 2 * p_act + gap}
+    omega[0] = np.log([probs[label] for label in labels])
+    return omega, labels
+
+
+@pytest.mark.parametrize("depth", [3, 4])
+@pytest.mark.parametrize("order", ["ascending", "descending"])
+def test_candidates_within_threshold_are_wrapped_in_a_fallback_in_order(depth, order):
+    graph, theta = graph_and_theta(CARTPOLE, depth)
+    omega, labels = tie_at_root(graph, gap=0.05)
+    kept = choices(graph, omega, ("fallback", 0.1, order))[0].kept
+    names = [labels[k] for k in kept]
+    assert names == (["seq(Cond, BT)", "Act"] if order == "ascending" else ["Act", "seq(Cond, BT)"])
+
+    root = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 0.1, order))
+    # Fallback([Fallback([seq, Act]), catch-all]), the inner Fallback spliced into the root.
+    assert isinstance(root, Fallback) and len(root.children) == 3
+    first, second, last = root.children
+    if order == "ascending":
+        assert isinstance(first, Sequence) and isinstance(second, Leaf) and second.node.name == "constant"
+    else:
+        assert isinstance(first, Leaf) and first.node.name == "constant" and isinstance(second, Sequence)
+    assert isinstance(last, Leaf) and last.node.name == "constant" and not last.args
+    np.testing.assert_array_equal(last.params["a"], CARTPOLE.task.action.default_value())
+
+
+def test_a_gap_beyond_threshold_keeps_one_candidate():
+    graph, theta = graph_and_theta(CARTPOLE, 3)
+    omega, labels = tie_at_root(graph, gap=0.15)
+    assert [labels[k] for k in choices(graph, omega, ("fallback", 0.1, "ascending"))[0].kept] == ["Act"]
+    assert choices(graph, omega, ("fallback", 0.2, "ascending"))[0].kept == (0, 2)
+
+
+def test_threshold_one_keeps_every_production_and_shares_no_arrays():
+    graph, theta = graph_and_theta(CARTPOLE, 3)
+    omega = {pos.index: np.zeros(pos.n_choices) for pos in graph.positions if pos.n_choices > 1}
+    chosen = choices(graph, omega, ("fallback", 1.0, "ascending"))
+    assert set(chosen) == set(range(len(graph.positions)))  # every position reached
+    root = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 1.0, "ascending"))
+    arrays = [v for leaf in leaves(root) for v in leaf.params.values()]
+    assert len({id(a) for a in arrays}) == len(arrays)
+    assert not any(a is v for a in arrays for params in theta.values() for v in params.values())
+
+
+def test_the_catch_all_changes_no_action():
+    graph, theta = graph_and_theta(CARTPOLE, 4)
+    omega = dominant_omega(graph, seed=1)
+    greedy = extract(graph, omega, theta, CARTPOLE.task, ("greedy",))
+    obs = observations(300, 4)
+    with_catch_all = Fallback([greedy, catch_all(graph, CARTPOLE.task)])
+    np.testing.assert_array_equal(
+        CARTPOLE.task.action.to_env(actions(CARTPOLE.task, greedy, obs)),
+        CARTPOLE.task.action.to_env(actions(CARTPOLE.task, with_catch_all, obs)),
+    )
+
+
+def random_tree(rng, graph, theta, depth):
+    """A random tree over the graph's call sites, with nested and one-child controls."""
+    conds = [s for s in graph.sites if s.node.kind == "condition"]
+    acts = [s for s in graph.sites if s.node.kind == "action"]
+    if depth == 0 or rng.random() < 0.25:
+        pool = conds if rng.random() < 0.5 else acts
+        site = pool[rng.integers(len(pool))]
+        return Leaf(site.node, dict(site.args), {k: np.array(v) for k, v in theta[site.index].items()})
+    kind = Sequence if rng.random() < 0.5 else Fallback
+    return kind([random_tree(rng, graph, theta, depth - 1) for _ in range(rng.integers(0, 4))])
+
+
+def test_simplify_keeps_the_hard_semantics_on_random_trees_with_history():
+    program = compiler.load_text(PID_PROGRAM)
+    graph, theta = graph_and_theta(program, 4)
+    rng = np.random.default_rng(7)
+    obs = observations(40, 3, seed=3)
+    for _ in range(60):
+        tree = random_tree(rng, graph, theta, depth=4)
+        simple = simplify(tree)
+        assert [id(l) for l in leaves(simple)] == [id(l) for l in leaves(tree)]
+        np.testing.assert_array_equal(actions(program.task, tree, obs), actions(program.task, simple, obs))
+
+
+@pytest.mark.parametrize("depth", [2, 3, 4])
+@pytest.mark.parametrize("method", [("greedy",), ("fallback", 0.3, "ascending"), ("fallback", 0.3, "descending")])
+def test_extracted_tree_prints_parses_back_and_ticks_the_same(depth, method):
+    graph, theta = graph_and_theta(CARTPOLE, depth)
+    rng = np.random.default_rng(depth)
+    omega = {p.index: rng.normal(scale=0.3, size=p.n_choices) for p in graph.positions if p.n_choices > 1}
+    root = extract(graph, omega, theta, CARTPOLE.task, method)
+    text = compiler.program_text(CARTPOLE.task_text, CARTPOLE.user_node_texts(), Tree("cartpole", root))
+    loaded = compiler.load_text(text).trees[0]
+    assert structure(loaded.root) == structure(root)
+    obs = observations(200, 4, seed=depth)
+    np.testing.assert_array_equal(actions(CARTPOLE.task, root, obs), actions(CARTPOLE.task, loaded.root, obs))
+
+
+def test_pid_grammar_extraction_round_trips_with_history():
+    program = compiler.load_text(PID_PROGRAM)
+    graph, theta = graph_and_theta(program, 4)
+    omega = {p.index: np.zeros(p.n_choices) for p in graph.positions if p.n_choices > 1}
+    root = extract(graph, omega, theta, program.task, ("fallback", 0.01, "ascending"))
+    assert any(leaf.node.name == "pid" for leaf in leaves(root))
+    text = compiler.program_text(program.task_text, program.user_node_texts(), Tree("pendulum", root))
+    loaded = compiler.load_text(text).trees[0]
+    obs = observations(50, 3, seed=5)
+    np.testing.assert_array_equal(actions(program.task, root, obs), actions(program.task, loaded.root, obs))
