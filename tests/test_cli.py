@@ -1,0 +1,94 @@
+"""The command line through click's CliRunner: exit codes, output, --json."""
+
+import json
+
+from click.testing import CliRunner
+
+from btc.compiler.cli import main
+
+from conftest import EXAMPLES
+
+HAND = str(EXAMPLES / "cartpole_hand.bt")
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, list(args))
+
+
+def test_check_describes_task_inputs_grammar_and_graph():
+    result = invoke("check", str(EXAMPLES / "cartpole.bt"))
+    assert result.exit_code == 0
+    out = result.output
+    assert "task cartpole: CartPole-v1, observation vec[4], 2 discrete actions (push_left, push_right)" in out
+    assert "x  vec[4]  cart_pos, cart_vel, pole_angle, pole_vel" in out
+    assert "BT   := seq(Cond, BT) | fallback(Cond, BT, BT) | Act" in out
+    assert "derivation graph at depth 3: 17 nodes, 10 node calls, 38 parameters" in out
+
+
+def test_eval_hand_tree_scores_500_over_100_episodes():
+    result = invoke("eval", HAND, "--episodes", "100", "--json")
+    assert result.exit_code == 0
+    score = json.loads(result.output)
+    assert set(score) == {"mean", "std", "episodes", "mean_length", "success_rate"}
+    assert score["mean"] == 500.0 and score["episodes"] == 100 and score["success_rate"] == 1.0
+
+
+def test_eval_text_output_and_other_env():
+    result = invoke("eval", HAND, "-n", "3", "--env", "CartPole-v0")
+    assert result.exit_code == 0
+    assert result.output.startswith("cartpole on CartPole-v0: 200.00 ± 0.00 over 3 episodes, mean length 200.0")
+
+
+def test_eval_is_reproducible_under_seed():
+    a = invoke("eval", str(EXAMPLES / "cartpole_hand.bt"), "-n", "5", "--seed", "3", "--json").output
+    b = invoke("eval", str(EXAMPLES / "cartpole_hand.bt"), "-n", "5", "--seed", "3", "--json").output
+    assert a == b
+
+
+def test_eval_unknown_env_is_a_user_error():
+    result = invoke("eval", HAND, "--env", "CartPole-v9")
+    assert result.exit_code == 1
+    assert "unknown gymnasium environment 'CartPole-v9'; did you mean 'CartPole-v1'?" in result.output
+
+
+def test_eval_env_with_other_spaces_is_a_user_error():
+    result = invoke("eval", HAND, "--env", "Pendulum-v1")
+    assert result.exit_code == 1
+    assert "does not fit" in result.output or "observations are" in result.output
+
+
+def test_eval_file_without_tree():
+    result = invoke("eval", str(EXAMPLES / "cartpole.bt"))
+    assert result.exit_code == 1
+    assert "has no tree block" in result.output
+
+
+def test_show_prints_readable_tree():
+    result = invoke("show", HAND)
+    assert result.exit_code == 0
+    assert result.output == (
+        "cartpole\n"
+        "? fallback\n"
+        "├── → seq\n"
+        "│   ├── 0.10·cart_pos + 0.50·cart_vel + 10.00·pole_angle + 2.00·pole_vel ≥ 0\n"
+        "│   └── push_right\n"
+        "└── push_left\n"
+    )
+
+
+def test_missing_file_is_a_user_error():
+    result = invoke("check", "no/such/file.bt")
+    assert result.exit_code == 1
+    assert result.output == "no/such/file.bt: error: cannot read this file: No such file or directory\n"
+
+
+def test_usage_errors_exit_2():
+    assert invoke("eval", HAND, "--episodes", "0").exit_code == 2
+    assert invoke("frobnicate").exit_code == 2
+    assert invoke("check").exit_code == 2
+
+
+def test_help_has_examples():
+    for cmd in ("check", "eval", "show"):
+        result = invoke(cmd, "--help")
+        assert result.exit_code == 0 and "Example" in result.output
