@@ -51,7 +51,10 @@ def parse_text(path: str, text: str) -> ast.Module:
     except lark.exceptions.UnexpectedInput as e:
         raise _syntax_error(source, e) from None
     _check_depth(source, tree)
-    return _ToAst(source).transform(tree)
+    try:
+        return _ToAst(source).transform(tree)
+    except lark.exceptions.VisitError as e:  # lark wraps what the transformer raises
+        raise e.orig_exc from None
 
 
 def _check_raw(source: Source) -> None:
