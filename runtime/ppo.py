@@ -1,0 +1,287 @@
+"""PPO over the derivation graph (paper eq. 2–4), in the CleanRL manner: one file, read top
+to bottom — settings, critic, rollout, GAE, update.
+
+It is in-house because the policy has two parameter groups: the architecture weights ω
+and the node parameters θ (with the log-std), each with its own Adam, stepped in
+alternating phases (``alternate`` minibatch steps each; 0 steps both together).  The
+critic is a small MLP on the raw observation and steps every minibatch.
+
+Environments are gymnasium vector envs in NEXT_STEP autoreset mode: the step after an
+episode ends returns the next episode's first observation, ignores the action and is no
+transition, so it is masked out of GAE and the loss.  The observation that step was taken
+from is the previous episode's final one, and its critic value is what a truncated episode
+bootstraps from.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+import torch
+from torch import nn
+
+from .expr import torch_ops
+from .features import HistoryFeatures
+from .soft import SoftGraph
+
+
+@dataclass
+class PPOConfig:
+    steps: int = 100_000  # environment steps (all envs together)
+    seed: int = 0
+    envs: int = 8
+    rollout: int = 128  # steps per env per update
+    lr: float = 0.01  # θ (and log-std)
+    arch_lr: float = 0.01  # ω
+    critic_lr: float = 0.001
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    epochs: int = 4
+    minibatches: int = 4
+    clip: float = 0.2
+    entropy: float = 0.0
+    temperature: float = 1.0
+    alternate: int = 1  # minibatch steps per ω / θ phase; 0: both every step
+    anneal: int = 1  # 1: learning rates decay linearly to 0 over the run
+    grad_clip: float = 0.5
+    vf_coef: float = 0.5
+    log_std: float = 0.0  # initial log-std of continuous actions
+    critic_hidden: int = 64
+
+    @classmethod
+    def from_settings(cls, settings: dict, **overrides) -> "PPOConfig":
+        names = {f.name for f in fields(cls)}
+        values = {k: v for k, v in settings.items() if k in names}
+        if "search" in settings:
+            values["steps"] = settings["search"]
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**values)
+
+
+@dataclass
+class Update:
+    """What one PPO update reports."""
+
+    update: int
+    step: int  # environment steps so far
+    mean_return: float  # over the episodes finished in the last few updates (nan: none yet)
+    episodes: int  # episodes finished so far
+    arch_entropy: float  # mean entropy of ω's softmax, nats
+    policy_loss: float
+    value_loss: float
+    entropy: float
+    approx_kl: float
+    seconds: float
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def make_critic(obs_dim: int, hidden: int) -> nn.Module:
+    def layer(i, o, std=np.sqrt(2)):
+        lin = nn.Linear(i, o)
+        nn.init.orthogonal_(lin.weight, std)
+        nn.init.zeros_(lin.bias)
+        return lin
+
+    return nn.Sequential(layer(obs_dim, hidden), nn.Tanh(), layer(hidden, hidden), nn.Tanh(), layer(hidden, 1, 1.0))
+
+
+def make_envs(task, n: int):
+    import gymnasium as gym
+
+    return gym.vector.SyncVectorEnv(
+        [lambda: task.make_env() for _ in range(n)], autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP
+    )
+
+
+def gae(rewards, values, next_value, terminated, dones, valid, gamma: float, lam: float):
+    """Generalised advantage estimation over a rollout [T, N] with NEXT_STEP autoreset.
+
+    ``values[t]`` is V(obs_t); ``next_value`` is V of the observation after the last step.
+    A step that ends an episode (``dones``) bootstraps from V of the observation it
+    returned — the final one, which is the next row's ``values`` — unless it
+    ``terminated``; the advantage does not flow back across it.  Invalid rows (the reset
+    steps) get advantage 0.  Returns (advantages, returns)."""
+    T = rewards.shape[0]
+    adv = np.zeros_like(rewards)
+    last = np.zeros_like(rewards[0])
+    for t in reversed(range(T)):
+        nv = next_value if t == T - 1 else values[t + 1]
+        delta = rewards[t] + gamma * nv * (1.0 - terminated[t]) - values[t]
+        last = (delta + gamma * lam * (1.0 - dones[t]) * last) * valid[t]
+        adv[t] = last
+    return adv, adv + values
+
+
+class PPOTrainer:
+    """``for update in trainer.run(): …`` trains until ``config.steps`` environment steps,
+    yielding after every update; stop early by breaking out of the loop.  ``trainer.best``
+    is the state dict of the update with the best recent mean return so far."""
+
+    def __init__(self, graph, task, config: PPOConfig, model: SoftGraph | None = None):
+        torch.set_num_threads(1)
+        torch.manual_seed(config.seed)
+        self.graph, self.task, self.cfg = graph, task, config
+        self.model = model or SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std)
+        self.model.temperature = config.temperature
+        self.critic = make_critic(int(np.prod(task.obs_shape)), config.critic_hidden)
+        self.opt_theta = torch.optim.Adam(self.model.node_parameters(), lr=config.lr, eps=1e-5)
+        self.opt_omega = torch.optim.Adam(self.model.arch_parameters(), lr=config.arch_lr, eps=1e-5)
+        self.opt_critic = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, eps=1e-5)
+        self.features = HistoryFeatures([(s.node, s.args) for s in graph.sites])
+        self.best = None
+        self.best_return = -np.inf
+        self.returns: list = []  # every finished episode's return, in order
+
+    # ---- the policy on a batch ------------------------------------------------------
+    def _value(self, obs: torch.Tensor, hist: dict) -> torch.Tensor:
+        return self.model(self.task.input_values(obs, torch_ops()), hist)
+
+    def _log_prob(self, dist, action):
+        logp = dist.log_prob(action)
+        return logp if self.task.action.discrete else logp.sum(-1)
+
+    def _entropy(self, dist):
+        ent = dist.entropy()
+        return ent if self.task.action.discrete else ent.sum(-1)
+
+    # ---- the loop -------------------------------------------------------------------
+    def run(self):
+        cfg, task = self.cfg, self.task
+        n, T = cfg.envs, cfg.rollout
+        n_updates = max(1, cfg.steps // (n * T))
+        envs = make_envs(task, n)
+        dtype = torch.get_default_dtype()
+        try:
+            obs, _ = envs.reset(seed=cfg.seed)
+            self.features.reset()
+            autoreset = np.zeros(n, dtype=bool)  # this step only resets (NEXT_STEP)
+            first = np.ones(n, dtype=bool)  # obs is an episode's first observation
+            ep_return = np.zeros(n)
+            start, step = time.time(), 0
+            for update in range(1, n_updates + 1):
+                if cfg.anneal:
+                    frac = 1.0 - (update - 1) / n_updates
+                    for opt, lr in ((self.opt_theta, cfg.lr), (self.opt_omega, cfg.arch_lr), (self.opt_critic, cfg.critic_lr)):
+                        opt.param_groups[0]["lr"] = frac * lr
+                buf = _Buffer(T, n, task)
+                for t in range(T):
+                    self.features.reset(first)
+                    hist = self.features.step(task.input_values(obs))
+                    obs_t = torch.as_tensor(obs, dtype=dtype)
+                    hist_t = {k: torch.as_tensor(v, dtype=dtype) for k, v in hist.items()}
+                    with torch.no_grad():
+                        dist = self.model.distribution(self._value(obs_t, hist_t))
+                        action = dist.sample()
+                        logp = self._log_prob(dist, action)
+                        value = self.critic(obs_t).squeeze(-1)
+                    a = action.numpy()
+                    next_obs, reward, term, trunc, _ = envs.step(task.action.to_env(a) if not task.action.discrete else a)
+                    valid = ~autoreset
+                    buf.put(t, obs, hist, a, logp.numpy(), value.numpy(), reward * valid, term & valid, (term | trunc) & valid, valid)
+                    ep_return += reward * valid
+                    for i in np.flatnonzero((term | trunc) & valid):
+                        self.returns.append(float(ep_return[i]))
+                        ep_return[i] = 0.0
+                    first = autoreset
+                    autoreset = (term | trunc) & valid
+                    obs = next_obs
+                    step += int(valid.sum())
+                with torch.no_grad():
+                    next_value = self.critic(torch.as_tensor(obs, dtype=dtype)).squeeze(-1).numpy()
+                adv, ret = gae(buf.rewards, buf.values, next_value, buf.terminated, buf.dones, buf.valid, cfg.gamma, cfg.gae_lambda)
+                stats = self._learn(buf, adv, ret, update)
+                recent = self.returns[-max(10, 2 * n) :]
+                mean_return = float(np.mean(recent)) if recent else float("nan")
+                if recent and mean_return >= self.best_return:
+                    self.best_return = mean_return
+                    self.best = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+                yield Update(
+                    update=update,
+                    step=step,
+                    mean_return=mean_return,
+                    episodes=len(self.returns),
+                    arch_entropy=float(self.model.arch_entropy().detach()),
+                    seconds=time.time() - start,
+                    **stats,
+                )
+        finally:
+            envs.close()
+
+    def _learn(self, buf: "_Buffer", adv, ret, update: int) -> dict:
+        cfg, task = self.cfg, self.task
+        dtype = torch.get_default_dtype()
+        idx = np.flatnonzero(buf.valid.reshape(-1))
+        flat = lambda x: torch.as_tensor(x.reshape(-1, *x.shape[2:])[idx], dtype=dtype)
+        obs, b_adv, b_ret = flat(buf.obs), flat(adv), flat(ret)
+        b_logp = flat(buf.logp)
+        actions = torch.as_tensor(buf.actions.reshape(-1, *buf.actions.shape[2:])[idx])
+        if not task.action.discrete:
+            actions = actions.to(dtype)
+        hist = {k: flat(v) for k, v in buf.hist.items()}
+        inputs = task.input_values(obs, torch_ops())
+        size = len(idx)
+        mb = max(1, size // cfg.minibatches)
+        gen = torch.Generator().manual_seed(cfg.seed * 100_003 + update)
+        k = (update - 1) * cfg.epochs * cfg.minibatches
+        sums = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "approx_kl": 0.0}
+        count = 0
+        for _ in range(cfg.epochs):
+            perm = torch.randperm(size, generator=gen)
+            for j in range(0, size - mb + 1, mb):
+                b = perm[j : j + mb]
+                value = self.model({name: v[b] for name, v in inputs.items()}, {key: v[b] for key, v in hist.items()})
+                dist = self.model.distribution(value)
+                logp = self._log_prob(dist, actions[b])
+                log_ratio = logp - b_logp[b]
+                ratio = log_ratio.exp()
+                a = b_adv[b]
+                a = (a - a.mean()) / (a.std() + 1e-8) if len(b) > 1 else a
+                pg = torch.max(-a * ratio, -a * ratio.clamp(1 - cfg.clip, 1 + cfg.clip)).mean()
+                ent = self._entropy(dist).mean()
+                v_loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
+                loss = pg - cfg.entropy * ent + cfg.vf_coef * v_loss
+                for opt in (self.opt_theta, self.opt_omega, self.opt_critic):
+                    opt.zero_grad(set_to_none=True)
+                loss.backward()
+                phase = 2 if cfg.alternate == 0 else (k // cfg.alternate) % 2  # 0: θ, 1: ω, 2: both
+                groups = [(self.opt_critic, self.critic.parameters())]
+                if phase in (0, 2):
+                    groups.append((self.opt_theta, self.model.node_parameters()))
+                if phase in (1, 2):
+                    groups.append((self.opt_omega, self.model.arch_parameters()))
+                for opt, params in groups:
+                    nn.utils.clip_grad_norm_(list(params), cfg.grad_clip)
+                    opt.step()
+                k += 1
+                with torch.no_grad():
+                    sums["policy_loss"] += float(pg)
+                    sums["value_loss"] += float(v_loss)
+                    sums["entropy"] += float(ent)
+                    sums["approx_kl"] += float(((ratio - 1) - log_ratio).mean())
+                count += 1
+        return {key: v / max(count, 1) for key, v in sums.items()}
+
+
+class _Buffer:
+    """One rollout [T, N]: observations, history features, actions and what PPO needs."""
+
+    def __init__(self, T: int, n: int, task):
+        act_shape = () if task.action.discrete else (task.action.n,)
+        self.obs = np.zeros((T, n, *task.obs_shape))
+        self.actions = np.zeros((T, n, *act_shape), dtype=np.int64 if task.action.discrete else np.float64)
+        self.logp, self.values, self.rewards = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
+        self.terminated, self.dones, self.valid = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
+        self.hist: dict = {}
+        self.T, self.n = T, n
+
+    def put(self, t, obs, hist, action, logp, value, reward, terminated, done, valid):
+        self.obs[t], self.actions[t], self.logp[t], self.values[t] = obs, action, logp, value
+        self.rewards[t], self.terminated[t], self.dones[t], self.valid[t] = reward, terminated, done, valid
+        for key, v in hist.items():
+            if key not in self.hist:
+                self.hist[key] = np.zeros((self.T, *np.shape(v)))
+            self.hist[key][t] = v

@@ -1,0 +1,309 @@
+"""Soft semantics: the derivation graph as a differentiable torch policy (paper §3.1–3.2).
+
+Every subtree evaluates, batched over states, to a *soft outcome* ``(SA, S0, FA, F0, out)``:
+the probabilities of (success, an action ran), (success, none ran), (failure, an action
+ran), (failure, none ran), and the expected first action (zero where none ran).  A
+condition with score c gives S0 = σ(c/T), F0 = 1 − σ(c/T); an action with value a gives
+SA = 1, out = a.  ``seq`` and ``fallback`` fold their children left to right (see
+:func:`_seq` and :func:`_fallback`); a position is the softmax(ω)-weighted mixture of its
+productions' outcomes; the policy value is ``out + (1 − SA − FA) · default``.  As T → 0
+with one-hot ω this is exactly the tick interpreter, which is what makes the search's
+greedy tree mean what the graph meant.
+
+The evaluation plan is made once.  Node calls that share a node instance and argument
+expressions form a *site group*: their parameters are stacked, so the group's body is
+evaluated once for all of them.  Positions are grouped into *waves* by height (a position
+comes after all its children) and, within a wave, by the shape of their productions; one
+wave group is evaluated for all its members at once on gathered child outcomes.  Python
+work per forward pass is therefore proportional to the number of groups, not positions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+from .expr import evaluate, torch_ops
+from .graph import DerivationGraph, GControl, GRef, GSite, Position, Production
+from .tree import CONTROL, Fallback, Leaf, Sequence, control_name
+
+N_STATUS = 4  # SA, S0, FA, F0: the channels before the action value in a packed outcome
+
+
+class SoftGraph(nn.Module):
+    """The derivation graph's soft semantics.
+
+    Parameters: ``omega`` (flat: one logit per production at every position with more
+    than one; see :meth:`position_logits`), ``theta.<group>.<param>`` (one tensor per site
+    group and parameter, stacked over the group's sites) and ``log_std`` (continuous
+    actions).  :meth:`arch_parameters` and :meth:`node_parameters` are the two groups
+    that synthesis alternates between.
+    """
+
+    def __init__(self, graph: DerivationGraph, task, temperature: float = 1.0, seed: int = 0, dtype=None, log_std: float = 0.0):
+        super().__init__()
+        dtype = dtype or torch.get_default_dtype()
+        self.graph, self.task, self.temperature = graph, task, float(temperature)
+        self.n_act = task.action.n
+        rng = np.random.default_rng(seed)
+        self.register_buffer("default", torch.as_tensor(task.action.default_value(), dtype=dtype), persistent=False)
+
+        # ---- site groups: sites with the same node instance and argument expressions
+        groups: dict = {}
+        for site in graph.sites:
+            groups.setdefault((id(site.node), id(site.args)), []).append(site)
+        self.site_groups = list(groups.values())
+        self.theta = nn.ModuleDict()
+        self.site_row: dict = {}  # site index -> (group number, row in the group)
+        for g, sites in enumerate(self.site_groups):
+            inits = [s.initial_params(rng) for s in sites]
+            params = nn.ParameterDict()
+            for spec in sites[0].node.params:
+                params[spec.name] = nn.Parameter(torch.as_tensor(np.stack([i[spec.name] for i in inits]), dtype=dtype))
+            self.theta[f"g{g}"] = params
+            for row, s in enumerate(sites):
+                self.site_row[s.index] = (g, row)
+
+        # ---- ω: a flat vector, one slice per position with a choice
+        self.omega_slice: dict = {}
+        offset = 0
+        for pos in graph.positions:
+            if pos.n_choices > 1:
+                self.omega_slice[pos.index] = slice(offset, offset + pos.n_choices)
+                offset += pos.n_choices
+        self.omega = nn.Parameter(torch.zeros(offset, dtype=dtype))
+        self.log_std = nn.Parameter(torch.full((0 if task.action.discrete else self.n_act,), float(log_std), dtype=dtype))
+        self._plan()
+
+    # ---- the plan -------------------------------------------------------------------
+    def _plan(self) -> None:
+        """Rows of the outcome store: site groups first (in group order), then positions
+        wave by wave.  Each wave group knows its members' operand rows and ω indices."""
+        row = 0
+        store_row: dict = {}
+        for sites in self.site_groups:
+            for s in sites:
+                store_row[("site", s.index)] = row
+                row += 1
+        heights = _heights(self.graph)
+        by_wave: dict = {}
+        for pos in self.graph.positions:
+            if not pos.productions:
+                raise ValueError(f"position {pos.index} ({pos.nonterminal}) has no production within the depth bound")
+            sig = tuple(_signature(p.body) for p in pos.productions)
+            by_wave.setdefault(heights[pos.index], {}).setdefault(sig, []).append(pos)
+        self.waves = []
+        for h in sorted(by_wave):
+            wave = []
+            for sig, members in by_wave[h].items():
+                operands = [[store_row[key] for p in pos.productions for key in _operands(p.body)] for pos in members]
+                omega_idx = None
+                if len(sig) > 1:
+                    omega_idx = torch.tensor([list(range(self.omega_slice[p.index].start, self.omega_slice[p.index].stop)) for p in members])
+                wave.append((sig, torch.tensor(operands, dtype=torch.long), omega_idx))
+            for pos in [p for members in by_wave[h].values() for p in members]:
+                store_row[("pos", pos.index)] = row
+                row += 1
+            self.waves.append(wave)
+        self.store_row = store_row
+        self.root_row = store_row[("pos", self.graph.root.index)]
+
+    # ---- parameters -----------------------------------------------------------------
+    def arch_parameters(self) -> list:
+        return [self.omega]
+
+    def node_parameters(self) -> list:
+        return [p for p in self.theta.parameters()] + ([self.log_std] if self.log_std.numel() else [])
+
+    def position_logits(self, index: int):
+        return self.omega[self.omega_slice[index]] if index in self.omega_slice else None
+
+    def choice_probs(self) -> dict:
+        """{position index: production probabilities} for every position with a choice."""
+        with torch.no_grad():
+            return {i: torch.softmax(self.omega[s], -1).cpu().numpy() for i, s in self.omega_slice.items()}
+
+    def arch_entropy(self) -> torch.Tensor:
+        """Mean entropy (nats) of the production choice over the positions that have one."""
+        ents = [_entropy(self.omega[s]) for s in self.omega_slice.values()]
+        return torch.stack(ents).mean() if ents else torch.zeros((), dtype=self.omega.dtype)
+
+    def site_params(self, index: int) -> dict:
+        """The trained parameters of one node call, as numpy arrays."""
+        g, row = self.site_row[index]
+        return {name: p[row].detach().cpu().double().numpy().copy() for name, p in self.theta[f"g{g}"].items()}
+
+    # ---- the forward pass -----------------------------------------------------------
+    def forward(self, inputs: dict, history: dict | None = None) -> torch.Tensor:
+        """``inputs``: {input name: [B, ...]} from ``task.input_values(obs, torch_ops())``;
+        ``history``: {(site, slot): [B, ...]}.  Returns the policy value [B, act_n]."""
+        history = history or {}
+        batch = _batch_size(inputs)
+        chunks = [self._site_outcomes(g, sites, inputs, history, batch) for g, sites in enumerate(self.site_groups)]
+        for wave in self.waves:
+            store = torch.cat(chunks, 0) if len(chunks) > 1 else chunks[0]
+            for sig, operands, omega_idx in wave:
+                gathered = store.index_select(0, operands.reshape(-1)).view(*operands.shape, batch, -1)
+                ops = iter(gathered.unbind(1))
+                outcomes = [_pack(_eval_pattern(s, ops)) for s in sig]
+                if omega_idx is None:
+                    mixed = outcomes[0]
+                else:
+                    weights = torch.softmax(self.omega[omega_idx], -1)  # [G, n_prod]
+                    mixed = torch.einsum("gp,gpbk->gbk", weights, torch.stack(outcomes, 1))
+                chunks.append(mixed)
+        store = torch.cat(chunks, 0) if len(chunks) > 1 else chunks[0]
+        root = store[self.root_row]
+        sa, fa, out = root[:, 0], root[:, 2], root[:, N_STATUS:]
+        return out + (1.0 - sa - fa)[:, None] * self.default
+
+    def _site_outcomes(self, g: int, sites: list, inputs: dict, history: dict, batch: int) -> torch.Tensor:
+        """Outcomes [S, B, K] of one site group, its body evaluated once for all sites."""
+        xp = torch_ops()
+        node = sites[0].node
+        env = {name: evaluate(e, inputs, xp) for name, e in sites[0].args.items()}
+        for name, p in self.theta[f"g{g}"].items():
+            env[name] = p.reshape(p.shape[0], 1, *p.shape[1:])  # [S, 1, ...] broadcasts over B
+        hist = {h.slot: torch.stack([history[s.index, h.slot] for s in sites]) for h in node.histories}
+        value = evaluate(node.body, env, xp, hist)
+        n = len(sites)
+        if node.kind == "condition":
+            p = torch.sigmoid(value.expand(n, batch) / self.temperature)
+            z = torch.zeros_like(p)
+            return torch.cat([torch.stack([z, p, z, 1.0 - p], -1), p.new_zeros(n, batch, self.n_act)], -1)
+        a = value.expand(n, batch, self.n_act)
+        status = a.new_zeros(N_STATUS)
+        status[0] = 1.0
+        return torch.cat([status.expand(n, batch, N_STATUS), a], -1)
+
+    def distribution(self, value: torch.Tensor):
+        """The action distribution for policy values: Categorical over logits, or a
+        Gaussian with the learned log-std."""
+        if self.task.action.discrete:
+            return torch.distributions.Categorical(logits=value)
+        return torch.distributions.Normal(value, self.log_std.exp().expand_as(value))
+
+
+# ---- the soft-outcome algebra -------------------------------------------------------------
+
+
+def _unpack(t):
+    return t[..., 0], t[..., 1], t[..., 2], t[..., 3], t[..., N_STATUS:]
+
+
+def _pack(o) -> torch.Tensor:
+    sa, s0, fa, f0, out = o
+    return torch.cat([torch.stack([sa, s0, fa, f0], -1), out], -1)
+
+
+def _seq(acc, c):
+    asa, as0, afa, af0, aout = acc
+    csa, cs0, cfa, cf0, cout = c
+    return (
+        asa * (csa + cs0) + as0 * csa,
+        as0 * cs0,
+        afa + asa * (cfa + cf0) + as0 * cfa,
+        af0 + as0 * cf0,
+        aout + as0[..., None] * cout,
+    )
+
+
+def _fallback(acc, c):
+    asa, as0, afa, af0, aout = acc
+    csa, cs0, cfa, cf0, cout = c
+    return (
+        asa + afa * (csa + cs0) + af0 * csa,
+        as0 + af0 * cs0,
+        afa * (cfa + cf0) + af0 * cfa,
+        af0 * cf0,
+        aout + af0[..., None] * cout,
+    )
+
+
+def _eval_pattern(sig, operands):
+    """A production body's outcome; ``operands`` yields the packed outcomes of its sites
+    and child positions in the order :func:`_operands` lists them."""
+    if sig == "leaf":
+        return _unpack(next(operands))
+    kind, children = sig
+    fold = _seq if kind == "seq" else _fallback
+    acc = _eval_pattern(children[0], operands)
+    for child in children[1:]:
+        acc = fold(acc, _eval_pattern(child, operands))
+    return acc
+
+
+def _signature(body):
+    if isinstance(body, (GSite, GRef)):
+        return "leaf"
+    return (body.kind, tuple(_signature(c) for c in body.children))
+
+
+def _operands(body) -> list:
+    if isinstance(body, GSite):
+        return [("site", body.index)]
+    if isinstance(body, GRef):
+        return [("pos", body.position)]
+    return [key for c in body.children for key in _operands(c)]
+
+
+def _heights(graph: DerivationGraph) -> dict:
+    """1 + the greatest height among a position's child positions (0 if it has none)."""
+    out: dict = {}
+    for pos in reversed(graph.positions):
+        refs = [key[1] for p in pos.productions for key in _operands(p.body) if key[0] == "pos"]
+        out[pos.index] = 1 + max((out[r] for r in refs), default=0)
+    return out
+
+
+def _entropy(logits: torch.Tensor) -> torch.Tensor:
+    logp = torch.log_softmax(logits, -1)
+    return -(logp.exp() * logp).sum()
+
+
+def _batch_size(inputs: dict) -> int:
+    for v in inputs.values():
+        return int(v.shape[0])
+    raise ValueError("the task has no inputs")
+
+
+# ---- trees as graphs ------------------------------------------------------------------
+
+
+def graph_from_tree(root) -> DerivationGraph:
+    """A tree as a one-path derivation graph: one position with one production whose body
+    is the tree; each leaf a site (in tick order, as :class:`~btc.runtime.tick.TreePolicy`
+    numbers them) initialised with the leaf's parameters."""
+    sites: list = []
+
+    def pattern(node):
+        if isinstance(node, CONTROL):
+            return GControl(control_name(node), [pattern(c) for c in node.children])
+        site = GSite(len(sites), node.node, node.args, dict(node.params))
+        sites.append(site)
+        return site
+
+    body = pattern(root)
+    return DerivationGraph(1, [Position(0, "tree", 1, None, [Production("tree", body)])], sites)
+
+
+def tree_of(graph: DerivationGraph, model: SoftGraph, choose=None):
+    """The discrete tree that picks ``choose(position)`` (default: the most likely
+    production) at every position reached from the root, with the trained θ."""
+
+    def pick(pos: Position) -> Production:
+        if choose is not None:
+            return pos.productions[choose(pos)]
+        logits = model.position_logits(pos.index)
+        return pos.productions[0 if logits is None else int(torch.argmax(logits))]
+
+    def build(body):
+        if isinstance(body, GRef):
+            return build(pick(graph.positions[body.position]).body)
+        if isinstance(body, GSite):
+            return Leaf(body.node, body.args, model.site_params(body.index))
+        children = [build(c) for c in body.children]
+        return Sequence(children) if body.kind == "seq" else Fallback(children)
+
+    return build(pick(graph.root).body)
