@@ -1,0 +1,362 @@
+"""The paper's classic-control results (Table 2 and the continuous tasks of §4.2.1) and the
+extraction ablation (Table 4), measured here: btc's synthesized trees beside
+stable-baselines3 PPO, DQN (discrete tasks) and SAC (continuous tasks), trained in the same
+run with rl-baselines3-zoo's hyperparameters on the same step budget, 3 seeds each.
+
+Every agent is scored deterministically (greedy action; the tree's hard semantics) over
+the same N evaluation episodes: episode i starts from ``reset(seed=EVAL_SEED + i)``, as
+:func:`btc.runtime.evaluate.run_episodes` does.  The table shows mean ± std pooled over
+all seeds' episodes, the spread of the per-seed means, environment steps and wall time of
+training (evaluation excluded), and the time as a ratio of PPO's on the same task in the
+same run.
+
+    pip install -e '.[baselines]'
+    python benchmarks/classic_control.py                 # everything: hours on 2 cores
+    python benchmarks/classic_control.py --quick         # a smoke run: tiny budgets
+    python benchmarks/classic_control.py --tasks CartPole-v1 --methods ppo,ours --episodes 100
+
+Our column calls ``synthesize(path, seed, steps, extract=None)`` from the synthesis
+pipeline (``btc.compiler._synth``), which returns an object with ``task``, ``tree`` (a
+:class:`btc.runtime.tree.Tree`) and ``env_steps``; where it does not exist yet the
+column is skipped with a message.  stable-baselines3 is an optional extra
+(``baselines``), never a dependency of btc itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+EVAL_SEED = 0
+
+
+@dataclass(frozen=True)
+class Bench:
+    env_id: str
+    example: str  # the .bt file our column synthesizes from
+    steps: int  # the environment-step budget every method gets
+    paper: float  # the paper's score for its own method
+    discrete: bool
+
+
+# The step budget per task: the search + fine-tune budget of the task's example file (its
+# synth block), given to every method alike.  The paper states budgets only for the
+# ablation (Table 4: convergence after 2.3e4 steps on MountainCarContinuous, 5.7e4 on
+# Pendulum), which these budgets exceed; rl-zoo's own budgets (n_timesteps) are replaced
+# by these, and its schedules (lin_…, exploration_fraction) scale with them.
+BENCHES = [
+    Bench("CartPole-v1", "examples/cartpole.bt", 150_000, 449.70, True),
+    Bench("Acrobot-v1", "examples/acrobot.bt", 150_000, -84.30, True),
+    Bench("MountainCar-v0", "examples/mountaincar.bt", 300_000, -145.22, True),
+    Bench("MountainCarContinuous-v0", "examples/mountaincar_continuous.bt", 150_000, 92.26, False),
+    Bench("Pendulum-v1", "examples/pendulum.bt", 300_000, -272.60, False),
+]
+ABLATION_TASKS = ("MountainCarContinuous-v0", "Pendulum-v1")
+ABLATION_METHODS = {
+    "fallback, ascending": ("fallback", 0.1, "ascending"),
+    "fallback, descending": ("fallback", 0.1, "descending"),
+    "greedy": ("greedy",),
+}
+# Table 2's baselines (DDQN in the paper; DQN here), for the discrete tasks.
+PAPER_BASELINES = {
+    ("CartPole-v1", "ppo"): 500.00, ("CartPole-v1", "dqn"): 500.00,
+    ("Acrobot-v1", "ppo"): -89.75, ("Acrobot-v1", "dqn"): -92.94,
+    ("MountainCar-v0", "ppo"): -167.09, ("MountainCar-v0", "dqn"): -150.90,
+}
+PAPER_GREEDY = {"MountainCarContinuous-v0": 83.89, "Pendulum-v1": -1020.70}
+
+
+def lin(value: float):
+    """rl-zoo's ``lin_X``: linear decay from X to 0 over training."""
+    return lambda progress_remaining: progress_remaining * value
+
+
+# rl-baselines3-zoo hyperparams/{ppo,dqn,sac}.yml, without n_timesteps.  "normalize" is
+# rl-zoo's VecNormalize of observations and rewards; policy_kwargs as the zoo gives them.
+ZOO = {
+    ("ppo", "CartPole-v1"): dict(
+        n_envs=8, n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98, n_epochs=20, ent_coef=0.0,
+        learning_rate=lin(0.001), clip_range=lin(0.2),
+    ),
+    ("ppo", "Acrobot-v1"): dict(normalize=True, n_envs=16, n_steps=256, gae_lambda=0.94, gamma=0.99, n_epochs=4, ent_coef=0.0),
+    ("ppo", "MountainCar-v0"): dict(normalize=True, n_envs=16, n_steps=16, gae_lambda=0.98, gamma=0.99, n_epochs=4, ent_coef=0.0),
+    ("ppo", "MountainCarContinuous-v0"): dict(
+        normalize=True, n_envs=1, batch_size=256, n_steps=8, gamma=0.9999, learning_rate=7.77e-05, ent_coef=0.00429,
+        clip_range=0.1, n_epochs=10, gae_lambda=0.9, max_grad_norm=5, vf_coef=0.19, use_sde=True,
+        policy_kwargs=dict(log_std_init=-3.29, ortho_init=False),
+    ),
+    ("ppo", "Pendulum-v1"): dict(
+        n_envs=4, n_steps=1024, gae_lambda=0.95, gamma=0.9, n_epochs=10, ent_coef=0.0, learning_rate=1e-3,
+        clip_range=0.2, use_sde=True, sde_sample_freq=4,
+    ),
+    ("dqn", "CartPole-v1"): dict(
+        learning_rate=2.3e-3, batch_size=64, buffer_size=100_000, learning_starts=1000, gamma=0.99,
+        target_update_interval=10, train_freq=256, gradient_steps=128, exploration_fraction=0.16,
+        exploration_final_eps=0.04, policy_kwargs=dict(net_arch=[256, 256]),
+    ),
+    ("dqn", "Acrobot-v1"): dict(
+        learning_rate=6.3e-4, batch_size=128, buffer_size=50_000, learning_starts=0, gamma=0.99,
+        target_update_interval=250, train_freq=4, gradient_steps=-1, exploration_fraction=0.12,
+        exploration_final_eps=0.1, policy_kwargs=dict(net_arch=[256, 256]),
+    ),
+    ("dqn", "MountainCar-v0"): dict(
+        learning_rate=4e-3, batch_size=128, buffer_size=10_000, learning_starts=1000, gamma=0.98,
+        target_update_interval=600, train_freq=16, gradient_steps=8, exploration_fraction=0.2,
+        exploration_final_eps=0.07, policy_kwargs=dict(net_arch=[256, 256]),
+    ),
+    ("sac", "MountainCarContinuous-v0"): dict(
+        learning_rate=3e-4, buffer_size=50_000, batch_size=512, ent_coef=0.1, train_freq=32, gradient_steps=32,
+        gamma=0.9999, tau=0.01, learning_starts=0, use_sde=True, policy_kwargs=dict(log_std_init=-3.67, net_arch=[64, 64]),
+    ),
+    ("sac", "Pendulum-v1"): dict(learning_rate=1e-3),
+}
+
+
+@dataclass
+class Run:
+    returns: list
+    env_steps: int
+    wall_s: float
+    nodes: int | None = None
+    params: int | None = None
+
+
+# ---- stable-baselines3 ---------------------------------------------------------------
+
+
+def train_baseline(method: str, bench: Bench, seed: int, steps: int):
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    kwargs = dict(ZOO[method, bench.env_id])
+    normalize = kwargs.pop("normalize", False)
+    n_envs = kwargs.pop("n_envs", 1)
+    env = make_vec_env(bench.env_id, n_envs=n_envs, seed=seed)
+    if normalize:
+        env = VecNormalize(env, gamma=kwargs.get("gamma", 0.99))
+    algo = {"ppo": sb3.PPO, "dqn": sb3.DQN, "sac": sb3.SAC}[method]
+    start = time.perf_counter()
+    with warnings.catch_warnings():  # rl-zoo's MountainCarContinuous batch exceeds its rollout, as tuned
+        warnings.filterwarnings("ignore", message="You have specified a mini-batch size")
+        model = algo("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **kwargs)
+    model.learn(total_timesteps=steps)
+    wall = time.perf_counter() - start
+    if normalize:
+        env.training = False
+
+    def act(obs):
+        if normalize:
+            obs = env.normalize_obs(obs)
+        action, _ = model.predict(obs, deterministic=True)
+        return action
+
+    return act, model.num_timesteps, wall
+
+
+def score_baseline(act, env_id: str, episodes: int) -> list:
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    returns = []
+    try:
+        for i in range(episodes):
+            obs, _ = env.reset(seed=EVAL_SEED + i)
+            total, done = 0.0, False
+            while not done:
+                obs, reward, terminated, truncated, _ = env.step(act(obs))
+                total += float(reward)
+                done = terminated or truncated
+            returns.append(total)
+    finally:
+        env.close()
+    return returns
+
+
+def run_baseline(method: str, bench: Bench, seed: int, steps: int, episodes: int) -> Run:
+    act, env_steps, wall = train_baseline(method, bench, seed, steps)
+    return Run(score_baseline(act, bench.env_id, episodes), env_steps, wall)
+
+
+# ---- ours ----------------------------------------------------------------------------
+
+
+def load_synthesize():
+    try:
+        from btc.compiler._synth import synthesize
+    except ImportError as e:
+        print(f"note: our column is skipped: the synthesis pipeline is not there yet ({e})", file=sys.stderr)
+        return None
+    return synthesize
+
+
+def run_ours(synthesize, bench: Bench, seed: int, steps: int, episodes: int, extract=None) -> Run:
+    from btc.runtime.evaluate import run_episodes
+    from btc.runtime.tick import TreePolicy
+    from btc.runtime.tree import count_nodes, count_params
+
+    start = time.perf_counter()
+    result = synthesize(str(ROOT / bench.example), seed=seed, steps=steps, **({"extract": extract} if extract else {}))
+    wall = time.perf_counter() - start
+    root = result.tree.root
+    score = run_episodes(TreePolicy(result.task, root), result.task, episodes=episodes, seed=EVAL_SEED)
+    return Run(score.returns, result.env_steps, wall, count_nodes(root), count_params(root))
+
+
+# ---- tables --------------------------------------------------------------------------
+
+
+def summary(runs: list) -> dict:
+    pooled = np.concatenate([r.returns for r in runs])
+    means = [float(np.mean(r.returns)) for r in runs]
+    out = {
+        "score": f"{pooled.mean():.2f} ± {pooled.std():.2f}",
+        "mean": float(pooled.mean()),
+        "seeds": f"{min(means):.1f} … {max(means):.1f}",
+        "steps": f"{np.mean([r.env_steps for r in runs]):,.0f}",
+        "wall": float(np.mean([r.wall_s for r in runs])),
+        "size": "",
+    }
+    if runs[0].nodes is not None:
+        out["size"] = f"{np.mean([r.nodes for r in runs]):.0f} / {np.mean([r.params for r in runs]):.0f}"
+    return out
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    import torch
+
+    versions = [f"Python {platform.python_version()}", f"torch {torch.__version__}"]
+    try:
+        import stable_baselines3
+
+        versions.append(f"stable-baselines3 {stable_baselines3.__version__}")
+    except ImportError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()}; " + ", ".join(versions)
+
+
+def main_table(results: dict, benches: list, seeds: int, episodes: int) -> list:
+    lines = [
+        f"Mean return over {episodes} deterministic episodes per seed, {seeds} seed(s), pooled (± std); "
+        "the range of per-seed means; env steps and training wall time per seed; time ÷ PPO's time in this run; "
+        "our tree's nodes / parameters; the paper's figure for the method (Table 2; DDQN for DQN).",
+        "",
+        "| task | method | score | seed means | env steps | wall s | time ÷ PPO | nodes / params | paper |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for bench in benches:
+        ppo = results.get((bench.env_id, "ppo"))
+        for method in ("ours", "ppo", "dqn", "sac"):
+            runs = results.get((bench.env_id, method))
+            if not runs:
+                continue
+            s = summary(runs)
+            ratio = f"{s['wall'] / summary(ppo)['wall']:.2f}" if ppo else ""
+            paper = bench.paper if method == "ours" else PAPER_BASELINES.get((bench.env_id, method))
+            paper = "" if paper is None else f"{paper:g}"
+            lines.append(
+                f"| {bench.env_id} | {method} | {s['score']} | {s['seeds']} | {s['steps']} | {s['wall']:.1f} | {ratio} | {s['size']} | {paper} |"
+            )
+    return lines
+
+
+def ablation_table(results: dict, episodes: int) -> list:
+    lines = [
+        f"Extraction ablation: mean return over {episodes} episodes per seed, pooled (± std).",
+        "",
+        "| task | extraction | score | seed means | env steps | wall s | nodes / params | paper |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for env_id in ABLATION_TASKS:
+        paper_ours = next(b.paper for b in BENCHES if b.env_id == env_id)
+        for name in ABLATION_METHODS:
+            runs = results.get((env_id, name))
+            if not runs:
+                continue
+            s = summary(runs)
+            paper = {"fallback, ascending": f"{paper_ours:g}", "greedy": f"{PAPER_GREEDY[env_id]:g}"}.get(name, "")
+            lines.append(f"| {env_id} | {name} | {s['score']} | {s['seeds']} | {s['steps']} | {s['wall']:.1f} | {s['size']} | {paper} |")
+    return lines
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--tasks", default=",".join(b.env_id for b in BENCHES), help="comma-separated env ids")
+    ap.add_argument("--methods", default="ours,ppo,dqn,sac", help="comma-separated: ours, ppo, dqn, sac")
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--episodes", type=int, default=1000, help="evaluation episodes per trained agent")
+    ap.add_argument("--steps", type=int, default=None, help="override every task's step budget")
+    ap.add_argument("--no-ablation", action="store_true", help="skip the extraction ablation")
+    ap.add_argument("--quick", action="store_true", help="smoke run: 1 seed, 3 episodes, 2,000 steps")
+    ap.add_argument("--out", default=None, help="also write the markdown here")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.seeds, args.episodes, args.steps = 1, 3, args.steps or 2_000
+    return args
+
+
+def main(argv=None) -> str:
+    import torch
+
+    torch.set_num_threads(1)
+    args = parse_args(argv)
+    wanted = args.tasks.split(",")
+    unknown = set(wanted) - {b.env_id for b in BENCHES}
+    if unknown:
+        raise SystemExit(f"unknown task(s) {', '.join(sorted(unknown))}; the tasks are {', '.join(b.env_id for b in BENCHES)}")
+    benches = [b for b in BENCHES if b.env_id in wanted]
+    methods = args.methods.split(",")
+    synthesize = load_synthesize() if "ours" in methods or not args.no_ablation else None
+    results: dict = {}
+    for bench in benches:
+        steps = args.steps or bench.steps
+        for method in methods:
+            if method == "ours":
+                if synthesize is None:
+                    continue
+                run = lambda seed: run_ours(synthesize, bench, seed, steps, args.episodes)  # noqa: E731
+            elif (method, bench.env_id) in ZOO:
+                run = lambda seed, m=method: run_baseline(m, bench, seed, steps, args.episodes)  # noqa: E731
+            else:
+                continue  # DQN on a continuous task, SAC on a discrete one
+            for seed in range(args.seeds):
+                r = run(seed)
+                results.setdefault((bench.env_id, method), []).append(r)
+                print(f"{bench.env_id} {method} seed {seed}: {np.mean(r.returns):.2f} in {r.wall_s:.1f}s", file=sys.stderr)
+        if synthesize is not None and not args.no_ablation and bench.env_id in ABLATION_TASKS:
+            for name, extract in ABLATION_METHODS.items():
+                for seed in range(args.seeds):
+                    r = run_ours(synthesize, bench, seed, steps, args.episodes, extract=extract)
+                    results.setdefault((bench.env_id, name), []).append(r)
+    date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    out = ["# Classic control: btc beside stable-baselines3 (rl-zoo hyperparameters)", "", f"Machine: {machine()}. Date: {date}.", ""]
+    command = " ".join(["python benchmarks/classic_control.py", *(sys.argv[1:] if argv is None else argv)])
+    out += [f"Command: `{command}`", ""]
+    out += main_table(results, benches, args.seeds, args.episodes)
+    if any(k[1] in ABLATION_METHODS for k in results):
+        out += [""] + ablation_table(results, args.episodes)
+    text = "\n".join(out) + "\n"
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text, encoding="utf-8")
+    return text
+
+
+if __name__ == "__main__":
+    main()
