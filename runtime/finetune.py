@@ -1,0 +1,87 @@
+"""Fine-tuning: PPO on an extracted tree's node parameters (paper §3.3, last step).
+
+The tree becomes a one-path derivation graph (:func:`~btc.runtime.soft.graph_from_tree`),
+so its soft model starts from exactly the tree's parameters — the search's θ — and has no
+architecture weights.  PPO (:class:`~btc.runtime.ppo.PPOTrainer`, ω and θ stepped together
+since there is no ω) trains it while the gate temperature is annealed geometrically from
+``config.temperature`` towards ``final_temperature``: at a low temperature the soft
+semantics is the tick interpreter's, so what is trained approaches the hard tree.  The
+temperature changes only between PPO updates, so each update's rollout and its loss see
+the same policy.
+
+Every ``eval_every`` updates the hard tree with the current parameters is scored with the
+tick interpreter over ``eval_episodes`` episodes, and the best one is kept; the tree as it
+came in is scored first, so fine-tuning never returns a worse tree than it was given (on
+those episodes).  Selection episodes start from seeds ``eval_seed + i``, by default far
+from the seeds a final 1000-episode evaluation uses (0, 1, …), so the final score is not
+the one the selection was made on.  Ctrl-C stops training and returns the best tree so far.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from .evaluate import Score, run_episodes
+from .ppo import PPOConfig, PPOTrainer
+from .soft import SoftGraph, graph_from_tree, tree_of
+from .tick import TreePolicy
+
+
+@dataclass
+class FinetuneResult:
+    root: object  # the best hard tree found (the input tree if nothing beat it)
+    score: Score  # its selection score
+    initial: Score  # the input tree's selection score
+    env_steps: int
+    history: list = field(default_factory=list)  # one dict per update
+    interrupted: bool = False
+
+
+def temperature_at(frac: float, start: float, end: float) -> float:
+    """Geometric annealing: ``start`` at frac = 0, ``end`` at frac = 1."""
+    return start * (end / start) ** min(max(frac, 0.0), 1.0)
+
+
+def finetune(
+    task,
+    root,
+    config: PPOConfig,
+    final_temperature: float = 0.01,
+    eval_every: int = 5,
+    eval_episodes: int = 20,
+    eval_seed: int = 1_000_000,
+    progress=None,
+) -> FinetuneResult:
+    """Fine-tune ``root``'s parameters for ``config.steps`` environment steps.
+    ``progress(row)`` is called after every update with that update's history row."""
+    graph = graph_from_tree(root)
+    config = dataclasses.replace(config, alternate=0)
+    model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std)
+    trainer = PPOTrainer(graph, task, config, model=model)
+    n_updates = max(1, config.steps // (config.envs * config.rollout))
+
+    def evaluate(tree) -> Score:
+        return run_episodes(TreePolicy(task, tree), task, episodes=eval_episodes, seed=eval_seed)
+
+    initial = evaluate(root)
+    best_root, best = root, initial
+    history: list = []
+    steps, interrupted = 0, False
+    try:
+        for update in trainer.run():
+            steps = update.step
+            row = {**update.as_dict(), "temperature": model.temperature, "hard_mean": None}
+            if update.update % eval_every == 0 or update.update == n_updates:
+                candidate = tree_of(graph, model)
+                score = evaluate(candidate)
+                row["hard_mean"] = score.mean
+                if score.mean > best.mean:
+                    best_root, best = candidate, score
+            model.temperature = temperature_at(update.update / n_updates, config.temperature, final_temperature)
+            history.append(row)
+            if progress is not None:
+                progress(row)
+    except KeyboardInterrupt:
+        interrupted = True
+    return FinetuneResult(best_root, best, initial, steps, history, interrupted)

@@ -1,0 +1,62 @@
+"""Fine-tuning an extracted tree: starts from the tree's parameters, anneals the gate
+temperature, keeps the tree's structure, never returns a tree worse than its input on the
+selection episodes, and is deterministic."""
+
+import numpy as np
+from btc import compiler
+from btc.runtime.finetune import finetune, temperature_at
+from btc.runtime.ppo import PPOConfig
+from btc.runtime.soft import SoftGraph, graph_from_tree
+from btc.runtime.tree import leaves, structure
+
+from conftest import EXAMPLES
+
+HAND = compiler.load(str(EXAMPLES / "cartpole_hand.bt"))
+
+
+def shape_of(node):
+    """A tree's structure without parameter values."""
+    s = structure(node)
+
+    def strip(s):
+        if s[0] in ("seq", "fallback"):
+            return (s[0], tuple(strip(c) for c in s[1]))
+        return s[:3]
+
+    return strip(s)
+
+
+def mistuned():
+    root = compiler.load(str(EXAMPLES / "cartpole_hand.bt")).trees[0].root
+    cond = leaves(root)[0]
+    cond.params = {"w": np.array([0.0, 0.0, 1.0, 0.0]), "b": np.array(0.0)}  # pole angle only
+    return root
+
+
+def test_the_soft_model_starts_from_the_tree_parameters():
+    root = mistuned()
+    model = SoftGraph(graph_from_tree(root), HAND.task)
+    for i, leaf in enumerate(leaves(root)):
+        for name, value in leaf.params.items():
+            np.testing.assert_array_equal(model.site_params(i)[name], value)
+
+
+def test_temperature_anneals_geometrically():
+    assert temperature_at(0.0, 1.0, 0.01) == 1.0
+    assert abs(temperature_at(0.5, 1.0, 0.01) - 0.1) < 1e-12
+    assert abs(temperature_at(1.0, 1.0, 0.01) - 0.01) < 1e-12
+
+
+def test_finetune_keeps_the_structure_never_worsens_and_is_deterministic():
+    config = PPOConfig(steps=3 * 4 * 64, envs=4, rollout=64, seed=3, temperature=1.0)
+    runs = [finetune(HAND.task, mistuned(), config, eval_every=1, eval_episodes=3) for _ in range(2)]
+    first, second = runs
+    assert shape_of(first.root) == shape_of(HAND.trees[0].root)
+    assert first.score.mean >= first.initial.mean
+    # valid transitions only: a NEXT_STEP autoreset step is not one
+    assert 0 < first.env_steps <= 3 * 4 * 64 and len(first.history) == 3 and not first.interrupted
+    temps = [row["temperature"] for row in first.history]
+    assert temps[0] == 1.0 and all(a > b for a, b in zip(temps, temps[1:]))
+    assert all(row["hard_mean"] is not None for row in first.history)
+    assert structure(first.root) == structure(second.root)
+    assert [r["hard_mean"] for r in first.history] == [r["hard_mean"] for r in second.history]
