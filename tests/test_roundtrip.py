@@ -8,7 +8,7 @@ from btc.runtime.tree import structure
 from strategies import TASKS, trees
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(trees())
 def test_print_parse_round_trip(case):
     task_name, tree = case
