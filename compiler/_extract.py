@@ -127,6 +127,13 @@ def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: tupl
     return simplify(root)
 
 
+def weights_of(model) -> tuple:
+    """(ω, θ) as plain data from a trained :class:`~btc.runtime.soft.SoftGraph`."""
+    omega = {i: model.position_logits(i).detach().cpu().double().numpy() for i in model.omega_slice}
+    theta = {s.index: model.site_params(s.index) for s in model.graph.sites}
+    return omega, theta
+
+
 def site_params(site: GSite, theta: dict) -> dict:
     values = theta[site.index]
     return {

@@ -182,3 +182,31 @@ def test_pid_grammar_extraction_round_trips_with_history():
     loaded = compiler.load_text(text).trees[0]
     obs = observations(50, 3, seed=5)
     np.testing.assert_array_equal(actions(program.task, root, obs), actions(program.task, loaded.root, obs))
+
+
+@pytest.mark.parametrize("depth", [2, 3, 4])
+def test_greedy_extraction_acts_as_the_soft_graph_does_at_low_temperature(depth):
+    import torch
+
+    from btc.compiler._extract import weights_of
+    from btc.runtime.expr import torch_ops
+    from btc.runtime.soft import SoftGraph
+
+    graph = compiler.lower(CARTPOLE.grammar, depth)
+    model = SoftGraph(graph, CARTPOLE.task, temperature=1e-7, seed=depth, dtype=torch.float64)
+    with torch.no_grad():  # a one-hot ω: one production at +50, the rest at −50
+        pick = np.random.default_rng(depth)
+        for index in model.omega_slice:
+            logits = np.full(graph.positions[index].n_choices, -50.0)
+            logits[pick.integers(logits.size)] = 50.0
+            model.omega[model.omega_slice[index]] = torch.as_tensor(logits)
+        for params in model.theta.values():
+            if "a" in params:
+                params["a"].normal_(generator=torch.Generator().manual_seed(depth))
+    omega, theta = weights_of(model)
+    root = extract(graph, omega, theta, CARTPOLE.task, ("greedy",))
+    obs = observations(300, 4, seed=depth)
+    with torch.no_grad():
+        soft = model(CARTPOLE.task.input_values(torch.as_tensor(obs), torch_ops())).numpy()
+    hard = actions(CARTPOLE.task, root, obs)
+    np.testing.assert_array_equal(soft.argmax(-1), hard.argmax(-1))
