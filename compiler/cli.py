@@ -101,6 +101,30 @@ def check(file):
     click.echo(describe_program(program, graph))
 
 
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory.")
+@click.option("--seed", default=None, type=click.IntRange(min=0), help="Random seed (default: the synth block's).")
+@click.option("--steps", default=None, type=click.IntRange(min=0), help="Environment steps of search (default: the synth block's).")
+@click.option("--depth", default=None, type=click.IntRange(min=1), help="Derivation-graph depth bound (default: the synth block's).")
+@reports_errors
+def synth(file, out, seed, steps, depth):
+    """Synthesize a tree for FILE's task from its grammar: PPO over the derivation graph's
+    architecture weights and node parameters.  Writes the trained graph (graph.pt), the
+    metrics (metrics.csv, learning_curve.png), the likeliest productions per position
+    (architectures.txt) and the greedy tree as a self-contained file (<task>.bt).
+    Ctrl-C stops the search and writes the best so far.
+
+    \b
+    Example:
+      btc synth examples/cartpole.bt -o out
+      btc eval out/cartpole.bt --episodes 100
+    """
+    from ._synth import run_synth
+
+    click.echo(run_synth(file, out, seed, steps, depth))
+
+
 @main.command("eval")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--episodes", "-n", default=100, show_default=True, type=click.IntRange(min=1), help="Episodes to run.")

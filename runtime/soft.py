@@ -4,8 +4,8 @@ Every subtree evaluates, batched over states, to a *soft outcome* ``(SA, S0, FA,
 the probabilities of (success, an action ran), (success, none ran), (failure, an action
 ran), (failure, none ran), and the expected first action (zero where none ran).  A
 condition with score c gives S0 = σ(c/T), F0 = 1 − σ(c/T); an action with value a gives
-SA = 1, out = a.  ``seq`` and ``fallback`` fold their children left to right (see
-:func:`_seq` and :func:`_fallback`); a position is the softmax(ω)-weighted mixture of its
+SA = 1, out = a.  ``seq`` and ``fallback`` fold their children left to right (the
+tables :data:`SEQ` and :data:`FALLBACK` below); a position is the softmax(ω)-weighted mixture of its
 productions' outcomes; the policy value is ``out + (1 − SA − FA) · default``.  As T → 0
 with one-hot ω this is exactly the tick interpreter, which is what makes the search's
 greedy tree mean what the graph meant.
@@ -28,8 +28,6 @@ from .expr import evaluate, torch_ops
 from .graph import DerivationGraph, GControl, GRef, GSite, Position, Production
 from .tree import CONTROL, Fallback, Leaf, Sequence, control_name
 
-N_STATUS = 4  # SA, S0, FA, F0: the channels before the action value in a packed outcome
-
 
 class SoftGraph(nn.Module):
     """The derivation graph's soft semantics.
@@ -48,6 +46,13 @@ class SoftGraph(nn.Module):
         self.n_act = task.action.n
         rng = np.random.default_rng(seed)
         self.register_buffer("default", torch.as_tensor(task.action.default_value(), dtype=dtype), persistent=False)
+        k = N_STATUS + self.n_act
+        base, slope, act = torch.zeros(k, dtype=dtype), torch.zeros(k, dtype=dtype), torch.zeros(N_STATUS, dtype=dtype)
+        base[F0], base[ONE], slope[S0], slope[F0] = 1.0, 1.0, 1.0, -1.0  # condition: S0 = p, F0 = 1 - p
+        act[SA], act[ONE] = 1.0, 1.0  # action: SA = 1
+        seq, fallback = torch.as_tensor(SEQ, dtype=dtype), torch.as_tensor(FALLBACK, dtype=dtype)
+        for name, value in (("cond_base", base), ("cond_slope", slope), ("act_status", act), ("fold_seq", seq), ("fold_fallback", fallback)):
+            self.register_buffer(name, value, persistent=False)
 
         # ---- site groups: sites with the same node instance and argument expressions
         groups: dict = {}
@@ -79,25 +84,41 @@ class SoftGraph(nn.Module):
     # ---- the plan -------------------------------------------------------------------
     def _plan(self) -> None:
         """Rows of the outcome store: site groups first (in group order), then positions
-        wave by wave.  Each wave group knows its members' operand rows and ω indices."""
+        wave by wave.  A position with a single production that is a bare child or node
+        call gets no row of its own: it *is* that operand.  Each wave group knows its
+        members' operand rows and ω indices."""
         row = 0
         store_row: dict = {}
         for sites in self.site_groups:
             for s in sites:
                 store_row[("site", s.index)] = row
                 row += 1
-        heights = _heights(self.graph)
+        alias: dict = {}  # position key -> the operand key it stands for
+        height: dict = {}
         by_wave: dict = {}
-        for pos in self.graph.positions:
+        for pos in reversed(self.graph.positions):  # children before parents
             if not pos.productions:
                 raise ValueError(f"position {pos.index} ({pos.nonterminal}) has no production within the depth bound")
+            key = ("pos", pos.index)
+            keys = [k for p in pos.productions for k in _operands(p.body)]
+            if len(pos.productions) == 1 and isinstance(pos.productions[0].body, (GRef, GSite)):
+                alias[key] = keys[0]
+                height[key] = height.get(keys[0], 0)
+                continue
+            height[key] = 1 + max(height.get(k, 0) for k in keys)
             sig = tuple(_signature(p.body) for p in pos.productions)
-            by_wave.setdefault(heights[pos.index], {}).setdefault(sig, []).append(pos)
+            by_wave.setdefault(height[key], {}).setdefault(sig, []).append(pos)
+
+        def resolve(key):
+            while key in alias:
+                key = alias[key]
+            return store_row[key]
+
         self.waves = []
         for h in sorted(by_wave):
             wave = []
             for sig, members in by_wave[h].items():
-                operands = [[store_row[key] for p in pos.productions for key in _operands(p.body)] for pos in members]
+                operands = [[resolve(k) for p in pos.productions for k in _operands(p.body)] for pos in members]
                 omega_idx = None
                 if len(sig) > 1:
                     omega_idx = torch.tensor([list(range(self.omega_slice[p.index].start, self.omega_slice[p.index].stop)) for p in members])
@@ -106,8 +127,7 @@ class SoftGraph(nn.Module):
                 store_row[("pos", pos.index)] = row
                 row += 1
             self.waves.append(wave)
-        self.store_row = store_row
-        self.root_row = store_row[("pos", self.graph.root.index)]
+        self.root_row = resolve(("pos", self.graph.root.index))
 
     # ---- parameters -----------------------------------------------------------------
     def arch_parameters(self) -> list:
@@ -146,7 +166,7 @@ class SoftGraph(nn.Module):
             for sig, operands, omega_idx in wave:
                 gathered = store.index_select(0, operands.reshape(-1)).view(*operands.shape, batch, -1)
                 ops = iter(gathered.unbind(1))
-                outcomes = [_pack(_eval_pattern(s, ops)) for s in sig]
+                outcomes = [next(ops) if s == "leaf" else _pack(_eval_pattern(s, ops, {"seq": self.fold_seq, "fallback": self.fold_fallback})) for s in sig]
                 if omega_idx is None:
                     mixed = outcomes[0]
                 else:
@@ -155,11 +175,11 @@ class SoftGraph(nn.Module):
                 chunks.append(mixed)
         store = torch.cat(chunks, 0) if len(chunks) > 1 else chunks[0]
         root = store[self.root_row]
-        sa, fa, out = root[:, 0], root[:, 2], root[:, N_STATUS:]
-        return out + (1.0 - sa - fa)[:, None] * self.default
+        ran = root[:, SA] + root[:, FA]
+        return root[:, N_STATUS:] + (1.0 - ran)[:, None] * self.default
 
     def _site_outcomes(self, g: int, sites: list, inputs: dict, history: dict, batch: int) -> torch.Tensor:
-        """Outcomes [S, B, K] of one site group, its body evaluated once for all sites."""
+        """Packed outcomes [S, B, K] of one site group, its body evaluated once for all."""
         xp = torch_ops()
         node = sites[0].node
         env = {name: evaluate(e, inputs, xp) for name, e in sites[0].args.items()}
@@ -170,12 +190,8 @@ class SoftGraph(nn.Module):
         n = len(sites)
         if node.kind == "condition":
             p = torch.sigmoid(value.expand(n, batch) / self.temperature)
-            z = torch.zeros_like(p)
-            return torch.cat([torch.stack([z, p, z, 1.0 - p], -1), p.new_zeros(n, batch, self.n_act)], -1)
-        a = value.expand(n, batch, self.n_act)
-        status = a.new_zeros(N_STATUS)
-        status[0] = 1.0
-        return torch.cat([status.expand(n, batch, N_STATUS), a], -1)
+            return torch.addcmul(self.cond_base, p.unsqueeze(-1), self.cond_slope)
+        return torch.cat([self.act_status.expand(n, batch, N_STATUS), value.expand(n, batch, self.n_act)], -1)
 
     def distribution(self, value: torch.Tensor):
         """The action distribution for policy values: Categorical over logits, or a
@@ -186,51 +202,67 @@ class SoftGraph(nn.Module):
 
 
 # ---- the soft-outcome algebra -------------------------------------------------------------
+#
+# A packed outcome is [..., K]: the status channels SA, S0, FA, F0 and a constant ONE, then
+# the action value.  Every status term of the seq / fallback fold is a product of one channel
+# of the accumulator and one of the child (ONE standing in for a term's missing factor), so
+# the fold's status is one bilinear map: outer product, then a fixed 25×5 matrix.  The action
+# channels fold as ``out = acc.out + acc.S0 · c.out`` (seq) or ``acc.F0 · c.out`` (fallback).
+
+SA, S0, FA, F0, ONE = range(5)
+N_STATUS = 5
+
+
+def _bilinear(terms: dict) -> np.ndarray:
+    m = np.zeros((N_STATUS * N_STATUS, N_STATUS))
+    for out, pairs in terms.items():
+        for a, c in pairs:
+            m[a * N_STATUS + c, out] = 1.0
+    return m
+
+
+SEQ = _bilinear({
+    SA: [(SA, SA), (SA, S0), (S0, SA)],  # acc.SA·(c.SA + c.S0) + acc.S0·c.SA
+    S0: [(S0, S0)],  # acc.S0·c.S0
+    FA: [(FA, ONE), (SA, FA), (SA, F0), (S0, FA)],  # acc.FA + acc.SA·(c.FA + c.F0) + acc.S0·c.FA
+    F0: [(F0, ONE), (S0, F0)],  # acc.F0 + acc.S0·c.F0
+    ONE: [(ONE, ONE)],
+})
+FALLBACK = _bilinear({
+    SA: [(SA, ONE), (FA, SA), (FA, S0), (F0, SA)],  # acc.SA + acc.FA·(c.SA + c.S0) + acc.F0·c.SA
+    S0: [(S0, ONE), (F0, S0)],  # acc.S0 + acc.F0·c.S0
+    FA: [(FA, FA), (FA, F0), (F0, FA)],  # acc.FA·(c.FA + c.F0) + acc.F0·c.FA
+    F0: [(F0, F0)],  # acc.F0·c.F0
+    ONE: [(ONE, ONE)],
+})
+GATE = {"seq": S0, "fallback": F0}  # the accumulator channel that lets the child's action through
+
+
+def _fold(kind: str, matrix: torch.Tensor, acc, c):
+    ast, aout = acc
+    cst, cout = c
+    status = (ast.unsqueeze(-1) * cst.unsqueeze(-2)).flatten(-2) @ matrix
+    g = GATE[kind]
+    return status, torch.addcmul(aout, ast[..., g : g + 1], cout)
 
 
 def _unpack(t):
-    return t[..., 0], t[..., 1], t[..., 2], t[..., 3], t[..., N_STATUS:]
+    return t[..., :N_STATUS], t[..., N_STATUS:]
 
 
 def _pack(o) -> torch.Tensor:
-    sa, s0, fa, f0, out = o
-    return torch.cat([torch.stack([sa, s0, fa, f0], -1), out], -1)
+    return torch.cat(o, -1)
 
 
-def _seq(acc, c):
-    asa, as0, afa, af0, aout = acc
-    csa, cs0, cfa, cf0, cout = c
-    return (
-        asa * (csa + cs0) + as0 * csa,
-        as0 * cs0,
-        afa + asa * (cfa + cf0) + as0 * cfa,
-        af0 + as0 * cf0,
-        aout + as0[..., None] * cout,
-    )
-
-
-def _fallback(acc, c):
-    asa, as0, afa, af0, aout = acc
-    csa, cs0, cfa, cf0, cout = c
-    return (
-        asa + afa * (csa + cs0) + af0 * csa,
-        as0 + af0 * cs0,
-        afa * (cfa + cf0) + af0 * cfa,
-        af0 * cf0,
-        aout + af0[..., None] * cout,
-    )
-
-
-def _eval_pattern(sig, operands):
-    """A production body's outcome; ``operands`` yields the packed outcomes of its sites
-    and child positions in the order :func:`_operands` lists them."""
+def _eval_pattern(sig, operands, matrices: dict):
+    """A production body's outcome (status, out); ``operands`` yields the packed outcomes
+    of its sites and child positions in the order :func:`_operands` lists them."""
     if sig == "leaf":
         return _unpack(next(operands))
     kind, children = sig
-    fold = _seq if kind == "seq" else _fallback
-    acc = _eval_pattern(children[0], operands)
+    acc = _eval_pattern(children[0], operands, matrices)
     for child in children[1:]:
-        acc = fold(acc, _eval_pattern(child, operands))
+        acc = _fold(kind, matrices[kind], acc, _eval_pattern(child, operands, matrices))
     return acc
 
 
@@ -246,15 +278,6 @@ def _operands(body) -> list:
     if isinstance(body, GRef):
         return [("pos", body.position)]
     return [key for c in body.children for key in _operands(c)]
-
-
-def _heights(graph: DerivationGraph) -> dict:
-    """1 + the greatest height among a position's child positions (0 if it has none)."""
-    out: dict = {}
-    for pos in reversed(graph.positions):
-        refs = [key[1] for p in pos.productions for key in _operands(p.body) if key[0] == "pos"]
-        out[pos.index] = 1 + max((out[r] for r in refs), default=0)
-    return out
 
 
 def _entropy(logits: torch.Tensor) -> torch.Tensor:
