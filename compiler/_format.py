@@ -35,3 +35,28 @@ def readable(x: float) -> str:
     if abs(x) >= 0.005:
         return f"{x:.2f}"
     return f"{x:.1e}"
+
+
+def c_double(x: float) -> str:
+    """A C (and C++) double literal that reads back as exactly ``x``: ``exact``'s shortest
+    round-trip decimal (compilers round decimal literals correctly), always spelt as a
+    floating literal so integer division can never creep in; infinities (unbounded action
+    boxes) as math.h's HUGE_VAL."""
+    x = float(x)
+    if math.isinf(x):
+        return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
+    text = exact(x)
+    if not any(c in text for c in ".en"):
+        text += ".0"
+    return text
+
+
+def py_float(x: float) -> str:
+    """A Python float literal that reads back as exactly ``x``; infinities as float("inf")."""
+    x = float(x)
+    if math.isinf(x):
+        return 'float("inf")' if x > 0 else '-float("inf")'
+    text = exact(x)
+    if not any(c in text for c in ".en"):
+        text += ".0"
+    return text

@@ -167,16 +167,43 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json):
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
+@click.option("--format", "fmt", type=click.Choice(["text", "dot", "svg"]), default="text", show_default=True,
+              help="text, Graphviz source, or SVG (needs graphviz's dot).")
 @reports_errors
-def show(file, tree_name):
+def show(file, tree_name, fmt):
     """Print FILE's tree for people: conditions as formulas over the inputs' names,
     actions by name where the task declares them.
 
     \b
     Example:
       btc show examples/cartpole_hand.bt
+      btc show examples/cartpole_hand.bt --format svg > tree.svg
     """
-    from ._show import show_text
+    from .backends._cli import show_formatted
 
     program = _load(file)
-    click.echo(show_text(_tree(program, tree_name), program.task), nl=False)
+    click.echo(show_formatted(program, _tree(program, tree_name), fmt), nl=False)
+
+
+@main.command("export")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--target", "-t", required=True, type=click.Choice(["python", "c", "btcpp", "dot"]), help="What to generate.")
+@click.option("-o", "out", default=None, help="Output directory (or file, for python and dot); default: stdout for one file, else the current directory.")
+@click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
+@click.option("--name", default=None, help="Name of the generated files and identifiers (default: the tree's name).")
+@reports_errors
+def export_(file, target, out, tree_name, name):
+    """Generate code for FILE's tree: a standalone Python module, C99 (header and
+    source), BehaviorTree.CPP v4 XML with a C++ node header, or Graphviz source.
+    docs/export.md describes each target's API.
+
+    \b
+    Examples:
+      btc export examples/cartpole_hand.bt --target python -o cartpole_policy.py
+      btc export examples/cartpole_hand.bt --target c -o build/
+    """
+    from .backends._cli import write_export
+
+    program = _load(file)
+    for text in write_export(program, _tree(program, tree_name), target, out, name):
+        click.echo(text, nl=False)

@@ -1,0 +1,276 @@
+"""Lowering a discrete tree for the code generators: straight-line ops and a control
+skeleton, so that each backend only says how one op is written in its language.
+
+What one tick does, in every backend (runtime/tick.py and runtime/features.py are the
+reference):
+
+1. the *prelude*: every task input from ``obs``, then every call site's history operand;
+2. the history update: ``integral`` adds the operand to its accumulator, ``prev`` hands
+   out the stored value and stores the operand.  A NaN in the stored value means "no
+   history" (that is how reset marks it, as HistoryFeatures does), so the first tick of
+   an episode takes the operand itself;
+3. the control skeleton, depth first: a condition computes its score (success where it
+   is ≥ 0), an action computes its value and ends the tick — the first action that runs
+   is the tick's action and nothing after it can be observed (conditions have no side
+   effects), so siblings after a node that always acts are dropped;
+4. no action ran: the task's default action.
+
+An :class:`Op` computes one IR expression node into a fresh variable from operand
+variables.  Shared subexpressions (a ``let`` used twice, an argument read twice) are the
+same Python object in the IR, so they are computed once.  Constants and parameters are
+hoisted into ``Lowered.consts``; a variable's name says what it is: ``obs``, ``in_<name>``
+(an input that is more than a reference), ``t<k>`` (a temporary), ``f<site>_<slot>`` (a
+history feature's value this tick, kept in state slot ``h<site>_<slot>``), ``k<k>`` (a constant) and
+``p<site>_<param>`` (a parameter of call site ``site``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from btc.runtime import expr as ir
+from btc.runtime.tree import Fallback, Leaf, Sequence
+
+from .._print import call_text
+
+
+def size(shape: tuple) -> int:
+    return int(np.prod(shape)) if shape else 1
+
+
+@dataclass(frozen=True, eq=False)
+class Op:
+    var: str
+    expr: ir.Expr  # the node computed; its fields (op, fn, index, …) say how
+    args: tuple  # operand variable names, in ir.children order
+
+
+@dataclass(eq=False)
+class Feature:
+    var: str  # this tick's feature value
+    state: str  # the state slot
+    op: str  # "integral" | "prev"
+    shape: tuple
+    operand: str  # variable holding this tick's operand (computed in the prelude)
+    site: int
+    slot: int
+
+
+@dataclass(eq=False)
+class Cond:
+    site: int
+    label: str  # the call as .bt text, for comments
+    ops: list
+    score: str
+
+
+@dataclass(eq=False)
+class Act:
+    site: int
+    label: str
+    ops: list
+    value: str
+
+
+@dataclass(eq=False)
+class Control:
+    kind: str  # "seq" | "fallback"
+    children: list
+
+
+@dataclass(eq=False)
+class Lowered:
+    task: object
+    tree_name: str
+    consts: dict  # variable -> np.ndarray (constants and parameters)
+    params: dict  # variable -> (site, parameter name), for the parameters among consts
+    shapes: dict  # variable -> static shape, for every variable
+    prelude: list  # ops
+    inputs: dict  # input name -> variable
+    features: list
+    root: object  # Cond | Act | Control, or None where no tick runs an action or reads a status
+
+    def is_scalar_const(self, var: str) -> bool:
+        return var in self.consts and self.shapes[var] == () and var not in self.params
+
+
+class _Block:
+    """Ops of one straight-line block; reads what its parent block computed."""
+
+    def __init__(self, lowering: "_Lowering", parent: "_Block | None" = None):
+        self.lowering = lowering
+        self.parent = parent
+        self.ops: list = []
+        self.memo: dict = {}  # id(expr) -> (expr, var); the expr is kept so its id stays unique
+
+    def lookup(self, e):
+        block = self
+        while block is not None:
+            hit = block.memo.get(id(e))
+            if hit is not None:
+                return hit[1]
+            block = block.parent
+        return None
+
+    def var(self, e: ir.Expr, env: dict, name: str | None = None) -> str:
+        """The variable holding ``e``; ``env`` maps ("input"|"param"|"obs", name) and
+        ("history", slot) to variables; ``name`` names a new op's variable."""
+        hit = self.lookup(e)
+        if hit is not None:
+            return hit
+        low = self.lowering
+        if isinstance(e, ir.Ref):
+            var = env[e.kind, e.name]
+        elif isinstance(e, ir.History):
+            var = env["history", e.slot]
+        elif isinstance(e, ir.Const):
+            var = low.const(np.asarray(e.value, dtype=np.float64))
+        else:
+            args = tuple(self.var(c, env) for c in ir.children(e))
+            var = low.name(name, e.shape) if name else low.fresh("t", e.shape)
+            self.ops.append(Op(var, e, args))
+        self.memo[id(e)] = (e, var)
+        return var
+
+
+class _Lowering:
+    def __init__(self, task, name: str):
+        self.task = task
+        self.tree_name = name
+        self.consts: dict = {}
+        self.params: dict = {}
+        self.shapes: dict = {"obs": tuple(task.obs_shape)}
+        self.counts: dict = {}
+
+    def fresh(self, prefix: str, shape: tuple) -> str:
+        k = self.counts.get(prefix, 0)
+        self.counts[prefix] = k + 1
+        var = f"{prefix}{k}"
+        self.shapes[var] = tuple(shape)
+        return var
+
+    def const(self, value: np.ndarray) -> str:
+        var = self.fresh("k", value.shape)
+        self.consts[var] = value
+        return var
+
+    def name(self, var: str, shape: tuple) -> str:
+        self.shapes[var] = tuple(shape)
+        return var
+
+    def lower(self, root) -> Lowered:
+        prelude = _Block(self)
+        env: dict = {("obs", "obs"): "obs"}
+        inputs = {}
+        for inp in self.task.inputs:
+            inputs[inp.name] = env["input", inp.name] = prelude.var(inp.expr, env, f"in_{inp.name}")
+        sites = _leaves(root)
+        skeleton = _prune(self._node(root, prelude, env, 0), needed=False)
+        features = []
+        for step in walk_steps(skeleton):
+            leaf = sites[step.site]
+            for h in leaf.node.histories:
+                operand = prelude.var(ir.substitute(h.operand, leaf.args), env)
+                var, state = _feature_names(step.site, h.slot)
+                self.name(var, h.shape), self.name(state, h.shape)
+                features.append(Feature(var, state, h.op, tuple(h.shape), operand, step.site, h.slot))
+        used = {f.operand for f in features}
+        for step in walk_steps(skeleton):
+            used.update(_reads(step.ops) | {step.score if isinstance(step, Cond) else step.value})
+        ops = []
+        for op in reversed(prelude.ops):  # drop what no tick can read
+            if op.var in used:
+                ops.append(op)
+                used.update(op.args)
+        return Lowered(
+            self.task, self.tree_name, self.consts, self.params, self.shapes, ops[::-1], inputs, features, skeleton
+        )
+
+    def _node(self, node, prelude, env, first_site: int):
+        """Lower ``node``, whose first leaf is call site ``first_site``."""
+        if isinstance(node, (Sequence, Fallback)):
+            children, site = [], first_site
+            for child in node.children:
+                lowered = self._node(child, prelude, env, site)
+                children.append(lowered)
+                site += len(_leaves(child))
+                if _acts_always(child):
+                    break
+            return Control("seq" if isinstance(node, Sequence) else "fallback", children)
+        if not isinstance(node, Leaf):
+            raise TypeError(f"cannot generate code for tree node {type(node).__name__}")
+        site = first_site
+        local = dict(env)
+        for spec in node.node.params:
+            var = self.name(f"p{site}_{spec.name}", spec.shape)
+            self.consts[var] = np.asarray(node.params[spec.name], dtype=np.float64).reshape(spec.shape)
+            self.params[var] = (site, spec.name)
+            local["param", spec.name] = var
+        for h in node.node.histories:
+            local["history", h.slot] = _feature_names(site, h.slot)[0]
+        block = _Block(self, prelude)
+        result = block.var(ir.substitute(node.node.body, node.args), local)
+        label = call_text(node)
+        if node.kind == "condition":
+            return Cond(site, label, block.ops, result)
+        return Act(site, label, block.ops, result)
+
+
+def _feature_names(site: int, slot: int) -> tuple:
+    return f"f{site}_{slot}", f"h{site}_{slot}"
+
+
+def _prune(step, needed: bool):
+    """Drop the conditions whose status nothing reads: the tail of a node whose own status
+    is not needed (the root's never is).  A condition is pure, so this changes nothing
+    but the work done, and leaves no computed-but-unread status in the generated code.
+    Returns None where nothing is left."""
+    if isinstance(step, Cond):
+        return step if needed else None
+    if isinstance(step, Act):
+        return step
+    kept: list = []
+    for child in reversed(step.children):
+        pruned = _prune(child, needed if not kept else True)
+        if pruned is not None:
+            kept.append(pruned)
+    return Control(step.kind, kept[::-1]) if kept else None
+
+
+def _acts_always(node) -> bool:
+    """Whether a tree node ends every tick that reaches it (conservatively: its first
+    leaf is an action)."""
+    if isinstance(node, Leaf):
+        return node.kind == "action"
+    return _acts_always(node.children[0])
+
+
+def _reads(ops) -> set:
+    return {a for op in ops for a in op.args}
+
+
+def _leaves(node) -> list:
+    if isinstance(node, (Sequence, Fallback)):
+        return [leaf for child in node.children for leaf in _leaves(child)]
+    return [node]
+
+
+def lower_tree(task, tree, name: str | None = None) -> Lowered:
+    """Lower ``tree`` (a runtime Tree) of ``task`` for code generation."""
+    return _Lowering(task, name or tree.name).lower(tree.root)
+
+
+def walk_steps(step):
+    """Every Cond and Act of a skeleton, in tick order."""
+    if step is None:
+        return
+    if isinstance(step, Control):
+        for child in step.children:
+            yield from walk_steps(child)
+    else:
+        yield step
+
+
+__all__ = ["Op", "Feature", "Cond", "Act", "Control", "Lowered", "lower_tree", "size", "walk_steps"]

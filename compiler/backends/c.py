@@ -1,0 +1,308 @@
+"""The C backend: C99, a header and a source file, no heap, no globals but constants.
+
+Everything is computed in double from the float observation, in the same operation order
+as numpy: sums, dot products, norms and means use numpy's pairwise summation (exactly
+its algorithm, so condition scores match bit for bit); matrix products are plain loops,
+which may differ from numpy's BLAS in the last bits (continuous actions agree to ~1e-15
+relative).  :class:`CWriter` is shared with the BehaviorTree.CPP backend, whose node
+bodies are the same statements."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from btc.runtime import expr as ir
+
+from .._format import c_double
+from .._source import CompileError
+from ._ops import Act, Cond, Lowered, size
+from ._templates import indent, render
+
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if inline int long "
+    "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while "
+    "_Bool _Complex _Imaginary".split()
+)
+CPP_KEYWORDS = frozenset(
+    "alignas alignof and and_eq asm bitand bitor bool catch char16_t char32_t char8_t class co_await co_return "
+    "co_yield compl concept const_cast consteval constexpr constinit decltype delete dynamic_cast explicit export "
+    "false friend mutable namespace new noexcept not not_eq nullptr operator or or_eq private protected public "
+    "reinterpret_cast requires static_assert static_cast template this thread_local throw true try typeid typename "
+    "using virtual wchar_t xor xor_eq".split()
+)
+
+
+def check_identifier(name: str, language: str = "C") -> None:
+    """Refuse (rather than silently rename) a name that cannot prefix C identifiers."""
+    reason = None
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        reason = "is not an identifier (letters, digits and _, not starting with a digit)"
+    elif name in C_KEYWORDS or (language == "C++" and name in CPP_KEYWORDS):
+        reason = f"is a {language} keyword"
+    elif name.startswith("__") or re.match(r"_[A-Z]", name):
+        reason = f"is reserved in {language} (it starts with __ or _ and a capital)"
+    if reason:
+        raise CompileError(None, f"'{name}' cannot name the generated {language} code: it {reason}; pass --name NAME")
+
+
+def generate(low: Lowered) -> dict:
+    name = low.tree_name
+    check_identifier(name)
+    context = c_context(low, name)
+    return {f"{name}.h": render("c_header.h.j2", **context), f"{name}.c": render("c_source.c.j2", **context)}
+
+
+def c_context(low: Lowered, name: str) -> dict:
+    task = low.task
+    action = task.action
+    w = CWriter(low, state="s->")
+    prelude = []
+    for op in low.prelude:
+        prelude += w.op(op)
+    history = []
+    for f in low.features:
+        history += w.history(f)
+    tree = w.tree(low.root, discrete=action.discrete)
+    return {
+        "name": name,
+        "task": task,
+        "discrete": action.discrete,
+        "obs_dim": size(task.obs_shape),
+        "n": action.n,
+        "default": action.default,
+        "low": ", ".join(c_double(v) for v in np.broadcast_to(action.low, (action.n,))) if not action.discrete else "",
+        "high": ", ".join(c_double(v) for v in np.broadcast_to(action.high, (action.n,))) if not action.discrete else "",
+        "action_names": list(action.names),
+        "consts": [w.const_decl(var) for var in low.consts if not low.is_scalar_const(var) and var in w.used],
+        "states": [(f.state, size(f.shape), f"{f.op} of call site {f.site}") for f in low.features],
+        "helpers": sorted(w.helpers),
+        "prelude": indent(prelude, 1),
+        "history": indent(history, 1),
+        "tree": indent(tree, 1),
+        "needs_ok": w.needs_ok,
+        "reads_obs": "obs" in w.used,
+    }
+
+
+class CWriter:
+    """C statements for ops, history updates and the control skeleton.
+
+    ``state`` prefixes state slots (``s->`` in C, a member prefix in C++); ``param_ref``
+    (optional) says how a parameter is read where it is not a file-scope constant."""
+
+    def __init__(self, low: Lowered, state: str, param_ref=None):
+        self.low = low
+        self.state = state
+        self.param_ref = param_ref
+        self.helpers: set = set()
+        self.used: set = set()
+        self.needs_ok = False
+
+    # ---- operands
+    def scalar(self, var: str) -> bool:
+        return self.low.shapes[var] == ()
+
+    def ref(self, var: str) -> str:
+        self.used.add(var)
+        if self.low.is_scalar_const(var):
+            text = c_double(self.low.consts[var])
+            return f"({text})" if text.startswith("-") else text
+        if self.param_ref is not None and var in self.low.params:
+            return self.param_ref(var)
+        return var
+
+    def at(self, var: str, index: str) -> str:
+        """Element ``index`` (flat) of a value, or the value itself for a real."""
+        return self.ref(var) if self.scalar(var) else f"{self.ref(var)}[{index}]"
+
+    def helper(self, name: str) -> str:
+        self.helpers.add(name)
+        if name in ("sigmoid", "relu", "clip"):
+            self.helpers.add("max")
+        if name == "clip":
+            self.helpers.add("min")
+        return f"btc_{name}"
+
+    def const_decl(self, var: str) -> str:
+        value = np.asarray(self.low.consts[var], dtype=np.float64)
+        what = self.low.params.get(var)
+        comment = f"  /* parameter {what[1]} of call site {what[0]} */" if what else ""
+        if value.ndim == 0:
+            return f"static const double {var} = {c_double(value)};{comment}"
+        items = ", ".join(c_double(v) for v in value.reshape(-1))
+        shape = "x".join(str(d) for d in value.shape)
+        return f"static const double {var}[{value.size}] = {{{items}}};{comment or f'  /* {shape} */'}"
+
+    # ---- statements
+    def _loop(self, v: str, n: int, element) -> list:
+        """``v`` (size n) from ``element(index)``; a real is one declaration."""
+        if self.low.shapes[v] == ():
+            return [f"double {v} = {element('0')};"]
+        return [f"double {v}[{n}];", f"for (int i = 0; i < {n}; ++i) {v}[i] = {element('i')};"]
+
+    def op(self, op) -> list:
+        e, v, args = op.expr, op.var, op.args
+        n = size(e.shape)
+        if isinstance(e, ir.Neg):
+            return self._loop(v, n, lambda i: f"-{self.at(args[0], i)}")
+        if isinstance(e, ir.Index):
+            return [f"double {v} = {self.ref(args[0])}[{e.index}];"]
+        if isinstance(e, ir.Slice):
+            return [f"const double *{v} = {self.ref(args[0])} + {e.start};"]
+        if isinstance(e, ir.Stack):
+            if e.items[0].shape == ():
+                return [f"double {v}[{n}] = {{" + ", ".join(self.ref(a) for a in args) + "};"]
+            k = size(e.items[0].shape)
+            lines = [f"double {v}[{n}];", f"for (int j = 0; j < {k}; ++j) {{"]
+            lines += [f"    {v}[{r * k} + j] = {self.ref(a)}[j];" for r, a in enumerate(args)]
+            return lines + ["}"]
+        if isinstance(e, ir.BinOp):
+            if e.op == "@":
+                return self._matmul(e, v, args)
+            return self._loop(v, n, lambda i: f"{self.at(args[0], i)} {e.op} {self.at(args[1], i)}")
+        if isinstance(e, ir.Call):
+            return self._call(e, v, args)
+        raise TypeError(f"no C for {type(e).__name__}")
+
+    def _sum_of_products(self, v: str, a: str, b: str, n: int) -> list:
+        """numpy's sum(a * b, -1) for two vectors: the products, then its pairwise sum."""
+        self.helper("sum")
+        return [
+            f"double {v}_p[{n}];",
+            f"for (int i = 0; i < {n}; ++i) {v}_p[i] = {self.ref(a)}[i] * {self.ref(b)}[i];",
+        ]
+
+    def _matmul(self, e: ir.BinOp, v: str, args) -> list:
+        a, b = self.ref(args[0]), self.ref(args[1])
+        sa, sb = e.lhs.shape, e.rhs.shape
+        if len(sa) == 1 and len(sb) == 1:
+            return self._sum_of_products(v, args[0], args[1], sa[0]) + [f"double {v} = btc_sum({v}_p, {sa[0]});"]
+        if len(sa) == 2 and len(sb) == 1:
+            m, k = sa
+            return [
+                f"double {v}[{m}];",
+                f"for (int i = 0; i < {m}; ++i) {{",
+                "    double acc = 0.0;",
+                f"    for (int j = 0; j < {k}; ++j) acc += {a}[i * {k} + j] * {b}[j];",
+                f"    {v}[i] = acc;",
+                "}",
+            ]
+        if len(sa) == 1 and len(sb) == 2:
+            k, p = sb
+            return [
+                f"double {v}[{p}];",
+                f"for (int j = 0; j < {p}; ++j) {{",
+                "    double acc = 0.0;",
+                f"    for (int i = 0; i < {k}; ++i) acc += {a}[i] * {b}[i * {p} + j];",
+                f"    {v}[j] = acc;",
+                "}",
+            ]
+        m, k = sa
+        p = sb[1]
+        return [
+            f"double {v}[{m * p}];",
+            f"for (int i = 0; i < {m}; ++i) {{",
+            f"    for (int j = 0; j < {p}; ++j) {{",
+            "        double acc = 0.0;",
+            f"        for (int l = 0; l < {k}; ++l) acc += {a}[i * {k} + l] * {b}[l * {p} + j];",
+            f"        {v}[i * {p} + j] = acc;",
+            "    }",
+            "}",
+        ]
+
+    _LIBM = {"exp": "exp", "log": "log", "tanh": "tanh", "sin": "sin", "cos": "cos", "abs": "fabs", "sqrt": "sqrt"}
+
+    def _call(self, e: ir.Call, v: str, args) -> list:
+        fn, n = e.fn, size(e.shape)
+        if fn in self._LIBM:
+            return self._loop(v, n, lambda i: f"{self._LIBM[fn]}({self.at(args[0], i)})")
+        if fn in ("sigmoid", "relu", "sign"):
+            h = self.helper(fn)
+            return self._loop(v, n, lambda i: f"{h}({self.at(args[0], i)})")
+        if fn in ("atan2", "min", "max", "clip"):
+            h = "atan2" if fn == "atan2" else self.helper(fn)
+            return self._loop(v, n, lambda i: f"{h}(" + ", ".join(self.at(a, i) for a in args) + ")")
+        k = size(e.args[0].shape)
+        if fn == "dot":
+            return self._sum_of_products(v, args[0], args[1], k) + [f"double {v} = btc_sum({v}_p, {k});"]
+        if fn == "norm":
+            return self._sum_of_products(v, args[0], args[0], k) + [f"double {v} = sqrt(btc_sum({v}_p, {k}));"]
+        self.helper("sum")
+        a = self.ref(args[0])
+        if fn == "sum":
+            return [f"double {v} = btc_sum({a}, {k});"]
+        if fn == "mean":
+            return [f"double {v} = btc_sum({a}, {k}) / {c_double(k)};"]
+        if fn == "softmax":
+            mx = self.helper("max")
+            return [
+                f"double {v}[{k}];",
+                f"double {v}_max = {a}[0];",
+                f"for (int i = 1; i < {k}; ++i) {v}_max = {mx}({v}_max, {a}[i]);",
+                f"for (int i = 0; i < {k}; ++i) {v}[i] = exp({a}[i] - {v}_max);",
+                f"double {v}_sum = btc_sum({v}, {k});",
+                f"for (int i = 0; i < {k}; ++i) {v}[i] = {v}[i] / {v}_sum;",
+            ]
+        raise TypeError(f"no C for function {fn}")
+
+    def history(self, f) -> list:
+        """Advance one history feature (a NaN in the slot means no history yet)."""
+        slot = f"{self.state}{f.state}"
+        n = size(f.shape)
+        operand = self.ref(f.operand)
+        if f.shape == ():
+            value, last = operand, f"{slot}[0]"
+            if f.op == "integral":
+                return [f"{last} = isnan({last}) ? {value} : {last} + {value};", f"double {f.var} = {last};"]
+            return [f"double {f.var} = isnan({last}) ? {value} : {last};", f"{last} = {value};"]
+        if f.op == "integral":
+            return [
+                f"double {f.var}[{n}];",
+                f"for (int i = 0; i < {n}; ++i) {{",
+                f"    {slot}[i] = isnan({slot}[i]) ? {operand}[i] : {slot}[i] + {operand}[i];",
+                f"    {f.var}[i] = {slot}[i];",
+                "}",
+            ]
+        return [
+            f"double {f.var}[{n}];",
+            f"for (int i = 0; i < {n}; ++i) {{",
+            f"    {f.var}[i] = isnan({slot}[i]) ? {operand}[i] : {slot}[i];",
+            f"    {slot}[i] = {operand}[i];",
+            "}",
+        ]
+
+    # ---- the control skeleton
+    def tree(self, step, discrete: bool) -> list:
+        """Statements that tick the skeleton: a condition sets ``ok``; an action ends the
+        tick through ``finish(value)`` (a statement that returns)."""
+        if step is None:
+            return []
+        if isinstance(step, Cond):
+            self.needs_ok = True
+            lines = [f"/* {step.label} */"]
+            for op in step.ops:
+                lines += self.op(op)
+            return ["{"] + ["    " + line for line in lines + [f"ok = {self.ref(step.score)} >= 0.0;"]] + ["}"]
+        if isinstance(step, Act):
+            lines = [f"/* {step.label} */"]
+            for op in step.ops:
+                lines += self.op(op)
+            lines += self.finish(step.value, discrete)
+            return ["{"] + ["    " + line for line in lines] + ["}"]
+        return [f"/* {step.kind} */"] + self._chain(step.kind, step.children, discrete)
+
+    def _chain(self, kind: str, children: list, discrete: bool) -> list:
+        lines = self.tree(children[0], discrete)
+        if len(children) > 1:
+            lines.append("if (ok) {" if kind == "seq" else "if (!ok) {")
+            lines += ["    " + line for line in self._chain(kind, children[1:], discrete)]
+            lines.append("}")
+        return lines
+
+    def finish(self, value: str, discrete: bool) -> list:
+        if discrete:
+            self.helpers.add("argmax")
+            return [f"return btc_argmax({self.ref(value)});"]
+        return [f"btc_emit({self.ref(value)}, action);", "return;"]

@@ -1,0 +1,158 @@
+"""The Python backend: one standalone module (numpy only) with ``class Policy``.
+
+Each op is written with exactly the numpy calls the tick interpreter's evaluator makes
+(runtime/expr.py), so the module's actions are bit-identical to the interpreter's."""
+
+from __future__ import annotations
+
+import keyword
+
+import numpy as np
+
+from btc.runtime import expr as ir
+
+from .._format import py_float
+from ._ops import Act, Cond, Control, Lowered, size
+from ._templates import indent, render
+
+
+def check_name(name: str) -> None:
+    from .._source import CompileError
+
+    if not name.isidentifier() or keyword.iskeyword(name):
+        raise CompileError(None, f"'{name}' cannot name a Python module (it is not an identifier, or is a keyword); pass --name NAME")
+
+
+def generate(low: Lowered) -> dict:
+    check_name(low.tree_name)
+    return {f"{low.tree_name}.py": render("python.py.j2", **_context(low))}
+
+
+def _context(low: Lowered) -> dict:
+    task = low.task
+    w = _Writer(low)
+    body: list = []
+    for op in low.prelude:
+        body += w.op(op)
+    history = []
+    for f in low.features:
+        last = f"self.{f.state}"
+        if f.op == "integral":
+            history += [f"{last} = np.where(np.isnan({last}), {f.operand}, {last} + {f.operand})", f"{f.var} = {last}"]
+        else:
+            history += [f"{f.var} = np.where(np.isnan({last}), {f.operand}, {last})", f"{last} = {f.operand}"]
+    tree = w.step(low.root) if low.root is not None else []
+    action = task.action
+    return {
+        "name": low.tree_name,
+        "task": task,
+        "discrete": action.discrete,
+        "obs_shape": tuple(task.obs_shape),
+        "n_actions": action.n,
+        "action_names": list(action.names),
+        "default": _array(action.default_value()),
+        "low": _array(action.low) if not action.discrete else None,
+        "high": _array(action.high) if not action.discrete else None,
+        "consts": [(var, _array(value)) for var, value in low.consts.items() if not low.is_scalar_const(var)],
+        "states": [(f.state, repr(f.shape), f"{f.op} of call site {f.site}") for f in low.features],
+        "prelude": indent(body, 2),
+        "history": indent(history, 2),
+        "tree": indent(tree, 2),
+        "env_kwargs": ", ".join(f"{k}={v!r}" for k, v in task.env_kwargs.items()),
+    }
+
+
+def _array(value) -> str:
+    value = np.asarray(value, dtype=np.float64)
+    if value.ndim == 0:
+        return f"np.float64({py_float(value)})"
+    return f"np.array({_nested(value)}, dtype=np.float64)"
+
+
+def _nested(value) -> str:
+    if value.ndim == 0:
+        return py_float(value)
+    return "[" + ", ".join(_nested(v) for v in value) + "]"
+
+
+class _Writer:
+    def __init__(self, low: Lowered):
+        self.low = low
+
+    def ref(self, var: str) -> str:
+        if self.low.is_scalar_const(var):
+            text = py_float(self.low.consts[var])
+            return f"({text})" if text.startswith("-") else text
+        return var
+
+    def step(self, step) -> list:
+        if isinstance(step, Cond):
+            lines = [f"# {step.label}"]
+            for op in step.ops:
+                lines += self.op(op)
+            return lines + [f"ok = float({self.ref(step.score)}) >= 0"]
+        if isinstance(step, Act):
+            lines = [f"# {step.label}"]
+            for op in step.ops:
+                lines += self.op(op)
+            return lines + [f"return np.array({self.ref(step.value)}, dtype=np.float64)"]
+        return [f"# {step.kind}"] + self._chain(step.kind, step.children)
+
+    def _chain(self, kind: str, children: list) -> list:
+        """The first child, then the rest inside ``if ok:`` (seq) or ``if not ok:``."""
+        lines = self.step(children[0])
+        if len(children) > 1:
+            lines.append("if ok:" if kind == "seq" else "if not ok:")
+            lines += ["    " + line for line in self._chain(kind, children[1:])]
+        return lines
+
+    def op(self, op) -> list:
+        e, v = op.expr, op.var
+        a = [self.ref(x) for x in op.args]
+        if isinstance(e, ir.Neg):
+            return [f"{v} = -{a[0]}"]
+        if isinstance(e, ir.Index):
+            return [f"{v} = {a[0]}[{e.index}]"]
+        if isinstance(e, ir.Slice):
+            return [f"{v} = {a[0]}[{e.start}:{e.stop}]"]
+        if isinstance(e, ir.Stack):
+            return [f"{v} = np.stack([{', '.join(a)}])"]
+        if isinstance(e, ir.BinOp):
+            if e.op != "@":
+                return [f"{v} = {a[0]} {e.op} {a[1]}"]
+            ra, rb = len(e.lhs.shape), len(e.rhs.shape)
+            if ra == 2 and rb == 1:
+                return [f"{v} = np.matmul({a[0]}, {a[1]}[..., None])[..., 0]"]
+            if ra == 1 and rb == 2:
+                return [f"{v} = np.matmul({a[0]}[..., None, :], {a[1]})[..., 0, :]"]
+            if ra == 1 and rb == 1:
+                return [f"{v} = np.sum({a[0]} * {a[1]}, -1)"]
+            return [f"{v} = np.matmul({a[0]}, {a[1]})"]
+        if isinstance(e, ir.Call):
+            return [f"{v} = {_call(e, a)}"] if e.fn != "softmax" else [
+                f"{v} = np.exp({a[0]} - np.max({a[0]}, axis=-1, keepdims=True))",
+                f"{v} = {v} / np.sum({v}, axis=-1, keepdims=True)",
+            ]
+        raise TypeError(f"no Python for {type(e).__name__}")
+
+
+_NUMPY = {"abs": "np.abs", "atan2": "np.arctan2", "min": "np.minimum", "max": "np.maximum"}
+
+
+def _call(e: ir.Call, a: list) -> str:
+    fn = e.fn
+    if fn == "sigmoid":
+        return f"0.5 * (1.0 + np.tanh(0.5 * {a[0]}))"
+    if fn == "relu":
+        return f"np.maximum({a[0]}, 0.0)"
+    if fn == "dot":
+        return f"np.sum({a[0]} * {a[1]}, -1)"
+    if fn == "norm":
+        return f"np.sqrt(np.sum({a[0]} * {a[0]}, -1))"
+    if fn == "sum":
+        return f"np.sum({a[0]}, -1)"
+    if fn == "mean":
+        return f"np.sum({a[0]}, -1) / {size(e.args[0].shape)}"
+    if fn == "clip":
+        return f"np.minimum(np.maximum({a[0]}, {a[1]}), {a[2]})"
+    return f"{_NUMPY.get(fn, 'np.' + fn)}({', '.join(a)})"
