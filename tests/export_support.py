@@ -1,0 +1,373 @@
+"""Shared by the export tests: tasks and node definitions that exercise every expression
+kind, hypothesis strategies for random trees over them, reference actions from the tick
+interpreter, and a C harness that compiles many exported trees into one driver."""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+import subprocess
+from pathlib import Path
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from btc.compiler import load_text
+from btc.runtime.tick import TreePolicy
+from btc.runtime.tree import Fallback, Leaf, Sequence, Tree
+
+# Node definitions that between them use every expression kind of runtime/expr.py:
+# Const, Ref, Call of every function, BinOp (all four arithmetic operators and @ in all
+# four rank cases), Neg, Index, Slice, Stack and both History operators.
+NODES = """
+condition affine_(x: vec) {
+    param w: vec[len(x)] ~ normal(0, 1)
+    param b: real = 0
+    return dot(w, x) + b
+}
+
+condition every(x: vec) {
+    param w: vec[len(x)] ~ normal(0, 1)
+    param c: real = 0.5
+    let m = [x[0:2], -x[0:2] * c]
+    let u = tanh(w * x) + sigmoid(x) - relu(-x) * sign(x) + abs(x) / (1 + exp(-x))
+    let r = log(1 + abs(c)) + sqrt(abs(x[1])) + atan2(x[0], c) + min(x[0], c) - max(c, x[1])
+    return dot(u, x) - norm(x) + sum(softmax(w)) * mean(x) + clip(x[0], -1, c) + sin(c) * cos(x[0]) + r
+        + (m @ x[0:2])[0] + (x[0:2] @ m)[1] + x[0:2] @ (m @ m) @ x[0:2] + w @ x
+}
+
+condition memory(x: vec) {
+    param w: vec[len(x)] ~ normal(0, 1)
+    param c: real = 0
+    return dot(w, integral(x)) * 0.01 + c - prev(x[0])
+}
+
+action const_() {
+    param a: act = 0
+    return a
+}
+
+action lin(x: vec) {
+    param W: mat[dim(act), len(x)] ~ normal(0, 1)
+    param b: act = 0
+    return W @ x + b
+}
+
+action pid_(s: vec, goal: vec[len(s)]) {
+    param kp: mat[dim(act), len(s)] ~ normal(0, 1)
+    param ki: mat[dim(act), len(s)] ~ normal(0, 0.1)
+    param kd: mat[dim(act), len(s)] ~ normal(0, 1)
+    return kp @ (goal - s) + ki @ integral(goal - s) + kd @ (prev(s) - s)
+}
+
+action fancy(x: vec) {
+    param W: mat[dim(act), len(x)] ~ normal(0, 1)
+    param p: vec[2] = 0
+    let v = [x[0], x[1]]
+    return tanh(W @ x) * 2 + sum(softmax(p) * v) - mean(max(x, 0)) + integral(x[0]) * 0.001
+}
+"""
+
+TASKS = {
+    "cartpole": ('gym("CartPole-v1")', "input x = obs as [cart_pos, cart_vel, pole_angle, pole_vel]\n    actions = [left, right]"),
+    "acrobot": ('gym("Acrobot-v1")', "input x = [obs[0], obs[1], obs[4] / 4, obs[5] / 9]\n    default = 1"),
+    "pendulum": ('gym("Pendulum-v1")', "input s = obs as [cos_theta, sin_theta, theta_dot]"),
+    "mountaincar_continuous": ('gym("MountainCarContinuous-v0")', "input x = obs as [position, velocity]"),
+}
+CONTINUOUS = ("pendulum", "mountaincar_continuous")
+
+
+def task_text(name: str) -> str:
+    env, body = TASKS[name]
+    return f"task {name} {{\n    env = {env}\n    {body}\n}}\n"
+
+
+@functools.lru_cache(maxsize=None)
+def program(name: str):
+    return load_text(task_text(name) + NODES, f"{name}.bt")
+
+
+def load_tree(text: str, path: str):
+    """A program with a tree block, for hand-written trees."""
+    prog = load_text(text, path)
+    return prog, prog.trees[0]
+
+
+# ---- random trees ----------------------------------------------------------------------
+
+values = st.floats(-3, 3, allow_nan=False, width=64) | st.sampled_from([0.0, -0.0, 1 / 3, 2.5e-7, 1e-300])
+
+
+def _array(shape):
+    n = int(np.prod(shape)) if shape else 1
+    return st.lists(values, min_size=n, max_size=n).map(lambda v: np.array(v, dtype=np.float64).reshape(shape))
+
+
+CONDITIONS = ("affine_", "every", "memory")
+ACTIONS = ("const_", "lin", "pid_", "fancy")
+
+
+@st.composite
+def leaves(draw, task_name: str, kind: str):
+    prog = program(task_name)
+    task = prog.task
+    inp = task.inputs[0]
+    from btc.runtime import expr as ir
+
+    ref = ir.Ref(inp.expr.shape, inp.name, "input")
+    name = draw(st.sampled_from(CONDITIONS if kind == "condition" else ACTIONS))
+    if name == "const_":
+        args = {}
+    elif name == "pid_":
+        args = {"s": ref, "goal": ir.Const(inp.expr.shape, draw(_array(inp.expr.shape)))}
+    else:
+        args = {"x": ref}
+    node = prog.templates[name].instantiate(tuple(e.shape for e in args.values()), task.action)
+    return Leaf(node, args, {p.name: draw(_array(p.shape)) for p in node.params})
+
+
+@st.composite
+def subtrees(draw, task_name: str, depth: int):
+    if depth <= 1 or draw(st.integers(0, 3)) == 0:
+        return draw(leaves(task_name, draw(st.sampled_from(["condition", "condition", "action"]))))
+    children = [draw(subtrees(task_name, depth - 1)) for _ in range(draw(st.integers(1, 3)))]
+    return draw(st.sampled_from([Sequence, Fallback]))(children)
+
+
+@st.composite
+def trees(draw, task_name: str | None = None):
+    task_name = task_name or draw(st.sampled_from(sorted(TASKS)))
+    return task_name, Tree(f"r_{task_name}", draw(subtrees(task_name, 4)))
+
+
+def sample_trees(n: int, seed: int = 0) -> list:
+    """``n`` random (task name, tree) pairs drawn by hypothesis, reproducibly, for the
+    tests that compile many trees at once (one compiler run for all of them)."""
+    out: list = []
+
+    @settings(max_examples=n, database=None, derandomize=True, suppress_health_check=list(HealthCheck), deadline=None)
+    @given(trees())
+    def collect(pair):
+        out.append(pair)
+
+    collect()
+    return out[:n]
+
+
+# ---- reference actions -----------------------------------------------------------------
+
+
+def random_states(task, n: int, seed: int = 0) -> np.ndarray:
+    """Observations around the task's typical range, as float32 (what envs give)."""
+    rng = np.random.default_rng(seed)
+    shape = (n,) + tuple(task.obs_shape)
+    return (rng.normal(size=shape) * rng.choice([0.1, 1.0, 3.0], size=shape)).astype(np.float32)
+
+
+def reference_actions(task, tree, states: np.ndarray, reset_every: int) -> np.ndarray:
+    """The tick interpreter's actions on a stream of states, reset every few ticks."""
+    policy = TreePolicy(task, tree.root)
+    out = []
+    with np.errstate(all="ignore"):
+        for i, obs in enumerate(states):
+            if i % reset_every == 0:
+                policy.reset()
+            out.append(policy.act(obs))
+    return np.asarray(out)
+
+
+def episode_states(task, tree, episodes: int, seed: int = 0, max_steps: int = 300) -> list:
+    """Observations of real episodes run by the tick interpreter (one array per episode)."""
+    env = task.make_env()
+    policy = TreePolicy(task, tree.root)
+    out = []
+    try:
+        for k in range(episodes):
+            obs, _ = env.reset(seed=seed + k)
+            policy.reset()
+            seen = []
+            for _ in range(max_steps):
+                seen.append(np.asarray(obs, dtype=np.float32))
+                with np.errstate(all="ignore"):
+                    obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+                if terminated or truncated:
+                    break
+            out.append(np.stack(seen))
+    finally:
+        env.close()
+    return out
+
+
+def assert_same_actions(task, expected, actual) -> None:
+    expected, actual = np.asarray(expected), np.asarray(actual)
+    if task.action.discrete:
+        mismatch = np.flatnonzero(expected != actual)
+        assert mismatch.size == 0, f"{mismatch.size} of {len(expected)} actions differ, first at tick {mismatch[:1]}"
+    else:
+        np.testing.assert_allclose(actual, expected, rtol=1e-5, atol=1e-30, equal_nan=True)
+
+
+# ---- the Python export -----------------------------------------------------------------
+
+
+def import_module(path: Path):
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def python_actions(module, states: np.ndarray, reset_every: int) -> np.ndarray:
+    policy = module.Policy()
+    out = []
+    with np.errstate(all="ignore"):
+        for i, obs in enumerate(states):
+            if i % reset_every == 0:
+                policy.reset()
+            out.append(policy.act(obs))
+    return np.asarray(out)
+
+
+# ---- the C export ----------------------------------------------------------------------
+
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+
+_DRIVER_HEAD = """#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+"""
+
+
+def _driver(entries: list) -> str:
+    """A program: ``driver NAME STATES OUT N RESET_EVERY`` reads N observations (float32)
+    from STATES, ticks tree NAME on them (reset every RESET_EVERY) and writes the actions
+    (int32, or ACT_DIM float32 each) to OUT."""
+    lines = [_DRIVER_HEAD] + [f'#include "{name}.h"' for name, _ in entries]
+    for name, discrete in entries:
+        width = f"{name}_OBS_DIM"
+        lines.append(f"static void run_{name}(const float *obs, long n, long every, FILE *out) {{")
+        lines.append(f"    {name}_state s;")
+        lines.append("    for (long i = 0; i < n; ++i) {")
+        lines.append(f"        if (i % every == 0) {name}_reset(&s);")
+        if discrete:
+            lines.append(f"        int a = {name}_act(&s, obs + i * {width});")
+            lines.append("        fwrite(&a, sizeof a, 1, out);")
+        else:
+            lines.append(f"        float a[{name}_ACT_DIM];")
+            lines.append(f"        {name}_act(&s, obs + i * {width}, a);")
+            lines.append("        fwrite(a, sizeof a[0], " + f"{name}_ACT_DIM, out);")
+        lines.append("    }")
+        lines.append("}")
+    lines.append("int main(int argc, char **argv) {")
+    lines.append("    if (argc != 6) return 2;")
+    lines.append("    long n = atol(argv[4]), every = atol(argv[5]);")
+    lines.append('    FILE *in = fopen(argv[2], "rb"), *out = fopen(argv[3], "wb");')
+    lines.append("    if (!in || !out) return 3;")
+    lines.append("    float *obs = malloc(sizeof(float) * (size_t)(n > 0 ? n : 1) * 64);")
+    lines.append("    size_t got = fread(obs, sizeof(float), (size_t)n * 64, in);")
+    lines.append("    (void)got;")
+    for name, _ in entries:
+        lines.append(f'    if (strcmp(argv[1], "{name}") == 0) run_{name}(obs, n, every, out);')
+    lines.append("    free(obs);")
+    lines.append("    fclose(in);")
+    lines.append("    fclose(out);")
+    lines.append("    return 0;")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+class CDriver:
+    """Exported trees compiled, once, into one driver program."""
+
+    def __init__(self, directory: Path, exports: dict, flags=(), sanitize: bool = False):
+        """``exports`` maps a name to (task, files) where files is export()'s result."""
+        self.directory = directory
+        self.tasks = {name: task for name, (task, _) in exports.items()}
+        sources = []
+        for name, (task, files) in exports.items():
+            for fname, text in files.items():
+                (directory / fname).write_text(text)
+            sources.append(str(directory / f"{name}.c"))
+        (directory / "driver.c").write_text(_driver([(n, t.action.discrete) for n, t in self.tasks.items()]))
+        self.exe = directory / ("driver_san" if sanitize else "driver")
+        extra = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-O0"] if sanitize else ["-O2"]
+        cmd = ["gcc", *STRICT, *flags, *extra, "-o", str(self.exe), str(directory / "driver.c"), *sources, "-lm"]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise AssertionError("gcc failed:\n" + done.stderr[-4000:])
+
+    def actions(self, name: str, states: np.ndarray, reset_every: int) -> np.ndarray:
+        task = self.tasks[name]
+        states = np.ascontiguousarray(states, dtype=np.float32)
+        assert states.shape[1] <= 64
+        inp, out = self.directory / f"{name}.in", self.directory / f"{name}.out"
+        states.tofile(inp)
+        done = subprocess.run([str(self.exe), name, str(inp), str(out), str(len(states)), str(reset_every)], capture_output=True, text=True)
+        assert done.returncode == 0, f"driver failed ({done.returncode}):\n{done.stderr[-4000:]}"
+        if task.action.discrete:
+            return np.fromfile(out, dtype=np.int32)
+        return np.fromfile(out, dtype=np.float32).reshape(len(states), task.action.n)
+
+
+def have_gcc() -> bool:
+    try:
+        return subprocess.run(["gcc", "--version"], capture_output=True).returncode == 0
+    except OSError:
+        return False
+
+
+
+# ---- hand-written trees: every kind of task, history included ---------------------------
+
+HAND = {
+    "pendulum_pid": task_text("pendulum") + """
+tree pendulum_pid {
+    fallback {
+        seq {
+            affine(s, w = [1, 0, 0], b = -0.6)
+            pid(s, goal = [1, 0, 0], kp = [[-2, -12, -1.5]], ki = [[0, 0.01, 0]], kd = [[0, 0.5, 0.25]])
+        }
+        seq {
+            affine(s, w = [0, 0, 1], b = 0)
+            constant(a = [2])
+        }
+        constant(a = [-2])
+    }
+}
+""",
+    "mountaincar_pump": task_text("mountaincar_continuous") + """
+tree mountaincar_pump {
+    fallback {
+        seq {
+            affine(x, w = [0, 1], b = 0)
+            constant(a = [1])
+        }
+        constant(a = [-1])
+    }
+}
+""",
+    "acrobot_linear": task_text("acrobot") + """
+tree acrobot_linear {
+    fallback {
+        seq {
+            affine(x, w = [0.3, -0.2, 1, 0.5], b = 0.1)
+            linear(x, W = [[1, 0, -2, 0.5], [0, 0, 0, 0], [-1, 0.25, 2, -0.5]], b = [0, 0.1, 0])
+        }
+        seq {
+            affine(x, w = [0, 0, 0, 1], b = 0)
+        }
+    }
+}
+""",
+}
+
+
+@functools.lru_cache(maxsize=None)
+def hand_trees() -> dict:
+    """name -> (program, tree): the example hand tree and the ones above."""
+    root = Path(__file__).resolve().parent.parent
+    out = {"cartpole_hand": load_tree((root / "examples" / "cartpole_hand.bt").read_text(), "cartpole_hand.bt")}
+    for name, text in HAND.items():
+        out[name] = load_tree(text, f"{name}.bt")
+    return out

@@ -1,0 +1,133 @@
+"""The C export: C99 that compiles warning-free under -Werror -pedantic (and clean under
+ASan/UBSan) and gives the tick interpreter's actions.  Every exported tree of this module
+is compiled into one driver program, once per session."""
+
+import math
+import re
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+import export_support as es
+from btc.compiler import CompileError
+from btc.compiler._format import c_double
+from btc.compiler.backends import export
+from btc.compiler.cli import main
+from click.testing import CliRunner
+
+from conftest import EXAMPLES, GOLDEN, golden
+
+pytestmark = pytest.mark.skipif(not es.have_gcc(), reason="needs gcc")
+
+N_RANDOM = 30
+RANDOM = es.sample_trees(N_RANDOM, seed=0)
+
+
+def _exports(n_random=N_RANDOM):
+    out = {}
+    for name, (prog, tree) in es.hand_trees().items():
+        out[name] = (prog.task, export(prog, tree, "c", name))
+    for k, (task_name, tree) in enumerate(RANDOM[:n_random]):
+        prog = es.program(task_name)
+        out[f"r{k}"] = (prog.task, export(prog, tree, "c", f"r{k}"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def driver(tmp_path_factory):
+    return es.CDriver(tmp_path_factory.mktemp("c"), _exports())
+
+
+@pytest.fixture(scope="module")
+def sanitized(tmp_path_factory):
+    return es.CDriver(tmp_path_factory.mktemp("c_san"), _exports(n_random=6), sanitize=True)
+
+
+@pytest.mark.parametrize("name", sorted(es.hand_trees()))
+def test_hand_trees_match_the_interpreter_on_10k_states_and_episodes(driver, name):
+    prog, tree = es.hand_trees()[name]
+    states = es.random_states(prog.task, 10_000, seed=1)
+    expected = es.reference_actions(prog.task, tree, states, reset_every=200)
+    es.assert_same_actions(prog.task, expected, driver.actions(name, states, 200))
+    for episode in es.episode_states(prog.task, tree, episodes=2, max_steps=200):
+        expected = es.reference_actions(prog.task, tree, episode, reset_every=len(episode))
+        es.assert_same_actions(prog.task, expected, driver.actions(name, episode, len(episode)))
+
+
+@pytest.mark.parametrize("k", range(N_RANDOM))
+def test_random_trees_match_the_interpreter(driver, k):
+    task_name, tree = RANDOM[k]
+    prog = es.program(task_name)
+    states = es.random_states(prog.task, 300, seed=k)
+    expected = es.reference_actions(prog.task, tree, states, reset_every=50)
+    es.assert_same_actions(prog.task, expected, driver.actions(f"r{k}", states, 50))
+
+
+def test_clean_under_address_and_undefined_behaviour_sanitizers(driver, sanitized):
+    for name in sanitized.tasks:
+        task = sanitized.tasks[name]
+        states = es.random_states(task, 200, seed=3)
+        np.testing.assert_array_equal(sanitized.actions(name, states, 30), driver.actions(name, states, 30))
+
+
+def test_api_of_the_header():
+    prog, tree = es.hand_trees()["pendulum_pid"]
+    files = export(prog, tree, "c", "swing")
+    assert set(files) == {"swing.h", "swing.c"}
+    header = files["swing.h"]
+    for decl in (
+        "#define swing_OBS_DIM 3",
+        "#define swing_ACT_DIM 1",
+        "typedef struct swing_state {",
+        "void swing_reset(swing_state *s);",
+        "void swing_act(swing_state *s, const float *obs, float *action);",
+    ):
+        assert decl in header
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    header = export(prog, tree, "c")["cartpole.h"]
+    assert "#define cartpole_N_ACTIONS 2" in header and "int cartpole_act(cartpole_state *s, const float *obs);" in header
+    source = export(prog, tree, "c")["cartpole.c"]
+    assert "malloc" not in source
+    # no globals but constants
+    file_scope = [line for line in source.splitlines() if re.match(r"(static )?(const )?(double|float|int) \w+\s*(\[|=|;)", line)]
+    assert file_scope and all(line.startswith("static const double ") for line in file_scope)
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_c_literals_round_trip(x):
+    text = c_double(x)
+    assert re.fullmatch(r"-?(\d+\.\d+|\d+(\.\d+)?e[+-]\d+)", text), text
+    assert math.copysign(1, float(text)) == math.copysign(1, x) and float(text) == x
+
+
+def test_parameters_are_printed_exactly(tmp_path):
+    text = es.HAND["acrobot_linear"].replace("b = [0, 0.1, 0]", "b = [0.1, 0.3333333333333333, 5e-324]")
+    prog, tree = es.load_tree(text, "exact.bt")
+    source = export(prog, tree, "c", "exact")["exact.c"]
+    assert "static const double p1_b[3] = {0.1, 0.3333333333333333, 5e-324};" in source
+
+
+@pytest.mark.parametrize("bad, why", [("int", "is a C keyword"), ("my-tree", "is not an identifier"), ("__x", "is reserved")])
+def test_names_that_cannot_prefix_c_identifiers_are_refused(bad, why):
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    with pytest.raises(CompileError, match=f"'{re.escape(bad)}' cannot name the generated C code: it {why}"):
+        export(prog, tree, "c", bad)
+
+
+def test_golden_cartpole():
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    for fname, text in export(prog, tree, "c").items():
+        golden(GOLDEN / "export" / fname, text)
+
+
+def test_golden_pendulum_pid_with_history():
+    prog, tree = es.hand_trees()["pendulum_pid"]
+    for fname, text in export(prog, tree, "c").items():
+        golden(GOLDEN / "export" / fname, text)
+
+
+def test_cli_writes_header_and_source(tmp_path):
+    result = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "c", "-o", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["cartpole.c", "cartpole.h"]

@@ -1,0 +1,96 @@
+"""The Python export: a standalone module whose actions are the tick interpreter's."""
+
+import ast
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+import export_support as es
+from btc.compiler.backends import export
+from btc.compiler.cli import main
+from click.testing import CliRunner
+
+from conftest import EXAMPLES, GOLDEN, golden
+
+
+def write_module(tmp_path, prog, tree, name):
+    path = tmp_path / f"{name}.py"
+    path.write_text(export(prog, tree, "python", name)[f"{name}.py"])
+    return path
+
+
+@pytest.mark.parametrize("name", sorted(es.hand_trees()))
+def test_hand_trees_match_the_interpreter_on_10k_states_and_episodes(tmp_path, name):
+    prog, tree = es.hand_trees()[name]
+    module = es.import_module(write_module(tmp_path, prog, tree, name))
+    states = es.random_states(prog.task, 10_000, seed=1)
+    expected = es.reference_actions(prog.task, tree, states, reset_every=200)
+    es.assert_same_actions(prog.task, expected, es.python_actions(module, states, 200))
+    for episode in es.episode_states(prog.task, tree, episodes=2, max_steps=200):
+        expected = es.reference_actions(prog.task, tree, episode, reset_every=len(episode))
+        es.assert_same_actions(prog.task, expected, es.python_actions(module, episode, len(episode)))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(es.trees())
+def test_random_trees_match_the_interpreter(tmp_path, pair):
+    task_name, tree = pair
+    prog = es.program(task_name)
+    module = es.import_module(write_module(tmp_path, prog, tree, tree.name))
+    states = es.random_states(prog.task, 200, seed=2)
+    expected = es.reference_actions(prog.task, tree, states, reset_every=40)
+    es.assert_same_actions(prog.task, expected, es.python_actions(module, states, 40))
+
+
+def test_module_imports_nothing_but_numpy(tmp_path):
+    prog, tree = es.hand_trees()["pendulum_pid"]
+    source = write_module(tmp_path, prog, tree, "policy").read_text()
+    imported = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            imported |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            imported.add(node.module.split(".")[0])
+    assert imported == {"numpy"}
+
+
+def test_docstring_example_runs_an_episode(tmp_path):
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    path = write_module(tmp_path, prog, tree, "cartpole_policy")
+    doc = es.import_module(path).__doc__
+    example = "\n".join(line[4:] for line in doc.split("::", 1)[1].splitlines() if line.startswith("    "))
+    done = subprocess.run([sys.executable, "-c", example], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert float(done.stdout) == 500.0
+
+
+def test_parameters_round_trip_exactly(tmp_path):
+    text = es.HAND["acrobot_linear"].replace("b = [0, 0.1, 0]", "b = [0.1, 0.3333333333333333, 5e-324]")
+    prog, tree = es.load_tree(text, "exact.bt")
+    module = es.import_module(write_module(tmp_path, prog, tree, "exact"))
+    assert module.p1_b.tobytes() == np.array([0.1, 1 / 3, 5e-324]).tobytes()
+
+
+def test_golden_cartpole():
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    golden(GOLDEN / "export" / "cartpole.py", export(prog, tree, "python")["cartpole.py"])
+
+
+def test_cli_writes_a_module(tmp_path):
+    out = tmp_path / "policy.py"
+    result = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "--target", "python", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert result.output == f"wrote {out}\n"
+    assert "class Policy" in out.read_text()
+    printed = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "python"])
+    assert printed.output == out.read_text()
+
+
+def test_cli_refuses_a_name_that_is_not_an_identifier():
+    result = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "python", "--name", "class"])
+    assert result.exit_code == 1
+    assert re.search(r"'class' cannot name a Python module .* pass --name NAME", result.output)
