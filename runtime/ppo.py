@@ -150,58 +150,31 @@ class PPOTrainer:
 
     # ---- the loop -------------------------------------------------------------------
     def run(self):
-        cfg, task = self.cfg, self.task
-        n, T = cfg.envs, cfg.rollout
-        n_updates = max(1, cfg.steps // (n * T))
-        envs = make_envs(task, n)
+        cfg = self.cfg
+        n_updates = max(1, cfg.steps // (cfg.envs * cfg.rollout))
+        envs = make_envs(self.task, cfg.envs)
         dtype = torch.get_default_dtype()
         try:
-            obs, _ = envs.reset(seed=cfg.seed)
-            self.features.reset()
-            autoreset = np.zeros(n, dtype=bool)  # this step only resets (NEXT_STEP)
-            first = np.ones(n, dtype=bool)  # obs is an episode's first observation
-            ep_return = np.zeros(n)
-            start, step = time.time(), 0
+            state = self.start(envs)
+            start = time.time()
             for update in range(1, n_updates + 1):
                 if cfg.anneal:
                     frac = 1.0 - (update - 1) / n_updates
                     for opt, lr in ((self.opt_theta, cfg.lr), (self.opt_omega, cfg.arch_lr), (self.opt_critic, cfg.critic_lr)):
                         opt.param_groups[0]["lr"] = frac * lr
-                buf = _Buffer(T, n, task)
-                for t in range(T):
-                    self.features.reset(first)
-                    hist = self.features.step(task.input_values(obs))
-                    obs_t = torch.as_tensor(obs, dtype=dtype)
-                    hist_t = {k: torch.as_tensor(v, dtype=dtype) for k, v in hist.items()}
-                    with torch.no_grad():
-                        dist = self.model.distribution(self._value(obs_t, hist_t))
-                        action = dist.sample()
-                        logp = self._log_prob(dist, action)
-                        value = self.critic(obs_t).squeeze(-1)
-                    a = action.numpy()
-                    next_obs, reward, term, trunc, _ = envs.step(task.action.to_env(a) if not task.action.discrete else a)
-                    valid = ~autoreset
-                    buf.put(t, obs, hist, a, logp.numpy(), value.numpy(), reward * valid, term & valid, (term | trunc) & valid, valid)
-                    ep_return += reward * valid
-                    for i in np.flatnonzero((term | trunc) & valid):
-                        self.returns.append(float(ep_return[i]))
-                        ep_return[i] = 0.0
-                    first = autoreset
-                    autoreset = (term | trunc) & valid
-                    obs = next_obs
-                    step += int(valid.sum())
+                buf = self.collect(envs, state)
                 with torch.no_grad():
-                    next_value = self.critic(torch.as_tensor(obs, dtype=dtype)).squeeze(-1).numpy()
+                    next_value = self.critic(torch.as_tensor(state.obs, dtype=dtype)).squeeze(-1).numpy()
                 adv, ret = gae(buf.rewards, buf.values, next_value, buf.terminated, buf.dones, buf.valid, cfg.gamma, cfg.gae_lambda)
                 stats = self._learn(buf, adv, ret, update)
-                recent = self.returns[-max(10, 2 * n) :]
+                recent = self.returns[-max(10, 2 * cfg.envs) :]
                 mean_return = float(np.mean(recent)) if recent else float("nan")
                 if recent and mean_return >= self.best_return:
                     self.best_return = mean_return
                     self.best = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
                 yield Update(
                     update=update,
-                    step=step,
+                    step=state.steps,
                     mean_return=mean_return,
                     episodes=len(self.returns),
                     arch_entropy=float(self.model.arch_entropy().detach()),
@@ -210,6 +183,40 @@ class PPOTrainer:
                 )
         finally:
             envs.close()
+
+    def start(self, envs) -> "_EnvState":
+        obs, _ = envs.reset(seed=self.cfg.seed)
+        self.features.reset()
+        return _EnvState(obs, envs.num_envs)
+
+    def collect(self, envs, state: "_EnvState") -> "_Buffer":
+        """``cfg.rollout`` steps of every env with the current policy.  A row is *valid*
+        unless it is a NEXT_STEP reset step; history features restart where an
+        observation is an episode's first."""
+        task, dtype = self.task, torch.get_default_dtype()
+        buf = _Buffer(self.cfg.rollout, envs.num_envs, task)
+        for t in range(self.cfg.rollout):
+            self.features.reset(state.first)
+            hist = self.features.step(task.input_values(state.obs))
+            obs_t = torch.as_tensor(state.obs, dtype=dtype)
+            with torch.no_grad():
+                dist = self.model.distribution(self._value(obs_t, {k: torch.as_tensor(v, dtype=dtype) for k, v in hist.items()}))
+                action = dist.sample()
+                logp = self._log_prob(dist, action)
+                value = self.critic(obs_t).squeeze(-1)
+            a = action.numpy()
+            next_obs, reward, term, trunc, _ = envs.step(a if task.action.discrete else task.action.to_env(a))
+            valid = ~state.autoreset
+            done = (term | trunc) & valid
+            buf.put(t, state.obs, hist, a, logp.numpy(), value.numpy(), reward * valid, term & valid, done, valid)
+            state.ep_return += reward * valid
+            for i in np.flatnonzero(done):
+                self.returns.append(float(state.ep_return[i]))
+                state.ep_return[i] = 0.0
+            state.first, state.autoreset = state.autoreset, done
+            state.obs = next_obs
+            state.steps += int(valid.sum())
+        return buf
 
     def _learn(self, buf: "_Buffer", adv, ret, update: int) -> dict:
         cfg, task = self.cfg, self.task
@@ -264,6 +271,17 @@ class PPOTrainer:
                     sums["approx_kl"] += float(((ratio - 1) - log_ratio).mean())
                 count += 1
         return {key: v / max(count, 1) for key, v in sums.items()}
+
+
+class _EnvState:
+    """Where the vector env is between rollouts."""
+
+    def __init__(self, obs, n: int):
+        self.obs = obs
+        self.autoreset = np.zeros(n, dtype=bool)  # the next step only resets (NEXT_STEP)
+        self.first = np.ones(n, dtype=bool)  # obs is an episode's first observation
+        self.ep_return = np.zeros(n)
+        self.steps = 0  # valid environment steps so far
 
 
 class _Buffer:

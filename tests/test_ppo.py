@@ -1,0 +1,138 @@
+"""The PPO trainer (runtime/ppo.py): GAE on a hand-computed case, gymnasium's NEXT_STEP
+autoreset (reset steps are no transitions; truncation bootstraps; history restarts), and
+determinism under a seed.  Budget: about 15 s."""
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from btc.compiler import load_text, lower
+from btc.runtime.ppo import PPOConfig, PPOTrainer, gae, make_envs
+
+from strategies import TASKS
+
+CARTPOLE = TASKS["cartpole"] + """grammar {
+    BT   := seq(Cond, BT) | fallback(Cond, BT, BT) | Act
+    Cond := affine(x)
+    Act  := constant()
+}
+"""
+PENDULUM = TASKS["pendulum"] + """grammar {
+    BT   := seq(Cond, BT) | Act
+    Cond := affine(s)
+    Act  := pid(s, goal = [1, 0, 0])
+}
+synth { depth = 2 }
+"""
+
+
+def test_gae_by_hand():
+    """Three envs, three steps, γ = λ = 0.5.  Env 0 is truncated at t = 1, env 1
+    terminates at t = 1 (t = 2 is their reset step), env 2 runs on."""
+    values = np.array([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0], [3.0, 3.0, 3.0]])
+    rewards = np.array([[1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [0.0, 0.0, 1.0]])
+    terminated = np.array([[0, 0, 0], [0, 1, 0], [0, 0, 0]], dtype=float)
+    dones = np.array([[0, 0, 0], [1, 1, 0], [0, 0, 0]], dtype=float)
+    valid = np.array([[1, 1, 1], [1, 1, 1], [0, 0, 1]], dtype=float)
+    next_value = np.array([4.0, 4.0, 4.0])
+    adv, ret = gae(rewards, values, next_value, terminated, dones, valid, 0.5, 0.5)
+    # env 0: δ1 = 1 + ½·3 − 2 = ½ (bootstraps from V(final obs) = values[2]); δ0 = 1 + ½·2 − 1 = 1, A0 = 1 + ¼·½
+    # env 1: δ1 = 1 − 2 = −1 (terminated: no bootstrap); A0 = 1 + ¼·(−1)
+    # env 2: δ2 = 1 + ½·4 − 3 = 0; δ1 = 1 + ½·3 − 2 = ½; A0 = 1 + ¼·½
+    expected = np.array([[1.125, 0.75, 1.125], [0.5, -1.0, 0.5], [0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(adv, expected)
+    np.testing.assert_allclose(ret, expected + values)
+
+
+def trainer(text, **overrides):
+    prog = load_text(text, "t.bt")
+    cfg = PPOConfig.from_settings(prog.synth, **overrides)
+    return prog, PPOTrainer(lower(prog.grammar, prog.synth["depth"]), prog.task, cfg)
+
+
+def test_next_step_autoreset_rows_are_masked_and_replay_exactly():
+    prog, tr = trainer(CARTPOLE, envs=2, rollout=120, seed=3)
+    envs = make_envs(prog.task, 2)
+    state = tr.start(envs)
+    buf = tr.collect(envs, state)
+    envs.close()
+    all_lengths = []
+    assert buf.dones.sum() >= 4  # a random policy ends several CartPole episodes in 120 steps
+    for i in range(2):
+        done_rows = np.flatnonzero(buf.dones[:, i])
+        invalid = np.flatnonzero(buf.valid[:, i] == 0)
+        assert list(invalid) == [t + 1 for t in done_rows if t + 1 < 120]  # exactly the steps after a done
+        assert (buf.rewards[invalid, i] == 0).all() and (buf.dones[invalid, i] == 0).all()
+        for t in invalid[invalid + 1 < 120]:
+            assert np.abs(buf.obs[t + 1, i]).max() <= 0.05  # the next episode's first observation
+        # replay env i's valid actions in a plain env from the same seed: same observations
+        env = gym.make("CartPole-v1")
+        obs, _ = env.reset(seed=3 + i)
+        lengths, length = [], 0
+        for t in range(120):
+            if not buf.valid[t, i]:
+                obs, _ = env.reset()
+                continue
+            np.testing.assert_allclose(buf.obs[t, i], obs)
+            obs, _, term, trunc, _ = env.step(int(buf.actions[t, i]))
+            length += 1
+            if term or trunc:
+                lengths.append(length)
+                length = 0
+        env.close()
+        all_lengths += lengths
+    assert state.steps == int(buf.valid.sum())
+    assert sorted(tr.returns) == sorted(all_lengths)  # CartPole: an episode's return is its length
+
+
+def test_truncation_restarts_history_and_bootstraps():
+    """Pendulum episodes are truncated at 200 steps: row 200 is the reset step, row 201
+    the next episode's first observation, where integral(goal − s) starts again."""
+    prog, tr = trainer(PENDULUM, envs=1, rollout=203, seed=0)
+    envs = make_envs(prog.task, 1)
+    state = tr.start(envs)
+    buf = tr.collect(envs, state)
+    envs.close()
+    assert buf.dones[199, 0] == 1 and buf.terminated[199, 0] == 0 and buf.valid[200, 0] == 0
+    goal = np.array([1.0, 0.0, 0.0])
+    key = next(k for k in buf.hist if buf.hist[k].shape[-1] == 3 and not np.allclose(buf.hist[k][5], goal - buf.obs[5, 0]))
+    integral = buf.hist[key][:, 0]
+    np.testing.assert_allclose(integral[201], goal - buf.obs[201, 0])
+    np.testing.assert_allclose(integral[200], integral[199] + goal - buf.obs[200, 0])  # still the old episode
+    adv, _ = gae(buf.rewards, buf.values, np.zeros(1), buf.terminated, buf.dones, buf.valid, 0.9, 1.0)
+    delta = buf.rewards[199, 0] + 0.9 * buf.values[200, 0] - buf.values[199, 0]
+    np.testing.assert_allclose(adv[199, 0], delta)  # bootstraps from V(final observation)
+    assert adv[200, 0] == 0
+
+
+def run_tiny(seed):
+    prog, tr = trainer(CARTPOLE, envs=2, rollout=16, steps=96, epochs=2, minibatches=2, seed=seed)
+    rows = [{k: v for k, v in u.as_dict().items() if k != "seconds"} for u in tr.run()]
+    return rows, tr.model.state_dict(), tr.critic.state_dict()
+
+
+def test_same_seed_same_result():
+    a, b, c = run_tiny(7), run_tiny(7), run_tiny(8)
+    assert a[0] == b[0]
+    for x, y in ((a[1], b[1]), (a[2], b[2])):
+        assert all(torch.equal(x[k], y[k]) for k in x)
+    assert not all(torch.equal(a[1][k], c[1][k]) for k in a[1])
+
+
+def test_alternation_steps_one_group_at_a_time():
+    """With ``alternate`` = 1 the first minibatch step moves θ only, the second ω only."""
+    prog, tr = trainer(CARTPOLE, envs=2, rollout=16, steps=32, epochs=1, minibatches=2, alternate=1, anneal=0)
+    omega0 = tr.model.omega.detach().clone()
+    theta0 = [p.detach().clone() for p in tr.model.node_parameters()]
+    seen = []
+    original = tr.opt_omega.step
+
+    def spy(*args, **kwargs):
+        seen.append((torch.equal(tr.model.omega, omega0), [torch.equal(p, q) for p, q in zip(tr.model.node_parameters(), theta0)]))
+        return original(*args, **kwargs)
+
+    tr.opt_omega.step = spy
+    list(tr.run())
+    assert len(seen) == 1  # ω stepped once, on the second minibatch
+    omega_untouched, theta_same = seen[0]
+    assert omega_untouched and not all(theta_same)  # θ had moved before ω's first step
