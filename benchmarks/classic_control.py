@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import inspect
 import os
 import platform
 import sys
@@ -323,6 +324,10 @@ def main(argv=None) -> str:
     benches = [b for b in BENCHES if b.env_id in wanted]
     methods = args.methods.split(",")
     synthesize = load_synthesize() if "ours" in methods or not args.no_ablation else None
+    ablation = synthesize is not None and not args.no_ablation
+    if ablation and "extract" not in inspect.signature(synthesize).parameters:
+        print("note: the extraction ablation is skipped: synthesize() takes no extract= yet", file=sys.stderr)
+        ablation = False
     results: dict = {}
     for bench in benches:
         steps = args.steps or bench.steps
@@ -339,7 +344,7 @@ def main(argv=None) -> str:
                 r = run(seed)
                 results.setdefault((bench.env_id, method), []).append(r)
                 print(f"{bench.env_id} {method} seed {seed}: {np.mean(r.returns):.2f} in {r.wall_s:.1f}s", file=sys.stderr)
-        if synthesize is not None and not args.no_ablation and bench.env_id in ABLATION_TASKS:
+        if ablation and bench.env_id in ABLATION_TASKS:
             for name, extract in ABLATION_METHODS.items():
                 for seed in range(args.seeds):
                     r = run_ours(synthesize, bench, seed, steps, args.episodes, extract=extract)
