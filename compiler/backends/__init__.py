@@ -23,9 +23,9 @@ def export(program, tree, target: str, name: str | None = None) -> dict:
     if target not in TARGETS:
         raise CompileError(None, f"unknown export target '{target}'; the targets are " + ", ".join(TARGETS))
     backend = importlib.import_module(f"{__name__}.{target}")
-    if target == "dot":
-        return backend.generate(program.task, tree, name)
     try:
+        if target in ("dot", "btcpp"):  # these print every node, reachable or not
+            return backend.generate(program.task, tree, name)
         return backend.generate(lower_tree(program.task, tree, name))
     except ValueError as e:  # a non-finite parameter cannot be printed
         raise CompileError(None, f"cannot export tree '{tree.name}': {e}") from None

@@ -4,7 +4,8 @@ skeleton, so that each backend only says how one op is written in its language.
 What one tick does, in every backend (runtime/tick.py and runtime/features.py are the
 reference):
 
-1. the *prelude*: every task input from ``obs``, then every call site's history operand;
+1. the task inputs from ``obs`` (``input_ops``), then every call site's history operand
+   (``prelude``);
 2. the history update: ``integral`` adds the operand to its accumulator, ``prev`` hands
    out the stored value and stores the operand.  A NaN in the stored value means "no
    history" (that is how reset marks it, as HistoryFeatures does), so the first tick of
@@ -87,7 +88,8 @@ class Lowered:
     consts: dict  # variable -> np.ndarray (constants and parameters)
     params: dict  # variable -> (site, parameter name), for the parameters among consts
     shapes: dict  # variable -> static shape, for every variable
-    prelude: list  # ops
+    input_ops: list  # ops computing the inputs that something reads
+    prelude: list  # ops computing the history operands
     inputs: dict  # input name -> variable
     features: list
     root: object  # Cond | Act | Control, or None where no tick runs an action or reads a status
@@ -160,14 +162,22 @@ class _Lowering:
         self.shapes[var] = tuple(shape)
         return var
 
-    def lower(self, root) -> Lowered:
-        prelude = _Block(self)
-        env: dict = {("obs", "obs"): "obs"}
+    def inputs(self, prelude: _Block, env: dict) -> dict:
+        """Every task input into ``prelude``; returns input name -> variable."""
+        env["obs", "obs"] = "obs"
         inputs = {}
         for inp in self.task.inputs:
             inputs[inp.name] = env["input", inp.name] = prelude.var(inp.expr, env, f"in_{inp.name}")
+        return inputs
+
+    def lower(self, root, prune: bool = True) -> Lowered:
+        prelude, env = _Block(self), {}
+        inputs = self.inputs(prelude, env)
+        n_input_ops = len(prelude.ops)
         sites = _leaves(root)
-        skeleton = _prune(self._node(root, prelude, env, 0), needed=False)
+        skeleton = self._node(root, prelude, env, 0)
+        if prune:
+            skeleton = _prune(skeleton, needed=False)
         features = []
         for step in walk_steps(skeleton):
             leaf = sites[step.site]
@@ -179,13 +189,24 @@ class _Lowering:
         used = {f.operand for f in features}
         for step in walk_steps(skeleton):
             used.update(_reads(step.ops) | {step.score if isinstance(step, Cond) else step.value})
-        ops = []
-        for op in reversed(prelude.ops):  # drop what no tick can read
+        kept = []
+        for k in reversed(range(len(prelude.ops))):  # drop what no tick can read
+            op = prelude.ops[k]
             if op.var in used:
-                ops.append(op)
+                kept.append((k, op))
                 used.update(op.args)
+        kept.reverse()
         return Lowered(
-            self.task, self.tree_name, self.consts, self.params, self.shapes, ops[::-1], inputs, features, skeleton
+            self.task,
+            self.tree_name,
+            self.consts,
+            self.params,
+            self.shapes,
+            [op for k, op in kept if k < n_input_ops],
+            [op for k, op in kept if k >= n_input_ops],
+            inputs,
+            features,
+            skeleton,
         )
 
     def _node(self, node, prelude, env, first_site: int):
@@ -262,6 +283,20 @@ def lower_tree(task, tree, name: str | None = None) -> Lowered:
     return _Lowering(task, name or tree.name).lower(tree.root)
 
 
+def lower_leaf(task, leaf: Leaf) -> Lowered:
+    """One call site on its own (as call site 0, its status kept), for backends that
+    generate a node type per call signature."""
+    return _Lowering(task, leaf.node.name).lower(leaf, prune=False)
+
+
+def lower_inputs(task) -> Lowered:
+    """Just the task's inputs, every one of them (no tree)."""
+    low = _Lowering(task, task.name)
+    prelude = _Block(low)
+    inputs = low.inputs(prelude, {})
+    return Lowered(task, task.name, low.consts, {}, low.shapes, prelude.ops, [], inputs, [], None)
+
+
 def walk_steps(step):
     """Every Cond and Act of a skeleton, in tick order."""
     if step is None:
@@ -273,4 +308,4 @@ def walk_steps(step):
         yield step
 
 
-__all__ = ["Op", "Feature", "Cond", "Act", "Control", "Lowered", "lower_tree", "size", "walk_steps"]
+__all__ = ["Op", "Feature", "Cond", "Act", "Control", "Lowered", "lower_tree", "lower_leaf", "lower_inputs", "size", "walk_steps"]

@@ -59,7 +59,7 @@ def c_context(low: Lowered, name: str) -> dict:
     action = task.action
     w = CWriter(low, state="s->")
     prelude = []
-    for op in low.prelude:
+    for op in low.input_ops + low.prelude:
         prelude += w.op(op)
     history = []
     for f in low.features:
@@ -89,13 +89,16 @@ def c_context(low: Lowered, name: str) -> dict:
 class CWriter:
     """C statements for ops, history updates and the control skeleton.
 
-    ``state`` prefixes state slots (``s->`` in C, a member prefix in C++); ``param_ref``
-    (optional) says how a parameter is read where it is not a file-scope constant."""
+    ``state`` prefixes state slots (``s->`` in C, nothing for C++ members); ``rename``
+    maps variables to how they are read where they are not locals or file-scope
+    constants (C++: the inputs live in the context); ``declare_features=False`` assigns
+    history features to existing variables (C++ members) instead of declaring locals."""
 
-    def __init__(self, low: Lowered, state: str, param_ref=None):
+    def __init__(self, low: Lowered, state: str, rename=None, declare_features: bool = True):
         self.low = low
         self.state = state
-        self.param_ref = param_ref
+        self.rename = rename or {}
+        self.declare_features = declare_features
         self.helpers: set = set()
         self.used: set = set()
         self.needs_ok = False
@@ -109,9 +112,7 @@ class CWriter:
         if self.low.is_scalar_const(var):
             text = c_double(self.low.consts[var])
             return f"({text})" if text.startswith("-") else text
-        if self.param_ref is not None and var in self.low.params:
-            return self.param_ref(var)
-        return var
+        return self.rename.get(var, var)
 
     def at(self, var: str, index: str) -> str:
         """Element ``index`` (flat) of a value, or the value itself for a real."""
@@ -252,21 +253,21 @@ class CWriter:
         slot = f"{self.state}{f.state}"
         n = size(f.shape)
         operand = self.ref(f.operand)
+        decl = "double " if self.declare_features else ""
         if f.shape == ():
             value, last = operand, f"{slot}[0]"
             if f.op == "integral":
-                return [f"{last} = isnan({last}) ? {value} : {last} + {value};", f"double {f.var} = {last};"]
-            return [f"double {f.var} = isnan({last}) ? {value} : {last};", f"{last} = {value};"]
+                return [f"{last} = isnan({last}) ? {value} : {last} + {value};", f"{decl}{f.var} = {last};"]
+            return [f"{decl}{f.var} = isnan({last}) ? {value} : {last};", f"{last} = {value};"]
+        head = [f"double {f.var}[{n}];"] if self.declare_features else []
         if f.op == "integral":
-            return [
-                f"double {f.var}[{n}];",
+            return head + [
                 f"for (int i = 0; i < {n}; ++i) {{",
                 f"    {slot}[i] = isnan({slot}[i]) ? {operand}[i] : {slot}[i] + {operand}[i];",
                 f"    {f.var}[i] = {slot}[i];",
                 "}",
             ]
-        return [
-            f"double {f.var}[{n}];",
+        return head + [
             f"for (int i = 0; i < {n}; ++i) {{",
             f"    {f.var}[i] = isnan({slot}[i]) ? {operand}[i] : {slot}[i];",
             f"    {slot}[i] = {operand}[i];",

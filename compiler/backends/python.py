@@ -32,7 +32,7 @@ def _context(low: Lowered) -> dict:
     task = low.task
     w = _Writer(low)
     body: list = []
-    for op in low.prelude:
+    for op in low.input_ops + low.prelude:
         body += w.op(op)
     history = []
     for f in low.features:

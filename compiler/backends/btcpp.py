@@ -1,0 +1,239 @@
+"""The BehaviorTree.CPP v4 backend: the tree as BT.CPP XML, and a C++ header that
+implements its node types and registers them with ``BT::BehaviorTreeFactory``.
+
+- Control nodes are ReactiveSequence / ReactiveFallback: the policy re-ticks from the
+  root every step, and btc's nodes all finish in the tick that starts them.
+- One node type per call signature (node definition and argument expressions); each
+  call site is an instance whose learned parameters are input ports (numbers separated
+  by ``;``, matrices row-major, printed so that they read back exactly).
+- A ``Context`` holds what the nodes read: the observation, the task's inputs, and the
+  tick's action.  ``observe(obs)`` computes the inputs and advances every history
+  feature of every node instance — all of them, ticked or not, as btc's semantics
+  requires — so call it once before each ``tickOnce()``; ``action()`` then gives the
+  first action node's value (or the default), like every other backend.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from xml.sax.saxutils import escape, quoteattr
+
+import numpy as np
+
+from btc.runtime.tree import CONTROL, Fallback, leaves, structure
+
+from .._format import c_double, exact
+from .._print import expr_text
+from ._ops import Act, lower_inputs, lower_leaf, size
+from ._templates import render
+from .c import CWriter, check_identifier
+
+# Node IDs that BT.CPP registers itself (or reserves); a generated type must not take one.
+BUILTIN_IDS = frozenset(
+    "AlwaysFailure AlwaysSuccess Delay EntryUpdated Fallback ForceFailure ForceSuccess IfThenElse Inverter "
+    "KeepRunningUntilFailure LoopBool LoopDouble LoopInt LoopString ManualSelector Parallel ParallelAll Precondition "
+    "ReactiveFallback ReactiveSequence Repeat RetryUntilSuccessful Root RunOnce Script ScriptCondition Sequence "
+    "SequenceWithMemory SetBlackboard SkipUnlessUpdated Sleep SubTree Switch2 Switch3 Switch4 Switch5 Switch6 "
+    "Timeout TryCatch UnsetBlackboard WaitValueUpdate WasEntryUpdated WhileDoElse Context HistoryNode".split()
+)
+RESERVED_PORTS = frozenset(["name", "ID", "_autoremap", "_failureIf", "_successIf", "_skipIf", "_while", "_onSuccess", "_onFailure", "_onHalted", "_post"])
+
+
+def port_name(param: str, taken: set) -> str:
+    """A BT.CPP port name for a parameter: it must start with a letter and not be a
+    reserved attribute, so ``_k`` becomes ``p_k`` and ``name`` becomes ``p_name``."""
+    name = param if param[0].isalpha() and param not in RESERVED_PORTS else f"p{param if param.startswith('_') else '_' + param}"
+    while name in taken:
+        name += "_"
+    return name
+
+
+def type_id(node_name: str, taken: set) -> str:
+    """CamelCase of the node's name (``const_`` → ``Const``), made unique."""
+    base = "".join(part[:1].upper() + part[1:] for part in node_name.split("_") if part) or "Node"
+    if base in BUILTIN_IDS:
+        base += "Node"
+    name, k = base, 2
+    while name in taken:
+        name, k = f"{base}{k}", k + 1
+    return name
+
+
+@dataclass(eq=False)
+class NodeType:
+    id: str
+    kind: str  # "condition" | "action"
+    label: str  # the call signature without parameters, for comments
+    ports: list  # (port name, param name, shape)
+    low: object  # the representative call site, lowered on its own
+
+
+def generate(task, tree, name: str) -> dict:
+    check_identifier(name, "C++")
+    sites = leaves(tree.root)
+    types: dict = {}
+    site_type = []
+    for leaf in sites:
+        key = structure(leaf)[:3]
+        if key not in types:
+            low = lower_leaf(task, leaf)
+            taken: set = set()
+            ports = []
+            for spec in leaf.node.params:
+                port = port_name(spec.name, taken)
+                taken.add(port)
+                ports.append((port, spec.name, tuple(spec.shape)))
+            signature = f"{leaf.node.name}(" + ", ".join(expr_text(e) for e in leaf.args.values()) + ")"
+            types[key] = NodeType(type_id(leaf.node.name, {t.id for t in types.values()}), leaf.kind, signature, ports, low)
+        site_type.append(types[key])
+    xml = _xml(tree, name, sites, site_type, list(types.values()))
+    header = _header(task, name, list(types.values()))
+    return {f"{name}.xml": xml, f"{name}_nodes.hpp": header}
+
+
+# ---- XML ------------------------------------------------------------------------------
+
+
+def _xml(tree, name: str, sites: list, site_type: list, types: list) -> str:
+    numbers = {id(leaf): k for k, leaf in enumerate(sites)}
+    lines: list = []
+    _xml_node(tree.root, 2, lines, numbers, site_type)
+    models = []
+    for t in types:
+        tag = "Condition" if t.kind == "condition" else "Action"
+        ports = [f"            <input_port name={quoteattr(p)}>{escape(_describe(shape))}, learned parameter {escape(param)} of {escape(t.label)}</input_port>" for p, param, shape in t.ports]
+        if ports:
+            models.append(f"        <{tag} ID={quoteattr(t.id)}>\n" + "\n".join(ports) + f"\n        </{tag}>")
+        else:
+            models.append(f"        <{tag} ID={quoteattr(t.id)}/>")
+    return render("btcpp.xml.j2", name=quoteattr(name), tree="\n".join(lines), models="\n".join(models))
+
+
+def _xml_node(node, level: int, lines: list, numbers: dict, site_type: list) -> None:
+    pad = "    " * level
+    if isinstance(node, CONTROL):
+        tag = "ReactiveFallback" if isinstance(node, Fallback) else "ReactiveSequence"
+        lines.append(f"{pad}<{tag}>")
+        for child in node.children:
+            _xml_node(child, level + 1, lines, numbers, site_type)
+        lines.append(f"{pad}</{tag}>")
+        return
+    k = numbers[id(node)]
+    t = site_type[k]
+    attrs = [f"name={quoteattr(f'{node.node.name}_{k}')}"]
+    for port, param, _ in t.ports:
+        attrs.append(f"{port}={quoteattr(_port_value(node.params[param]))}")
+    lines.append(f"{pad}<{t.id} " + " ".join(attrs) + "/>")
+
+
+def _port_value(value) -> str:
+    value = np.asarray(value, dtype=np.float64)
+    if value.ndim == 0:
+        return exact(value)
+    return ";".join(exact(v) for v in value.reshape(-1))
+
+
+def _describe(shape: tuple) -> str:
+    if shape == ():
+        return "real"
+    if len(shape) == 1:
+        return f"vec[{shape[0]}]"
+    return f"mat[{shape[0]}, {shape[1]}] row-major"
+
+
+# ---- C++ ------------------------------------------------------------------------------
+
+
+def _header(task, name: str, types: list) -> str:
+    action = task.action
+    helpers: set = {"argmax"} if action.discrete else {"max", "min"}
+    inputs = lower_inputs(task)
+    w = CWriter(inputs, state="")
+    observe = []
+    for op in inputs.input_ops:
+        observe += w.op(op)
+    members = []
+    for inp in task.inputs:
+        var = inputs.inputs[inp.name]
+        n = size(inp.expr.shape)
+        members.append(f"double input_{inp.name}[{n}] = {{}};  // {inp.name}")
+        observe.append(f"for (int i = 0; i < {n}; ++i) input_{inp.name}[i] = {w.at(var, 'i')};")
+    helpers |= w.helpers
+    context_consts = [_member_const(w, var) for var in inputs.consts if not inputs.is_scalar_const(var) and var in w.used]
+    classes = []
+    for t in types:
+        c = _node_class(task, t)
+        helpers |= c.pop("helpers")
+        classes.append(c)
+    return render(
+        "btcpp_nodes.hpp.j2",
+        name=name,
+        task=task,
+        discrete=action.discrete,
+        obs_dim=size(task.obs_shape),
+        n=action.n,
+        default=action.default,
+        low=[c_double(v) for v in np.broadcast_to(action.low, (action.n,))] if not action.discrete else [],
+        high=[c_double(v) for v in np.broadcast_to(action.high, (action.n,))] if not action.discrete else [],
+        members=members,
+        context_consts=context_consts,
+        observe=observe,
+        classes=classes,
+        helpers=sorted(helpers),
+        storage="inline",
+    )
+
+
+def _member_const(w: CWriter, var: str) -> str:
+    return w.const_decl(var).replace("static const double", "static constexpr double", 1)
+
+
+def _node_class(task, t: NodeType) -> dict:
+    low = t.low
+    rename = {var: f"ctx_->input_{name}" for name, var in low.inputs.items() if var.startswith("in_")}
+    rename["obs"] = "ctx_->obs"
+    w = CWriter(low, state="", rename=rename, declare_features=False)
+    reads = []
+    for port, param, shape in t.ports:
+        var = f"p0_{param}"
+        if shape == ():
+            reads.append(f'const double {var} = btc_scalar(*this, "{port}");')
+        else:
+            reads.append(f"double {var}[{size(shape)}];")
+            reads.append(f'btc_vector(*this, "{port}", {var}, {size(shape)});')
+    update = []
+    for op in low.prelude:
+        update += w.op(op)
+    for f in low.features:
+        update += w.history(f)
+    step = low.root
+    body = []
+    for op in step.ops:
+        body += w.op(op)
+    if isinstance(step, Act):
+        body += [f"ctx_->act({w.ref(step.value)});", "return BT::NodeStatus::SUCCESS;"]
+    else:
+        body.append(f"return {w.ref(step.score)} >= 0.0 ? BT::NodeStatus::SUCCESS : BT::NodeStatus::FAILURE;")
+    consts = [_member_const(w, var) for var in low.consts if var not in low.params and not low.is_scalar_const(var) and var in w.used]
+    features = []
+    for f in low.features:
+        n = size(f.shape)
+        features.append(f"double {f.var}{'' if f.shape == () else f'[{n}]'} = {{}};  // {f.op}, this tick")
+        features.append(f"double {f.state}[{n}];")
+    return {
+        "id": t.id,
+        "base": "BT::ConditionNode" if t.kind == "condition" else "BT::SyncActionNode",
+        "label": t.label,
+        "ports": [(p, "std::vector<double>" if shape else "double", _describe(shape) + f", learned parameter {param}") for p, param, shape in t.ports],
+        "history": bool(low.features),
+        "states": [(f.state, size(f.shape)) for f in low.features],
+        "features": features,
+        "consts": consts,
+        "reads": reads,
+        "advance": update,
+        "body": body,
+        "helpers": set(w.helpers),
+    }
+
+
+__all__ = ["generate", "port_name", "type_id", "BUILTIN_IDS"]
