@@ -360,6 +360,43 @@ tree acrobot_linear {
     }
 }
 """,
+    # every expression form in reachable nodes, discrete and continuous
+    "cartpole_every": task_text("cartpole") + NODES + """
+tree cartpole_every {
+    fallback {
+        seq {
+            every(x, w = [0.5, -0.2, 1, 0.3], c = 0.25)
+            memory(x, w = [1, 0, 2, 0], c = 0.1)
+            fancy(x, W = [[1, -1, 2, 0.5], [0, 0.3, -2, 1]], p = [0.2, -0.1])
+        }
+        seq {
+            affine_(x, w = [0, 0, 1, 0], b = 0)
+            pid_(x, [0, 0, 0, 0], kp = [[1, 0, 1, 0], [0, 1, 0, 1]], ki = [[0, 0, 0.1, 0], [0, 0, -0.1, 0]], kd = [[0, 1, 0, 0], [1, 0, 0, 0]])
+        }
+        lin(x, W = [[0.2, 0.1, 3, 1], [-0.2, -0.1, -3, -1]], b = [0, 0.01])
+    }
+}
+""",
+    "pendulum_every": task_text("pendulum") + NODES + """
+tree pendulum_every {
+    fallback {
+        seq {
+            every(s, w = [0.5, -0.2, 1], c = -0.75)
+            fancy(s, W = [[1, -1, 0.5]], p = [0.2, -0.1])
+        }
+        seq {
+            memory(s, w = [0.1, 0, 0.2], c = 0.3)
+            pid_(s, [1, 0, 0], kp = [[1, 0.5, 1]], ki = [[0, 0.1, 0]], kd = [[0, 1, 0]])
+        }
+    }
+}
+""",
+    # no tick runs an action: always the default
+    "condition_only": task_text("mountaincar_continuous") + """
+tree condition_only {
+    affine(x, w = [1, 0], b = 0)
+}
+""",
 }
 
 

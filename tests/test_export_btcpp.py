@@ -106,7 +106,7 @@ def _btcpp_prefix():
 PREFIX = _btcpp_prefix()
 needs_btcpp = pytest.mark.skipif(PREFIX is None, reason="BehaviorTree.CPP v4 is not installed (set BTCPP_PREFIX)")
 
-TICKED = ["cartpole_hand", "pendulum_pid", "acrobot_linear", "mountaincar_pump"]
+TICKED = sorted(es.hand_trees())
 
 
 def _driver(names: list, discrete: dict) -> str:
