@@ -99,29 +99,33 @@ class Lowered:
 
 
 class _Block:
-    """Ops of one straight-line block; reads what its parent block computed."""
+    """Ops of one straight-line block; reads what its parent block computed.
+
+    Subexpressions are shared twice over: the same IR object is one variable, and so is
+    the same operation on the same operand variables (``x[0]`` written twice)."""
 
     def __init__(self, lowering: "_Lowering", parent: "_Block | None" = None):
         self.lowering = lowering
         self.parent = parent
         self.ops: list = []
         self.memo: dict = {}  # id(expr) -> (expr, var); the expr is kept so its id stays unique
+        self.structural: dict = {}  # (kind, fields, operand vars) -> var
 
-    def lookup(self, e):
+    def _find(self, table: str, key):
         block = self
         while block is not None:
-            hit = block.memo.get(id(e))
+            hit = getattr(block, table).get(key)
             if hit is not None:
-                return hit[1]
+                return hit
             block = block.parent
         return None
 
     def var(self, e: ir.Expr, env: dict, name: str | None = None) -> str:
         """The variable holding ``e``; ``env`` maps ("input"|"param"|"obs", name) and
         ("history", slot) to variables; ``name`` names a new op's variable."""
-        hit = self.lookup(e)
+        hit = self._find("memo", id(e))
         if hit is not None:
-            return hit
+            return hit[1]
         low = self.lowering
         if isinstance(e, ir.Ref):
             var = env[e.kind, e.name]
@@ -131,10 +135,54 @@ class _Block:
             var = low.const(np.asarray(e.value, dtype=np.float64))
         else:
             args = tuple(self.var(c, env) for c in ir.children(e))
-            var = low.name(name, e.shape) if name else low.fresh("t", e.shape)
-            self.ops.append(Op(var, e, args))
+            key = (type(e).__name__, _fields(e), args)
+            var = self._find("structural", key)
+            if var is None:
+                var = low.name(name, e.shape) if name else low.fresh("t", e.shape)
+                self.ops.append(Op(var, e, args))
+                self.structural[key] = var
         self.memo[id(e)] = (e, var)
         return var
+
+
+def _fields(e: ir.Expr) -> tuple:
+    """An expression node's own fields (not its operands)."""
+    return tuple((k, v) for k, v in vars(e).items() if not isinstance(v, (ir.Expr, tuple)) or k == "shape")
+
+
+def substitute(expr: ir.Expr, env: dict, memo: dict | None = None) -> ir.Expr:
+    """ir.substitute that keeps shared subexpressions shared (a ``let`` read twice stays
+    one object, so it is computed once)."""
+    memo = {} if memo is None else memo
+    hit = memo.get(id(expr))
+    if hit is not None:
+        return hit[1]
+    if isinstance(expr, ir.Ref) and expr.kind == "arg":
+        out = env[expr.name]
+    else:
+        kids = ir.children(expr)
+        new = tuple(substitute(k, env, memo) for k in kids)
+        out = expr if all(a is b for a, b in zip(kids, new)) else _rebuild(expr, new)
+    memo[id(expr)] = (expr, out)
+    return out
+
+
+def _rebuild(e: ir.Expr, kids: tuple) -> ir.Expr:
+    if isinstance(e, ir.BinOp):
+        return ir.BinOp(e.shape, e.op, *kids)
+    if isinstance(e, ir.Neg):
+        return ir.Neg(e.shape, *kids)
+    if isinstance(e, ir.History):
+        return ir.History(e.shape, e.op, kids[0], e.slot)
+    if isinstance(e, ir.Index):
+        return ir.Index(e.shape, kids[0], e.index)
+    if isinstance(e, ir.Slice):
+        return ir.Slice(e.shape, kids[0], e.start, e.stop)
+    if isinstance(e, ir.Stack):
+        return ir.Stack(e.shape, kids)
+    if isinstance(e, ir.Call):
+        return ir.Call(e.shape, e.fn, kids)
+    raise TypeError(f"cannot substitute into {type(e).__name__}")
 
 
 class _Lowering:
@@ -142,6 +190,7 @@ class _Lowering:
         self.task = task
         self.tree_name = name
         self.consts: dict = {}
+        self.const_vars: dict = {}
         self.params: dict = {}
         self.shapes: dict = {"obs": tuple(task.obs_shape)}
         self.counts: dict = {}
@@ -154,8 +203,12 @@ class _Lowering:
         return var
 
     def const(self, value: np.ndarray) -> str:
-        var = self.fresh("k", value.shape)
-        self.consts[var] = value
+        """One variable per distinct constant (bit for bit, shape included)."""
+        key = (value.shape, value.tobytes())
+        var = self.const_vars.get(key)
+        if var is None:
+            var = self.const_vars[key] = self.fresh("k", value.shape)
+            self.consts[var] = value
         return var
 
     def name(self, var: str, shape: tuple) -> str:
@@ -174,6 +227,7 @@ class _Lowering:
         prelude, env = _Block(self), {}
         inputs = self.inputs(prelude, env)
         n_input_ops = len(prelude.ops)
+        prelude.structural.clear()  # the rest reads inputs by name only (BT.CPP computes them apart)
         sites = _leaves(root)
         skeleton = self._node(root, prelude, env, 0)
         if prune:
@@ -182,7 +236,7 @@ class _Lowering:
         for step in walk_steps(skeleton):
             leaf = sites[step.site]
             for h in leaf.node.histories:
-                operand = prelude.var(ir.substitute(h.operand, leaf.args), env)
+                operand = prelude.var(substitute(h.operand, leaf.args), env)
                 var, state = _feature_names(step.site, h.slot)
                 self.name(var, h.shape), self.name(state, h.shape)
                 features.append(Feature(var, state, h.op, tuple(h.shape), operand, step.site, h.slot))
@@ -232,7 +286,7 @@ class _Lowering:
         for h in node.node.histories:
             local["history", h.slot] = _feature_names(site, h.slot)[0]
         block = _Block(self, prelude)
-        result = block.var(ir.substitute(node.node.body, node.args), local)
+        result = block.var(substitute(node.node.body, node.args), local)
         label = call_text(node)
         if node.kind == "condition":
             return Cond(site, label, block.ops, result)

@@ -74,7 +74,8 @@ def c_context(low: Lowered, name: str) -> dict:
         "default": action.default,
         "low": ", ".join(c_double(v) for v in np.broadcast_to(action.low, (action.n,))) if not action.discrete else "",
         "high": ", ".join(c_double(v) for v in np.broadcast_to(action.high, (action.n,))) if not action.discrete else "",
-        "action_names": list(action.names),
+        # NAME_ACTION_<NAME> macros, unless two names differ only in case
+        "action_names": list(action.names) if len({a.upper() for a in action.names}) == len(action.names) else [],
         "consts": [w.const_decl(var) for var in low.consts if not low.is_scalar_const(var) and var in w.used],
         "states": [(f.state, size(f.shape), f"{f.op} of call site {f.site}") for f in low.features],
         "helpers": sorted(w.helpers),

@@ -16,7 +16,6 @@ static const double p2_w[3] = {0.0, 0.0, 1.0};  /* parameter w of call site 2 */
 static const double p2_b = 0.0;  /* parameter b of call site 2 */
 static const double p3_a[1] = {2.0};  /* parameter a of call site 3 */
 static const double p4_a[1] = {-2.0};  /* parameter a of call site 4 */
-static const double k1[3] = {1.0, 0.0, 0.0};  /* 3 */
 static const double btc_low[1] = {-2.0};
 static const double btc_high[1] = {2.0};
 
@@ -65,7 +64,7 @@ void pendulum_pid_act(pendulum_pid_state *s, const float *obs_f, float *action)
     int ok = 0;
     /* inputs and history operands */
     double t11[3];
-    for (int i = 0; i < 3; ++i) t11[i] = k1[i] - obs[i];
+    for (int i = 0; i < 3; ++i) t11[i] = k0[i] - obs[i];
     /* history features */
     double f1_0[3];
     for (int i = 0; i < 3; ++i) {
