@@ -5,12 +5,12 @@ interpreter, and a C harness that compiles many exported trees into one driver."
 from __future__ import annotations
 
 import functools
-import importlib.util
 import subprocess
+import types
 from pathlib import Path
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed as hypothesis_seed, settings
 from hypothesis import strategies as st
 
 from btc.compiler import load_text
@@ -146,7 +146,8 @@ def sample_trees(n: int, seed: int = 0) -> list:
     tests that compile many trees at once (one compiler run for all of them)."""
     out: list = []
 
-    @settings(max_examples=n, database=None, derandomize=True, suppress_health_check=list(HealthCheck), deadline=None)
+    @hypothesis_seed(seed)
+    @settings(max_examples=n, database=None, suppress_health_check=list(HealthCheck), deadline=None)
     @given(trees())
     def collect(pair):
         out.append(pair)
@@ -212,9 +213,11 @@ def assert_same_actions(task, expected, actual) -> None:
 
 
 def import_module(path: Path):
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    """The module in ``path``, compiled from its text (never from a stale __pycache__:
+    the tests rewrite files of one name many times a second)."""
+    module = types.ModuleType(path.stem)
+    module.__file__ = str(path)
+    exec(compile(path.read_text(), str(path), "exec"), module.__dict__)
     return module
 
 

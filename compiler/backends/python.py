@@ -12,13 +12,12 @@ import numpy as np
 from btc.runtime import expr as ir
 
 from .._format import py_float
+from .._source import CompileError
 from ._ops import Act, Cond, Control, Lowered, size
 from ._templates import indent, render
 
 
 def check_name(name: str) -> None:
-    from .._source import CompileError
-
     if not name.isidentifier() or keyword.iskeyword(name):
         raise CompileError(None, f"'{name}' cannot name a Python module (it is not an identifier, or is a keyword); pass --name NAME")
 
