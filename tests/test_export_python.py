@@ -85,9 +85,9 @@ def test_cli_writes_a_module(tmp_path):
     result = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "--target", "python", "-o", str(out)])
     assert result.exit_code == 0, result.output
     assert result.output == f"wrote {out}\n"
-    assert "class Policy" in out.read_text()
+    assert "class Policy" in out.read_text() and "from policy import Policy" in out.read_text()
     printed = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "python"])
-    assert printed.output == out.read_text()
+    assert printed.output == out.read_text().replace("from policy import", "from cartpole import")
 
 
 def test_cli_refuses_a_name_that_is_not_an_identifier():

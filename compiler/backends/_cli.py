@@ -11,6 +11,8 @@ from . import export
 def write_export(program, tree, target: str, out: str | None, name: str | None) -> list:
     """Write the generated files; returns what was written, or (no OUT, one file) the
     text to print.  OUT is a directory, or for a one-file target (python, dot) the file."""
+    if target == "python" and name is None and out is not None and out.endswith(".py"):
+        name = os.path.basename(out)[:-3]  # the module's own name, for its docstring's import
     files = export(program, tree, target, name)
     if out is None and len(files) == 1:
         return [next(iter(files.values()))]
