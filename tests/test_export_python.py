@@ -87,7 +87,9 @@ def test_cli_writes_a_module(tmp_path):
     assert result.output == f"wrote {out}\n"
     assert "class Policy" in out.read_text() and "from policy import Policy" in out.read_text()
     printed = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "python"])
-    assert printed.output == out.read_text().replace("from policy import", "from cartpole import")
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    assert printed.output == export(prog, tree, "python")["cartpole.py"]
+    assert out.read_text() == export(prog, tree, "python", "policy")["policy.py"]
 
 
 def test_cli_refuses_a_name_that_is_not_an_identifier():
