@@ -32,21 +32,20 @@ class PPOConfig:
     steps: int = 100_000  # environment steps (all envs together)
     seed: int = 0
     envs: int = 8
-    rollout: int = 128  # steps per env per update
+    rollout: int = 32  # steps per env per update
     lr: float = 0.01  # θ (and log-std)
     arch_lr: float = 0.01  # ω
     critic_lr: float = 0.001
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    epochs: int = 4
-    minibatches: int = 4
+    gamma: float = 0.98
+    gae_lambda: float = 0.8
+    epochs: int = 20
+    minibatches: int = 1
     clip: float = 0.2
     entropy: float = 0.0
     temperature: float = 1.0
     alternate: int = 1  # minibatch steps per ω / θ phase; 0: both every step
     anneal: int = 1  # 1: learning rates decay linearly to 0 over the run
     grad_clip: float = 0.5
-    vf_coef: float = 0.5
     log_std: float = 0.0  # initial log-std of continuous actions
     critic_hidden: int = 64
 
@@ -128,9 +127,10 @@ class PPOTrainer:
         self.model = model or SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std)
         self.model.temperature = config.temperature
         self.critic = make_critic(int(np.prod(task.obs_shape)), config.critic_hidden)
-        self.opt_theta = torch.optim.Adam(self.model.node_parameters(), lr=config.lr, eps=1e-5)
-        self.opt_omega = torch.optim.Adam(self.model.arch_parameters(), lr=config.arch_lr, eps=1e-5)
-        self.opt_critic = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, eps=1e-5)
+        adam = lambda params, lr: torch.optim.Adam(params, lr=lr, eps=1e-5, foreach=True)  # noqa: E731
+        self.opt_theta = adam(self.model.node_parameters(), config.lr)
+        self.opt_omega = adam(self.model.arch_parameters(), config.arch_lr)
+        self.opt_critic = adam(self.critic.parameters(), config.critic_lr)
         self.features = HistoryFeatures([(s.node, s.args) for s in graph.sites])
         self.best = None
         self.best_return = -np.inf
@@ -199,7 +199,7 @@ class PPOTrainer:
             self.features.reset(state.first)
             hist = self.features.step(task.input_values(state.obs))
             obs_t = torch.as_tensor(state.obs, dtype=dtype)
-            with torch.no_grad():
+            with torch.inference_mode():
                 dist = self.model.distribution(self._value(obs_t, {k: torch.as_tensor(v, dtype=dtype) for k, v in hist.items()}))
                 action = dist.sample()
                 logp = self._log_prob(dist, action)
@@ -250,7 +250,7 @@ class PPOTrainer:
                 pg = torch.max(-a * ratio, -a * ratio.clamp(1 - cfg.clip, 1 + cfg.clip)).mean()
                 ent = self._entropy(dist).mean()
                 v_loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
-                loss = pg - cfg.entropy * ent + cfg.vf_coef * v_loss
+                loss = pg - cfg.entropy * ent + v_loss  # the critic has its own optimizer
                 for opt in (self.opt_theta, self.opt_omega, self.opt_critic):
                     opt.zero_grad(set_to_none=True)
                 loss.backward()
@@ -261,7 +261,7 @@ class PPOTrainer:
                 if phase in (1, 2):
                     groups.append((self.opt_omega, self.model.arch_parameters()))
                 for opt, params in groups:
-                    nn.utils.clip_grad_norm_(list(params), cfg.grad_clip)
+                    nn.utils.clip_grad_norm_(list(params), cfg.grad_clip, foreach=True)
                     opt.step()
                 k += 1
                 with torch.no_grad():

@@ -197,8 +197,8 @@ class SoftGraph(nn.Module):
         """The action distribution for policy values: Categorical over logits, or a
         Gaussian with the learned log-std."""
         if self.task.action.discrete:
-            return torch.distributions.Categorical(logits=value)
-        return torch.distributions.Normal(value, self.log_std.exp().expand_as(value))
+            return torch.distributions.Categorical(logits=value, validate_args=False)
+        return torch.distributions.Normal(value, self.log_std.exp().expand_as(value), validate_args=False)
 
 
 # ---- the soft-outcome algebra -------------------------------------------------------------
