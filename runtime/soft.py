@@ -5,8 +5,7 @@ the probabilities of (success, an action ran), (success, none ran), (failure, an
 ran), (failure, none ran), and the expected first action (zero where none ran).  A
 condition with score c gives S0 = σ(c/T), F0 = 1 − σ(c/T); an action with value a gives
 SA = 1, out = a.  ``seq`` and ``fallback`` fold their children left to right (the
-tables :data:`SEQ` and :data:`FALLBACK` below); a position is the softmax(ω)-weighted mixture of its
-productions' outcomes; the policy value is ``out + (1 − SA − FA) · default``.  As T → 0
+fold below); a position is the softmax(ω)-weighted mixture of its productions' outcomes; the policy value is ``out + (1 − SA − FA) · default``.  As T → 0
 with one-hot ω this is exactly the tick interpreter, which is what makes the search's
 greedy tree mean what the graph meant.
 
@@ -48,10 +47,16 @@ class SoftGraph(nn.Module):
         self.register_buffer("default", torch.as_tensor(task.action.default_value(), dtype=dtype), persistent=False)
         k = N_STATUS + self.n_act
         base, slope, act = torch.zeros(k, dtype=dtype), torch.zeros(k, dtype=dtype), torch.zeros(N_STATUS, dtype=dtype)
-        base[F0], base[ONE], slope[S0], slope[F0] = 1.0, 1.0, 1.0, -1.0  # condition: S0 = p, F0 = 1 - p
-        act[SA], act[ONE] = 1.0, 1.0  # action: SA = 1
-        seq, fallback = torch.as_tensor(SEQ, dtype=dtype), torch.as_tensor(FALLBACK, dtype=dtype)
-        for name, value in (("cond_base", base), ("cond_slope", slope), ("act_status", act), ("fold_seq", seq), ("fold_fallback", fallback)):
+        base[F0], slope[S0], slope[F0] = 1.0, 1.0, -1.0  # condition: S0 = p, F0 = 1 - p
+        act[SA] = 1.0  # action: SA = 1
+        ran = torch.zeros(k, k, dtype=dtype)  # c ↦ (c.SA + c.S0, 0, c.FA + c.F0, 0, 0…): "c ran, then…"
+        ran[SA, SA] = ran[S0, SA] = ran[FA, FA] = ran[F0, FA] = 1.0
+        buffers = {"cond_base": base, "cond_slope": slope, "act_status": act, "fold_ran": ran}
+        for kind, keep in KEEP.items():
+            mask = torch.ones(k, dtype=dtype)
+            mask[[c for c in range(N_STATUS) if c not in keep]] = 0.0
+            buffers[f"fold_keep_{kind}"] = mask
+        for name, value in buffers.items():
             self.register_buffer(name, value, persistent=False)
 
         # ---- site groups: sites with the same node instance and argument expressions
@@ -166,7 +171,7 @@ class SoftGraph(nn.Module):
             for sig, operands, omega_idx in wave:
                 gathered = store.index_select(0, operands.reshape(-1)).view(*operands.shape, batch, -1)
                 ops = iter(gathered.unbind(1))
-                outcomes = [next(ops) if s == "leaf" else _pack(_eval_pattern(s, ops, {"seq": self.fold_seq, "fallback": self.fold_fallback})) for s in sig]
+                outcomes = [self._pattern(s, ops) for s in sig]
                 if omega_idx is None:
                     mixed = outcomes[0]
                 else:
@@ -193,6 +198,18 @@ class SoftGraph(nn.Module):
             return torch.addcmul(self.cond_base, p.unsqueeze(-1), self.cond_slope)
         return torch.cat([self.act_status.expand(n, batch, N_STATUS), value.expand(n, batch, self.n_act)], -1)
 
+    def _pattern(self, sig, operands) -> torch.Tensor:
+        """A production body's packed outcome; ``operands`` yields the packed outcomes of
+        its sites and child positions in the order :func:`_operands` lists them."""
+        if sig == "leaf":
+            return next(operands)
+        kind, children = sig
+        keep = self.fold_keep_seq if kind == "seq" else self.fold_keep_fallback
+        acc = self._pattern(children[0], operands)
+        for child in children[1:]:
+            acc = _fold(kind, self.fold_ran, keep, acc, self._pattern(child, operands))
+        return acc
+
     def distribution(self, value: torch.Tensor):
         """The action distribution for policy values: Categorical over logits, or a
         Gaussian with the learned log-std."""
@@ -203,67 +220,25 @@ class SoftGraph(nn.Module):
 
 # ---- the soft-outcome algebra -------------------------------------------------------------
 #
-# A packed outcome is [..., K]: the status channels SA, S0, FA, F0 and a constant ONE, then
-# the action value.  Every status term of the seq / fallback fold is a product of one channel
-# of the accumulator and one of the child (ONE standing in for a term's missing factor), so
-# the fold's status is one bilinear map: outer product, then a fixed 25×5 matrix.  The action
-# channels fold as ``out = acc.out + acc.S0 · c.out`` (seq) or ``acc.F0 · c.out`` (fallback).
+# A packed outcome is [..., K]: the status channels SA, S0, FA, F0, then the action value.
+# Folding a child c into the accumulator a is, for seq (g, h = S0, SA) and fallback
+# (g, h = F0, FA) alike,
+#
+#     a ⊗ c = a.g · c  +  a.h · ran(c)  +  keep ⊙ a,      ran(c) = (c.SA + c.S0, 0, c.FA + c.F0, 0, 0…)
+#
+# with keep = (FA, F0, out) for seq and (SA, S0, out) for fallback.  Term by term this is the
+# contract's algebra, e.g. seq's FA = a.S0·c.FA + a.SA·(c.FA + c.F0) + a.FA and its
+# out = a.S0·c.out + a.out; fallback's SA = a.F0·c.SA + a.FA·(c.SA + c.S0) + a.SA.
 
-SA, S0, FA, F0, ONE = range(5)
-N_STATUS = 5
-
-
-def _bilinear(terms: dict) -> np.ndarray:
-    m = np.zeros((N_STATUS * N_STATUS, N_STATUS))
-    for out, pairs in terms.items():
-        for a, c in pairs:
-            m[a * N_STATUS + c, out] = 1.0
-    return m
+SA, S0, FA, F0 = range(4)
+N_STATUS = 4
+GATE = {"seq": (S0, SA), "fallback": (F0, FA)}  # (g, h): a.g lets c run; a.h means a ran and c's status decides
+KEEP = {"seq": (FA, F0), "fallback": (SA, S0)}  # the accumulator's status channels that c leaves as they are
 
 
-SEQ = _bilinear({
-    SA: [(SA, SA), (SA, S0), (S0, SA)],  # acc.SA·(c.SA + c.S0) + acc.S0·c.SA
-    S0: [(S0, S0)],  # acc.S0·c.S0
-    FA: [(FA, ONE), (SA, FA), (SA, F0), (S0, FA)],  # acc.FA + acc.SA·(c.FA + c.F0) + acc.S0·c.FA
-    F0: [(F0, ONE), (S0, F0)],  # acc.F0 + acc.S0·c.F0
-    ONE: [(ONE, ONE)],
-})
-FALLBACK = _bilinear({
-    SA: [(SA, ONE), (FA, SA), (FA, S0), (F0, SA)],  # acc.SA + acc.FA·(c.SA + c.S0) + acc.F0·c.SA
-    S0: [(S0, ONE), (F0, S0)],  # acc.S0 + acc.F0·c.S0
-    FA: [(FA, FA), (FA, F0), (F0, FA)],  # acc.FA·(c.FA + c.F0) + acc.F0·c.FA
-    F0: [(F0, F0)],  # acc.F0·c.F0
-    ONE: [(ONE, ONE)],
-})
-GATE = {"seq": S0, "fallback": F0}  # the accumulator channel that lets the child's action through
-
-
-def _fold(kind: str, matrix: torch.Tensor, acc, c):
-    ast, aout = acc
-    cst, cout = c
-    status = (ast.unsqueeze(-1) * cst.unsqueeze(-2)).flatten(-2) @ matrix
-    g = GATE[kind]
-    return status, torch.addcmul(aout, ast[..., g : g + 1], cout)
-
-
-def _unpack(t):
-    return t[..., :N_STATUS], t[..., N_STATUS:]
-
-
-def _pack(o) -> torch.Tensor:
-    return torch.cat(o, -1)
-
-
-def _eval_pattern(sig, operands, matrices: dict):
-    """A production body's outcome (status, out); ``operands`` yields the packed outcomes
-    of its sites and child positions in the order :func:`_operands` lists them."""
-    if sig == "leaf":
-        return _unpack(next(operands))
-    kind, children = sig
-    acc = _eval_pattern(children[0], operands, matrices)
-    for child in children[1:]:
-        acc = _fold(kind, matrices[kind], acc, _eval_pattern(child, operands, matrices))
-    return acc
+def _fold(kind: str, ran: torch.Tensor, keep: torch.Tensor, a: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+    g, h = GATE[kind]
+    return torch.addcmul(torch.addcmul(a * keep, a[..., g : g + 1], c), a[..., h : h + 1], c @ ran)
 
 
 def _signature(body):
