@@ -127,7 +127,8 @@ class SoftGraph(nn.Module):
                 omega_idx = None
                 if len(sig) > 1:
                     omega_idx = torch.tensor([list(range(self.omega_slice[p.index].start, self.omega_slice[p.index].stop)) for p in members])
-                wave.append((sig, torch.tensor(operands, dtype=torch.long), omega_idx))
+                # operand-major, so that each operand's gathered [G, B, K] block is contiguous
+                wave.append((sig, torch.tensor(operands, dtype=torch.long).T.contiguous(), omega_idx))
             for pos in [p for members in by_wave[h].values() for p in members]:
                 store_row[("pos", pos.index)] = row
                 row += 1
@@ -170,7 +171,7 @@ class SoftGraph(nn.Module):
             store = torch.cat(chunks, 0) if len(chunks) > 1 else chunks[0]
             for sig, operands, omega_idx in wave:
                 gathered = store.index_select(0, operands.reshape(-1)).view(*operands.shape, batch, -1)
-                ops = iter(gathered.unbind(1))
+                ops = iter(gathered.unbind(0))
                 outcomes = [self._pattern(s, ops) for s in sig]
                 if omega_idx is None:
                     mixed = outcomes[0]
