@@ -34,11 +34,10 @@ def window_mean(returns: list) -> float:
 
 
 def run_btc(seed: int, steps: int) -> dict:
-    from btc.compiler import load
-    from btc.compiler._synth import greedy_tree, settings_for
+    from btc.compiler import load, lower
+    from btc.compiler._synth import SearchResult, greedy_tree, settings_for
     from btc.runtime.evaluate import run_episodes
     from btc.runtime.ppo import PPOConfig, PPOTrainer
-    from btc.compiler import lower
     from btc.runtime.tick import TreePolicy
 
     program = load(str(ROOT / "examples" / "cartpole.bt"))
@@ -52,8 +51,6 @@ def run_btc(seed: int, steps: int) -> dict:
     wall = time.perf_counter() - start
     if trainer.best is not None:
         trainer.model.load_state_dict(trainer.best)
-    from btc.compiler._synth import SearchResult
-
     tree = greedy_tree(program, SearchResult(graph, trainer.model))
     score = run_episodes(TreePolicy(program.task, tree.root), program.task, episodes=100, seed=0)
     return {"hit_s": hit, "hit_steps": hit_steps, "wall_s": wall, "steps": update.step, "score": score.mean}
@@ -110,6 +107,18 @@ def fmt(v, spec):
     return "—" if v is None else format(v, spec)
 
 
+def machine() -> str:
+    """The CPU model and core count, for the table's caption."""
+    import os
+
+    try:
+        with open("/proc/cpuinfo") as f:
+            name = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        name = platform.processor() or platform.machine()
+    return f"{name}, {os.cpu_count()} cores"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -123,7 +132,7 @@ def main() -> None:
             r = runners[method](seed, args.steps)
             rows.append((method, seed, r))
             print(f"# {method} seed {seed}: {r}", flush=True)
-    print(f"\nCartPole-v1, {args.steps:,} steps; {platform.processor() or platform.machine()}, "
+    print(f"\nCartPole-v1, {args.steps:,} steps; {machine()}, "
           f"{torch.get_num_threads()} torch thread(s), {datetime.date.today()}\n")
     print(f"| method | seed | time to mean return ≥ {TARGET:g} (last {WINDOW} episodes) | steps then | wall, whole run | final score (100 episodes) |")
     print("|---|---|---|---|---|---|")

@@ -78,6 +78,18 @@ def env_step_seconds(batch: int, repeats: int) -> float:
     return t
 
 
+def machine() -> str:
+    """The CPU model and core count, for the table's caption."""
+    import os
+
+    try:
+        with open("/proc/cpuinfo") as f:
+            name = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        name = platform.processor() or platform.machine()
+    return f"{name}, {os.cpu_count()} cores"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--depths", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6])
@@ -110,7 +122,7 @@ def main() -> None:
             fb, fw = timed(step, args.repeats), timed(forward, args.repeats)
             rows.append((d, b, len(graph.positions), graph.n_params(), fb, fw, peak_bytes(step), env_cost[b]))
     print(f"Derivation graph of the paper's grammar (CartPole), torch {torch.__version__}, 1 thread; "
-          f"{platform.processor() or platform.machine()}, {platform.system()}; {datetime.date.today()}\n")
+          f"{machine()}; {datetime.date.today()}\n")
     print("| depth | batch | positions | (m·n)^d | ω+θ params | fwd+bwd ms | fwd ms | µs per position (fwd+bwd) | peak MiB | env step ms | fwd+bwd / env step |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for d, b, npos, npar, fb, fw, peak, env in rows:
