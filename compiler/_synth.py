@@ -1,12 +1,15 @@
 """``btc synth``: the synthesis pipeline, one function per stage.
 
-    settings → lower (derivation graph) → search (PPO over ω and θ) → choose a tree
-             → write the outputs
+    settings → lower (derivation graph) → search (PPO over ω and θ)
+             → extract (Algorithm 1, or greedy) → fine-tune (PPO on the tree, T → 0)
+             → prune (drop nodes that never run) → evaluate (hard tree) → write the outputs
 
 Search trains the soft derivation graph (:mod:`btc.runtime.soft`) with PPO
-(:mod:`btc.runtime.ppo`).  Choosing a tree is, for now, the greedy architecture: the most
-likely production at every position, with the trained θ.  Extraction (the paper's
-Algorithm 1) and fine-tuning slot in between :func:`search` and :func:`write_outputs`.
+(:mod:`btc.runtime.ppo`); extraction (:mod:`._extract`) turns ω and θ into one discrete
+tree; fine-tuning (:mod:`btc.runtime.finetune`) trains that tree's parameters while the
+gate temperature anneals; pruning (:mod:`btc.runtime.prune`) drops what never ran; the
+final score is the hard tree's, ticked by the interpreter.  Ctrl-C during a training stage
+ends it and the pipeline goes straight to writing the best tree so far and the logs.
 """
 
 from __future__ import annotations
@@ -37,13 +40,18 @@ class SearchResult:
 
 @dataclass
 class Synthesis:
-    """What :func:`synthesize` returns: the program, the settings used, the search and the
-    chosen tree."""
+    """What :func:`synthesize` returns: the program, the settings used, each stage's
+    result, the final tree and its hard-tree score."""
 
     program: Program
     settings: dict
     search: SearchResult
+    extracted: Tree
     tree: Tree
+    finetuned: object = None  # FinetuneResult, or None when fine-tuning did not run
+    pruned: object = None  # PruneReport, or None
+    score: object = None  # Score of the final tree, or None when interrupted
+    seconds: float = 0.0
 
     @property
     def task(self):
@@ -51,20 +59,28 @@ class Synthesis:
 
     @property
     def env_steps(self) -> int:
-        return self.search.env_steps
+        """Training environment steps: search plus fine-tuning."""
+        return self.search.env_steps + (self.finetuned.env_steps if self.finetuned else 0)
+
+    @property
+    def interrupted(self) -> bool:
+        return self.search.interrupted or bool(self.finetuned and self.finetuned.interrupted)
 
 
 # ---- stages ---------------------------------------------------------------------------
 
 
-def settings_for(program: Program, seed=None, steps=None, depth=None) -> dict:
+def settings_for(program: Program, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None) -> dict:
     """The synth block's settings with the command line's overrides, checked."""
     if program.grammar is None:
         raise CompileError(None, "no grammar block: btc synth searches the trees a grammar derives", path=program.path)
     if program.task is None:
         raise CompileError(None, "no task block: btc synth needs the task to train in", path=program.path)
     settings = dict(program.synth)
-    for name, value in (("seed", seed), ("search", steps), ("depth", depth)):
+    overrides = (
+        ("seed", seed), ("search", steps), ("depth", depth), ("extract", extract), ("finetune", finetune), ("eval_episodes", episodes),
+    )
+    for name, value in overrides:
         if value is not None:
             settings[name] = value
     need = min_heights(program.grammar)[program.grammar.start]
@@ -102,10 +118,39 @@ def search(program: Program, settings: dict, progress=None) -> SearchResult:
 
 
 def greedy_tree(program: Program, result: SearchResult) -> Tree:
-    """The most likely production at every position, with the trained θ."""
+    """The most likely production at every position, with the trained θ: what the search
+    alone stands for (no catch-all, no fine-tuning)."""
     from btc.runtime.soft import tree_of
 
     return Tree(program.task.name, tree_of(result.graph, result.model))
+
+
+def extract_tree(program: Program, settings: dict, result: SearchResult) -> Tree:
+    """The discrete tree the trained graph stands for, by the ``extract`` setting."""
+    from ._extract import extract, weights_of
+
+    omega, theta = weights_of(result.model)
+    return Tree(program.task.name, extract(result.graph, omega, theta, program.task, settings["extract"]))
+
+
+def finetune_tree(program: Program, settings: dict, tree: Tree, progress=None):
+    """PPO on the tree's parameters for ``settings['finetune']`` steps, gates annealed."""
+    from btc.runtime.finetune import finetune
+    from btc.runtime.ppo import PPOConfig
+
+    config = PPOConfig.from_settings(settings, steps=settings["finetune"])
+    return finetune(program.task, tree.root, config, progress=progress)
+
+
+def prune_and_evaluate(program: Program, settings: dict, tree: Tree):
+    """The final score — the hard tree ticked by the interpreter over ``eval_episodes``
+    episodes from seed 0, as ``btc eval`` runs them — and, counted in the same episodes,
+    the tree without the nodes that never ran.  Pruning provably changes no action on a
+    counted tick, so the pruned tree scores exactly the same on these episodes."""
+    from btc.runtime.prune import prune
+
+    root, report, score = prune(program.task, tree.root, episodes=settings["eval_episodes"], seed=0)
+    return Tree(tree.name, root), report, score
 
 
 def architectures_text(result: SearchResult, top: int = 3) -> str:
@@ -123,11 +168,12 @@ def architectures_text(result: SearchResult, top: int = 3) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(out_dir: str, program: Program, settings: dict, result: SearchResult, tree: Tree) -> list:
-    """graph.pt, metrics.csv, learning_curve.png, architectures.txt and <task>.bt; returns
-    the paths written."""
+def write_outputs(out_dir: str, synthesis: "Synthesis") -> list:
+    """graph.pt, metrics.csv, learning_curve.png, architectures.txt, extracted.bt and
+    <task>.bt; returns the paths written."""
     import torch
 
+    program, settings, result = synthesis.program, synthesis.settings, synthesis.search
     os.makedirs(out_dir, exist_ok=True)
     paths = []
 
@@ -136,21 +182,45 @@ def write_outputs(out_dir: str, program: Program, settings: dict, result: Search
         return paths[-1]
 
     torch.save(result.model.state_dict(), path("graph.pt"))
+    rows = metrics_rows(synthesis)
     with open(path("metrics.csv"), "w", newline="") as f:
-        if result.history:
-            writer = csv.DictWriter(f, fieldnames=list(result.history[0]))
-            writer.writeheader()
-            writer.writerows(result.history)
-    plot_learning_curve(result.history, path("learning_curve.png"), program.task.name)
+        fields = list(dict.fromkeys(k for row in rows for k in row))
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    plot_learning_curve(rows, path("learning_curve.png"), program.task.name)
     with open(path("architectures.txt"), "w") as f:
         f.write(architectures_text(result))
-    header = (
-        f"# Synthesized by `btc synth {program.path}`: seed {settings['seed']}, depth {settings['depth']}, "
-        f"{result.env_steps} environment steps of search; the greedy architecture."
-    )
+    origin = f"# Synthesized by `btc synth {os.path.basename(program.path)}`: seed {settings['seed']}, depth {settings['depth']}"
+    method = "greedy" if settings["extract"][0] == "greedy" else f"fallback(threshold = {settings['extract'][1]}, order = {settings['extract'][2]})"
+    with open(path("extracted.bt"), "w") as f:
+        header = f"{origin}; the tree extracted by {method} after {result.env_steps} steps of search, before fine-tuning."
+        f.write(program_text(program.task_text, program.user_node_texts(), synthesis.extracted, header=header))
     with open(path(f"{program.task.name}.bt"), "w") as f:
-        f.write(program_text(program.task_text, program.user_node_texts(), tree, header=header))
+        f.write(program_text(program.task_text, program.user_node_texts(), synthesis.tree, header=summary_header(synthesis, origin)))
     return paths
+
+
+def summary_header(synthesis: "Synthesis", origin: str) -> str:
+    lines = [f"{origin}; {synthesis.env_steps} environment steps of training."]
+    if synthesis.score is not None:
+        s = synthesis.score
+        lines.append(f"# Hard tree over {s.episodes} episodes (btc eval --episodes {s.episodes}): {s.mean:.2f} ± {s.std:.2f}.")
+    if synthesis.pruned is not None and synthesis.pruned.dropped:
+        lines += ["# " + line for line in synthesis.pruned.lines()]
+    if synthesis.interrupted:
+        lines.append("# Interrupted: this is the best tree found before the stop.")
+    return "\n".join(lines)
+
+
+def metrics_rows(synthesis: "Synthesis") -> list:
+    """One row per PPO update of both training stages, with a ``stage`` column and the
+    environment steps counted across stages."""
+    rows = [{"stage": "search", **row} for row in synthesis.search.history]
+    if synthesis.finetuned is not None:
+        offset = synthesis.search.env_steps
+        rows += [{"stage": "finetune", **row, "step": row["step"] + offset} for row in synthesis.finetuned.history]
+    return rows
 
 
 def plot_learning_curve(history: list, path: str, title: str) -> None:
@@ -159,13 +229,20 @@ def plot_learning_curve(history: list, path: str, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
-    steps = [r["step"] for r in history]
-    ax.plot(steps, [r["mean_return"] for r in history], color="tab:blue")
+    fig, ax = plt.subplots(figsize=(6.5, 3.5), dpi=120)
+    search = [r for r in history if r.get("stage", "search") == "search"]
+    tune = [r for r in history if r.get("stage") == "finetune"]
+    ax.plot([r["step"] for r in search], [r["mean_return"] for r in search], color="tab:blue", label="search (soft policy)")
+    if tune:
+        ax.plot([r["step"] for r in tune], [r["mean_return"] for r in tune], color="tab:green", label="fine-tune (soft policy)")
+        hard = [r for r in tune if r.get("hard_mean") is not None]
+        ax.plot([r["step"] for r in hard], [r["hard_mean"] for r in hard], "o", ms=3, color="black", label="fine-tune (hard tree)")
+        ax.axvline(tune[0]["step"], color="grey", lw=0.8, ls="--")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("mean return (soft policy)", color="tab:blue")
+    ax.set_ylabel("mean return")
+    ax.legend(loc="lower right", fontsize=7)
     ax2 = ax.twinx()
-    ax2.plot(steps, [r["arch_entropy"] for r in history], color="tab:orange")
+    ax2.plot([r["step"] for r in search], [r["arch_entropy"] for r in search], color="tab:orange", lw=0.8)
     ax2.set_ylabel("ω entropy (nats)", color="tab:orange")
     ax.set_title(f"btc synth: {title}")
     fig.tight_layout()
@@ -176,46 +253,98 @@ def plot_learning_curve(history: list, path: str, title: str) -> None:
 # ---- the pipeline -----------------------------------------------------------------------
 
 
-def synthesize(path: str, seed=None, steps=None, depth=None, progress=None) -> Synthesis:
-    """Load ``path``, search its grammar and choose a tree (no files written)."""
+def synthesize(path: str, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None, progress=None) -> Synthesis:
+    """Load ``path`` and run every stage (no files written).  ``progress(stage, row)`` is
+    called after every PPO update of the search and of fine-tuning."""
     program = load(path)
-    settings = settings_for(program, seed, steps, depth)
-    result = search(program, settings, progress)
-    return Synthesis(program, settings, result, greedy_tree(program, result))
+    settings = settings_for(program, seed, steps, depth, extract, finetune, episodes)
+    return run_stages(program, settings, progress)
+
+
+def run_stages(program: Program, settings: dict, progress=None) -> Synthesis:
+    start = time.time()
+
+    def report(stage):
+        return None if progress is None else (lambda row: progress(stage, row))
+
+    result = search(program, settings, report("search"))
+    extracted = extract_tree(program, settings, result)
+    synthesis = Synthesis(program, settings, result, extracted, extracted)
+    if not result.interrupted and settings["finetune"] > 0:
+        synthesis.finetuned = finetune_tree(program, settings, extracted, report("finetune"))
+        synthesis.tree = Tree(extracted.name, synthesis.finetuned.root)
+    if not synthesis.interrupted:
+        synthesis.tree, synthesis.pruned, synthesis.score = prune_and_evaluate(program, settings, synthesis.tree)
+    synthesis.seconds = time.time() - start
+    return synthesis
 
 
 class ProgressLine:
-    """A one-line progress display on stderr: steps, mean return, ω entropy, time."""
+    """A one-line progress display on stderr: stage, steps, mean return, ω entropy or the
+    gate temperature, time."""
 
-    def __init__(self, total: int, stream=None):
-        self.total, self.stream = total, stream or sys.stderr
+    def __init__(self, settings: dict, stream=None):
+        self.totals = {"search": settings["search"], "finetune": settings["finetune"]}
+        self.stream = stream or sys.stderr
+        self.live = hasattr(self.stream, "isatty") and self.stream.isatty()  # else a line per tenth
+        self.stage = None
+        self.tenth = -1
 
-    def __call__(self, row: dict) -> None:
-        frac = min(row["step"] / max(self.total, 1), 1.0)
+    def __call__(self, stage: str, row: dict) -> None:
+        if stage != self.stage:
+            if self.stage is not None and self.live:
+                self.stream.write("\n")
+            self.stage, self.tenth = stage, -1
+        total = self.totals[stage]
+        frac = min(row["step"] / max(total, 1), 1.0)
+        if not self.live and int(10 * frac) == self.tenth:
+            return
+        self.tenth = int(10 * frac)
         bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
-        self.stream.write(
-            f"\r[{bar}] {row['step']:>8,}/{self.total:,} steps  mean return {row['mean_return']:8.2f}  "
-            f"ω entropy {row['arch_entropy']:.3f}  {row['seconds']:5.0f}s"
+        extra = f"ω entropy {row['arch_entropy']:.3f}" if stage == "search" else f"temperature {row['temperature']:.3f}"
+        text = (
+            f"{stage:>8} [{bar}] {row['step']:>8,}/{total:,} steps  mean return {row['mean_return']:8.2f}  "
+            f"{extra}  {row['seconds']:5.0f}s"
         )
+        self.stream.write("\r" + text if self.live else text + "\n")
         self.stream.flush()
 
     def close(self) -> None:
-        self.stream.write("\n")
-        self.stream.flush()
+        if self.stage is not None and self.live:
+            self.stream.write("\n")
+            self.stream.flush()
 
 
-def run_synth(path: str, out_dir: str, seed=None, steps=None, depth=None, show_progress: bool = True) -> str:
+def run_synth(path: str, out_dir: str, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None, show_progress=True):
     """``btc synth``: the pipeline with a progress line, then the files.  Returns the
-    summary line."""
+    summary text and whether a stage was interrupted."""
     program = load(path)
-    settings = settings_for(program, seed, steps, depth)
-    line = ProgressLine(settings["search"]) if show_progress else None
+    settings = settings_for(program, seed, steps, depth, extract, finetune, episodes)
+    line = ProgressLine(settings) if show_progress else None
     try:
-        result = search(program, settings, line)
+        synthesis = run_stages(program, settings, line)
     finally:
         if line is not None:
             line.close()
-    tree = greedy_tree(program, result)
-    paths = write_outputs(out_dir, program, settings, result, tree)
-    state = "interrupted after" if result.interrupted else "searched"
-    return f"{state} {result.env_steps:,} environment steps in {result.seconds:.0f}s; wrote " + ", ".join(paths)
+    paths = write_outputs(out_dir, synthesis)
+    return summary_text(synthesis, paths), synthesis.interrupted
+
+
+def summary_text(synthesis: Synthesis, paths: list) -> str:
+    from btc.runtime.tree import count_nodes, count_params
+
+    root = synthesis.tree.root
+    lines = []
+    if synthesis.interrupted:
+        lines.append("interrupted: kept the best tree found so far")
+    lines.append(
+        f"trained {synthesis.env_steps:,} environment steps in {synthesis.seconds:.0f}s "
+        f"(search {synthesis.search.env_steps:,}, fine-tuning {synthesis.finetuned.env_steps if synthesis.finetuned else 0:,})"
+    )
+    if synthesis.pruned is not None:
+        lines += synthesis.pruned.lines()
+    if synthesis.score is not None:
+        s = synthesis.score
+        lines.append(f"hard tree: {s.mean:.2f} ± {s.std:.2f} over {s.episodes} episodes; {count_nodes(root)} nodes, {count_params(root)} parameters")
+    lines.append("wrote " + ", ".join(paths))
+    return "\n".join(lines)

@@ -101,28 +101,55 @@ def check(file):
     click.echo(describe_program(program, graph))
 
 
+def _extract_option(ctx, param, value):
+    if value is None:
+        return None
+    from ._settings import parse_extract_option
+
+    try:
+        return parse_extract_option(value)
+    except ValueError as e:
+        raise click.BadParameter(str(e)) from None
+
+
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory.")
 @click.option("--seed", default=None, type=click.IntRange(min=0), help="Random seed (default: the synth block's).")
 @click.option("--steps", default=None, type=click.IntRange(min=0), help="Environment steps of search (default: the synth block's).")
+@click.option("--finetune", default=None, type=click.IntRange(min=0), help="Environment steps of fine-tuning; 0 skips it.")
 @click.option("--depth", default=None, type=click.IntRange(min=1), help="Derivation-graph depth bound (default: the synth block's).")
+@click.option(
+    "--extract", default=None, callback=_extract_option, metavar="METHOD",
+    help="greedy, fallback, or fallback:THRESHOLD[:ascending|descending] (default: the synth block's).",
+)
+@click.option("--episodes", default=None, type=click.IntRange(min=1), help="Episodes of the final hard-tree evaluation (default 1000).")
 @reports_errors
-def synth(file, out, seed, steps, depth):
-    """Synthesize a tree for FILE's task from its grammar: PPO over the derivation graph's
-    architecture weights and node parameters.  Writes the trained graph (graph.pt), the
-    metrics (metrics.csv, learning_curve.png), the likeliest productions per position
-    (architectures.txt) and the greedy tree as a self-contained file (<task>.bt).
-    Ctrl-C stops the search and writes the best so far.
+def synth(file, out, seed, steps, finetune, depth, extract, episodes):
+    """Synthesize a behavior tree for FILE's task from its grammar: search the derivation
+    graph with PPO (architecture weights and node parameters), extract a discrete tree
+    (the paper's Algorithm 1, or greedy), fine-tune its parameters while the gates anneal
+    to the hard semantics, drop the nodes that never run, and score the hard tree.
+
+    Writes DIR/<task>.bt (the task and the tree: `btc eval`, `btc show` and `btc export`
+    read it), DIR/extracted.bt (the tree before fine-tuning), the trained graph
+    (graph.pt), metrics.csv and learning_curve.png for both stages, and the likeliest
+    productions per position (architectures.txt).  Ctrl-C ends the running stage and
+    writes the best tree so far (exit status 130).  The same file and seed give the same
+    tree, byte for byte.
 
     \b
-    Example:
+    Examples:
       btc synth examples/cartpole.bt -o out
-      btc eval out/cartpole.bt --episodes 100
+      btc synth examples/pendulum.bt -o out --seed 1 --extract fallback:0.2
+      btc eval out/cartpole.bt --episodes 1000
     """
     from ._synth import run_synth
 
-    click.echo(run_synth(file, out, seed, steps, depth))
+    text, interrupted = run_synth(file, out, seed, steps, depth, extract, finetune, episodes)
+    click.echo(text)
+    if interrupted:
+        sys.exit(130)
 
 
 @main.command("eval")

@@ -1,6 +1,6 @@
-"""``btc synth`` end to end: a short CartPole search whose greedy tree, read back from the
-file it wrote, balances the pole (mean return ≥ 195 over 100 episodes).  Budget: about
-30 s (the search takes about 15 s on one core)."""
+"""``btc synth`` end to end: a short CartPole synthesis whose tree, read back from the
+file it wrote, balances the pole (mean return ≥ 195 over 100 episodes); the same seed
+gives the same file; Ctrl-C keeps the best tree so far.  Budget: about 45 s."""
 
 import csv
 
@@ -19,16 +19,19 @@ from strategies import TASKS
 def test_a_short_cartpole_search_writes_a_tree_that_balances(tmp_path):
     out = tmp_path / "out"
     runner = CliRunner()
-    result = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), "--steps", "30000", "--seed", "0"])
+    args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), "--steps", "30000", "--finetune", "5000", "--episodes", "100"]
+    result = runner.invoke(main, args)
     assert result.exit_code == 0, result.output
-    for name in ("graph.pt", "metrics.csv", "learning_curve.png", "architectures.txt", "cartpole.bt"):
+    assert "hard tree: " in result.output and "over 100 episodes" in result.output
+    for name in ("graph.pt", "metrics.csv", "learning_curve.png", "architectures.txt", "extracted.bt", "cartpole.bt"):
         assert (out / name).stat().st_size > 0, name
     state = torch.load(out / "graph.pt", weights_only=True)
     assert "omega" in state and any(k.startswith("theta.") for k in state)
     with open(out / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
-    assert rows and {"step", "mean_return", "arch_entropy"} <= set(rows[0])
-    assert int(rows[-1]["step"]) <= 30000
+    assert rows and {"stage", "step", "mean_return", "arch_entropy", "temperature", "hard_mean"} <= set(rows[0])
+    assert {r["stage"] for r in rows} == {"search", "finetune"}
+    assert int(rows[-1]["step"]) <= 35000
     assert "seq(Cond, BT)" in (out / "architectures.txt").read_text()
 
     program = load(str(out / "cartpole.bt"))
@@ -50,3 +53,33 @@ def test_user_mistakes_are_reported(tmp_path):
     r = runner.invoke(main, ["synth", str(deep), "-o", str(tmp_path / "o"), "--depth", "1"])
     assert r.exit_code == 1 and "needs depth 2" in r.output and "deep.bt:7:5" in r.output
     assert not (tmp_path / "o").exists()
+
+
+def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
+    runner = CliRunner()
+    texts = []
+    for run in ("a", "b"):
+        args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / run), "--steps", "3000",
+                "--finetune", "1000", "--episodes", "5", "--seed", "4"]
+        assert runner.invoke(main, args).exit_code == 0
+        texts.append((tmp_path / run / "cartpole.bt").read_text())
+    assert texts[0] == texts[1]
+
+
+def test_ctrl_c_keeps_the_best_tree_so_far(tmp_path):
+    from btc.compiler._synth import run_stages, settings_for, write_outputs
+
+    program = load(str(EXAMPLES / "cartpole.bt"))
+    settings = settings_for(program, steps=20000, finetune=5000, episodes=5)
+
+    def progress(stage, row):
+        if row["step"] > 3000:
+            raise KeyboardInterrupt
+
+    synthesis = run_stages(program, settings, progress)
+    assert synthesis.interrupted and synthesis.finetuned is None and synthesis.score is None
+    assert synthesis.search.env_steps < 20000
+    write_outputs(str(tmp_path), synthesis)
+    text = (tmp_path / "cartpole.bt").read_text()
+    assert "# Interrupted: this is the best tree found before the stop." in text
+    assert load(str(tmp_path / "cartpole.bt")).trees
