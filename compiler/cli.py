@@ -60,8 +60,10 @@ def main():
     \b
     Examples:
       btc check examples/cartpole.bt
-      btc eval examples/cartpole_hand.bt --episodes 100
-      btc show examples/cartpole_hand.bt
+      btc synth examples/cartpole.bt -o out
+      btc eval out/cartpole.bt --episodes 1000
+      btc show out/cartpole.bt
+      btc export out/cartpole.bt --target c -o build/
     """
 
 
