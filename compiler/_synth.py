@@ -52,6 +52,7 @@ class Synthesis:
     pruned: object = None  # PruneReport, or None
     score: object = None  # Score of the final tree, or None when interrupted
     seconds: float = 0.0
+    stopped: bool = False  # Ctrl-C during the final evaluation
 
     @property
     def task(self):
@@ -64,7 +65,7 @@ class Synthesis:
 
     @property
     def interrupted(self) -> bool:
-        return self.search.interrupted or bool(self.finetuned and self.finetuned.interrupted)
+        return self.stopped or self.search.interrupted or bool(self.finetuned and self.finetuned.interrupted)
 
 
 # ---- stages ---------------------------------------------------------------------------
@@ -274,7 +275,10 @@ def run_stages(program: Program, settings: dict, progress=None) -> Synthesis:
         synthesis.finetuned = finetune_tree(program, settings, extracted, report("finetune"))
         synthesis.tree = Tree(extracted.name, synthesis.finetuned.root)
     if not synthesis.interrupted:
-        synthesis.tree, synthesis.pruned, synthesis.score = prune_and_evaluate(program, settings, synthesis.tree)
+        try:
+            synthesis.tree, synthesis.pruned, synthesis.score = prune_and_evaluate(program, settings, synthesis.tree)
+        except KeyboardInterrupt:
+            synthesis.stopped = True
     synthesis.seconds = time.time() - start
     return synthesis
 

@@ -83,3 +83,18 @@ def test_ctrl_c_keeps_the_best_tree_so_far(tmp_path):
     text = (tmp_path / "cartpole.bt").read_text()
     assert "# Interrupted: this is the best tree found before the stop." in text
     assert load(str(tmp_path / "cartpole.bt")).trees
+
+
+def test_ctrl_c_during_the_final_evaluation_still_writes_the_tree(tmp_path, monkeypatch):
+    from btc.compiler import _synth
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(_synth, "prune_and_evaluate", stop)
+    program = load(str(EXAMPLES / "cartpole.bt"))
+    settings = _synth.settings_for(program, steps=2000, finetune=500, episodes=5)
+    synthesis = _synth.run_stages(program, settings)
+    assert synthesis.interrupted and synthesis.score is None
+    _synth.write_outputs(str(tmp_path), synthesis)
+    assert load(str(tmp_path / "cartpole.bt")).trees
