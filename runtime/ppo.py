@@ -151,7 +151,7 @@ class PPOTrainer:
     # ---- the loop -------------------------------------------------------------------
     def run(self):
         cfg = self.cfg
-        n_updates = max(1, cfg.steps // (cfg.envs * cfg.rollout))
+        n_updates = cfg.steps // (cfg.envs * cfg.rollout)  # whole updates within the step budget
         envs = make_envs(self.task, cfg.envs)
         dtype = torch.get_default_dtype()
         try:
@@ -236,40 +236,49 @@ class PPOTrainer:
         k = (update - 1) * cfg.epochs * cfg.minibatches
         sums = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "approx_kl": 0.0}
         count = 0
-        for _ in range(cfg.epochs):
-            perm = torch.randperm(size, generator=gen)
-            for j in range(0, size - mb + 1, mb):
-                b = perm[j : j + mb]
-                value = self.model({name: v[b] for name, v in inputs.items()}, {key: v[b] for key, v in hist.items()})
-                dist = self.model.distribution(value)
-                logp = self._log_prob(dist, actions[b])
-                log_ratio = logp - b_logp[b]
-                ratio = log_ratio.exp()
-                a = b_adv[b]
-                a = (a - a.mean()) / (a.std() + 1e-8) if len(b) > 1 else a
-                pg = torch.max(-a * ratio, -a * ratio.clamp(1 - cfg.clip, 1 + cfg.clip)).mean()
-                ent = self._entropy(dist).mean()
-                v_loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
-                loss = pg - cfg.entropy * ent + v_loss  # the critic has its own optimizer
-                for opt in (self.opt_theta, self.opt_omega, self.opt_critic):
-                    opt.zero_grad(set_to_none=True)
-                loss.backward()
-                phase = 2 if cfg.alternate == 0 else (k // cfg.alternate) % 2  # 0: θ, 1: ω, 2: both
-                groups = [(self.opt_critic, self.critic.parameters())]
-                if phase in (0, 2):
-                    groups.append((self.opt_theta, self.model.node_parameters()))
-                if phase in (1, 2):
-                    groups.append((self.opt_omega, self.model.arch_parameters()))
-                for opt, params in groups:
-                    nn.utils.clip_grad_norm_(list(params), cfg.grad_clip, foreach=True)
-                    opt.step()
-                k += 1
-                with torch.no_grad():
-                    sums["policy_loss"] += float(pg)
-                    sums["value_loss"] += float(v_loss)
-                    sums["entropy"] += float(ent)
-                    sums["approx_kl"] += float(((ratio - 1) - log_ratio).mean())
-                count += 1
+        theta, omega = self.model.node_parameters(), self.model.arch_parameters()
+        try:
+            for _ in range(cfg.epochs):
+                # one minibatch: the whole rollout, in any order; several: a fresh shuffle per epoch
+                perm = None if mb >= size else torch.randperm(size, generator=gen)
+                for j in range(0, size - mb + 1, mb):
+                    b = slice(None) if perm is None else perm[j : j + mb]
+                    phase = 2 if cfg.alternate == 0 else (k // cfg.alternate) % 2  # 0: θ, 1: ω, 2: both
+                    for group, on in ((theta, phase != 1), (omega, phase != 0)):
+                        for p in group:
+                            p.requires_grad_(on)  # the frozen group's gradients are not even computed
+                    value = self.model({name: v[b] for name, v in inputs.items()}, {key: v[b] for key, v in hist.items()})
+                    dist = self.model.distribution(value)
+                    logp = self._log_prob(dist, actions[b])
+                    log_ratio = logp - b_logp[b]
+                    ratio = log_ratio.exp()
+                    a = b_adv[b]
+                    a = (a - a.mean()) / (a.std() + 1e-8) if a.numel() > 1 else a
+                    pg = torch.max(-a * ratio, -a * ratio.clamp(1 - cfg.clip, 1 + cfg.clip)).mean()
+                    ent = self._entropy(dist).mean()
+                    v_loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
+                    loss = pg - cfg.entropy * ent + v_loss  # the critic has its own optimizer
+                    for opt in (self.opt_theta, self.opt_omega, self.opt_critic):
+                        opt.zero_grad(set_to_none=True)
+                    loss.backward()
+                    groups = [(self.opt_critic, list(self.critic.parameters()))]
+                    if phase != 1:
+                        groups.append((self.opt_theta, theta))
+                    if phase != 0:
+                        groups.append((self.opt_omega, omega))
+                    for opt, params in groups:
+                        nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True)
+                        opt.step()
+                    k += 1
+                    with torch.no_grad():
+                        sums["policy_loss"] += float(pg)
+                        sums["value_loss"] += float(v_loss)
+                        sums["entropy"] += float(ent)
+                        sums["approx_kl"] += float(((ratio - 1) - log_ratio).mean())
+                    count += 1
+        finally:
+            for p in theta + omega:
+                p.requires_grad_(True)
         return {key: v / max(count, 1) for key, v in sums.items()}
 
 
