@@ -98,3 +98,22 @@ def test_ctrl_c_during_the_final_evaluation_still_writes_the_tree(tmp_path, monk
     assert synthesis.interrupted and synthesis.score is None
     _synth.write_outputs(str(tmp_path), synthesis)
     assert load(str(tmp_path / "cartpole.bt")).trees
+
+
+def test_ctrl_c_keeps_the_best_parameters_so_far():
+    from btc.compiler._synth import search, settings_for
+
+    program = load(str(EXAMPLES / "cartpole.bt"))
+    settings = settings_for(program, seed=0, steps=5000)
+    seen = []
+
+    def progress(row):
+        seen.append(row)
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    result = search(program, settings, progress)
+    assert result.interrupted and len(result.history) == 3 and result.env_steps == seen[-1]["step"]
+    best = max(r["mean_return"] for r in seen)
+    assert best == max(r["mean_return"] for r in result.history)
+    assert result.model.omega.requires_grad  # usable for fine-tuning as it is
