@@ -15,10 +15,18 @@ same run.
     python benchmarks/classic_control.py --quick         # a smoke run: tiny budgets
     python benchmarks/classic_control.py --tasks CartPole-v1 --methods ppo,ours --episodes 100
 
-Our column calls ``synthesize(path, seed, steps, extract=None)`` from the synthesis
-pipeline (``btc.compiler._synth``), which returns an object with ``task``, ``tree`` (a
-:class:`btc.runtime.tree.Tree`) and ``env_steps``; where it does not exist yet the
-column is skipped with a message.  stable-baselines3 is an optional extra
+Methods can run separately, each into its own result file (raw per-seed results, appended
+as each seed finishes, so a partial run survives), and the tables are rendered from the
+merged files without training anything:
+
+    python benchmarks/classic_control.py --methods ppo,dqn,sac --out benchmarks/results/baselines.json
+    python benchmarks/classic_control.py --methods ours,ablation --out benchmarks/results/ours.json
+    python benchmarks/classic_control.py --render benchmarks/results/*.json
+
+Our column calls ``synthesize(path, seed=, extract=, episodes=)`` from the synthesis
+pipeline (``btc.compiler._synth``) with the example file's own search and fine-tune
+budgets (``--steps`` rescales both, keeping their ratio); it reports the pipeline's
+training env steps, its hard-tree score and the pruned tree's size.  stable-baselines3 is an optional extra
 (``baselines``), never a dependency of btc itself.
 """
 
@@ -26,7 +34,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import inspect
+import json
 import os
 import platform
 import sys
@@ -127,9 +135,18 @@ ZOO = {
 class Run:
     returns: list
     env_steps: int
-    wall_s: float
+    wall_s: float  # training wall time, evaluation excluded
     nodes: int | None = None
     params: int | None = None
+
+    def record(self, task: str, method: str, seed: int, budget: int, **extra) -> dict:
+        """One row of a result file: everything the tables need, and the raw returns."""
+        return dict(
+            task=task, method=method, seed=seed, budget=budget, env_steps=int(self.env_steps),
+            mean=float(np.mean(self.returns)), std=float(np.std(self.returns)), episodes=len(self.returns),
+            train_s=round(self.wall_s, 2), nodes=self.nodes, params=self.params, **extra,
+            returns=[round(float(r), 4) for r in self.returns],
+        )
 
 
 # ---- stable-baselines3 ---------------------------------------------------------------
@@ -192,45 +209,58 @@ def run_baseline(method: str, bench: Bench, seed: int, steps: int, episodes: int
 # ---- ours ----------------------------------------------------------------------------
 
 
-def load_synthesize():
-    try:
-        from btc.compiler._synth import synthesize
-    except ImportError as e:
-        print(f"note: our column is skipped: the synthesis pipeline is not there yet ({e})", file=sys.stderr)
-        return None
-    return synthesize
-
-
-def run_ours(synthesize, bench: Bench, seed: int, steps: int, episodes: int, extract=None) -> Run:
-    from btc.runtime.evaluate import run_episodes
-    from btc.runtime.tick import TreePolicy
+def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=None) -> tuple:
+    """Synthesize from the task's example file; returns the run and its step budget (search
+    + fine-tune).  Training time ends at the last PPO update (the final scoring excluded)."""
+    from btc.compiler import load
+    from btc.compiler._synth import synthesize
     from btc.runtime.tree import count_nodes, count_params
 
+    path = str(ROOT / bench.example)
+    search, finetune = None, None
+    if steps is not None:  # rescale the file's budgets to ``steps``, keeping their ratio
+        synth = load(path).synth
+        search = max(1, round(steps * synth["search"] / (synth["search"] + synth["finetune"])))
+        finetune = steps - search
+    last_update = [None]
+
+    def progress(stage, row):
+        last_update[0] = time.perf_counter()
+
     start = time.perf_counter()
-    result = synthesize(str(ROOT / bench.example), seed=seed, steps=steps, **({"extract": extract} if extract else {}))
-    wall = time.perf_counter() - start
+    result = synthesize(path, seed=seed, steps=search, finetune=finetune, extract=extract, episodes=episodes, progress=progress)
+    wall = (last_update[0] or time.perf_counter()) - start
     root = result.tree.root
-    score = run_episodes(TreePolicy(result.task, root), result.task, episodes=episodes, seed=EVAL_SEED)
-    return Run(score.returns, result.env_steps, wall, count_nodes(root), count_params(root))
+    budget = result.settings["search"] + result.settings["finetune"]
+    return Run(result.score.returns, result.env_steps, wall, count_nodes(root), count_params(root)), budget
 
 
 # ---- tables --------------------------------------------------------------------------
 
 
-def summary(runs: list) -> dict:
-    pooled = np.concatenate([r.returns for r in runs])
-    means = [float(np.mean(r.returns)) for r in runs]
+def summary(rows: list) -> dict:
+    pooled = np.concatenate([r["returns"] for r in rows])
+    means = [r["mean"] for r in rows]
     out = {
         "score": f"{pooled.mean():.2f} ± {pooled.std():.2f}",
-        "mean": float(pooled.mean()),
-        "seeds": f"{min(means):.1f} … {max(means):.1f}",
-        "steps": f"{np.mean([r.env_steps for r in runs]):,.0f}",
-        "wall": float(np.mean([r.wall_s for r in runs])),
+        "seeds": f"{len(rows)}: {min(means):.1f} … {max(means):.1f}" if len(rows) > 1 else f"1: {means[0]:.1f}",
+        "budget": f"{rows[0]['budget']:,}",
+        "steps": f"{np.mean([r['env_steps'] for r in rows]):,.0f}",
+        "wall": float(np.mean([r["train_s"] for r in rows])),
         "size": "",
+        "episodes": rows[0]["episodes"],
     }
-    if runs[0].nodes is not None:
-        out["size"] = f"{np.mean([r.nodes for r in runs]):.0f} / {np.mean([r.params for r in runs]):.0f}"
+    if rows[0].get("nodes") is not None:
+        out["size"] = f"{np.mean([r['nodes'] for r in rows]):.0f} / {np.mean([r['params'] for r in rows]):.0f}"
     return out
+
+
+def grouped(rows: list) -> dict:
+    """(task, method) → {budget → rows}, the largest budget first."""
+    out: dict = {}
+    for r in rows:
+        out.setdefault((r["task"], r["method"]), {}).setdefault(r["budget"], []).append(r)
+    return {k: dict(sorted(v.items(), key=lambda kv: -kv[0])) for k, v in out.items()}
 
 
 def machine() -> str:
@@ -252,60 +282,96 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()}; " + ", ".join(versions)
 
 
-def main_table(results: dict, benches: list, seeds: int, episodes: int) -> list:
+def main_table(groups: dict, benches: list) -> list:
     lines = [
-        f"Mean return over {episodes} deterministic episodes per seed, {seeds} seed(s), pooled (± std); "
-        "the range of per-seed means; env steps and training wall time per seed; time ÷ PPO's time in this run; "
+        "Mean return over the deterministic evaluation episodes of every seed, pooled (± std); the number of "
+        "seeds and the range of per-seed means; the step budget and the env steps trained (mean per seed); "
+        "training wall time per seed (evaluation excluded); time ÷ PPO's time on the task at the same budget; "
         "our tree's nodes / parameters; the paper's figure for the method (Table 2; DDQN for DQN).",
         "",
-        "| task | method | score | seed means | env steps | wall s | time ÷ PPO | nodes / params | paper |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| task | method | score | seeds: means | budget | env steps | train s | time ÷ PPO | nodes / params | paper |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for bench in benches:
-        ppo = results.get((bench.env_id, "ppo"))
+        ppo = groups.get((bench.env_id, "ppo"), {})
         for method in ("ours", "ppo", "dqn", "sac"):
-            runs = results.get((bench.env_id, method))
-            if not runs:
-                continue
-            s = summary(runs)
-            ratio = f"{s['wall'] / summary(ppo)['wall']:.2f}" if ppo else ""
-            paper = bench.paper if method == "ours" else PAPER_BASELINES.get((bench.env_id, method))
-            paper = "" if paper is None else f"{paper:g}"
-            lines.append(
-                f"| {bench.env_id} | {method} | {s['score']} | {s['seeds']} | {s['steps']} | {s['wall']:.1f} | {ratio} | {s['size']} | {paper} |"
-            )
+            for budget, rows in groups.get((bench.env_id, method), {}).items():
+                s = summary(rows)
+                ratio = f"{s['wall'] / summary(ppo[budget])['wall']:.2f}" if budget in ppo else ""
+                paper = bench.paper if method == "ours" else PAPER_BASELINES.get((bench.env_id, method))
+                paper = "" if paper is None else f"{paper:g}"
+                lines.append(
+                    f"| {bench.env_id} | {method} | {s['score']} | {s['seeds']} | {s['budget']} | {s['steps']} | {s['wall']:.1f} | {ratio} | {s['size']} | {paper} |"
+                )
     return lines
 
 
-def ablation_table(results: dict, episodes: int) -> list:
+def ablation_table(groups: dict) -> list:
     lines = [
-        f"Extraction ablation: mean return over {episodes} episodes per seed, pooled (± std).",
+        "Extraction ablation: mean return over the evaluation episodes of every seed, pooled (± std).",
         "",
-        "| task | extraction | score | seed means | env steps | wall s | nodes / params | paper |",
-        "|---|---|---|---|---|---|---|---|",
+        "| task | extraction | score | seeds: means | budget | env steps | train s | nodes / params | paper |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for env_id in ABLATION_TASKS:
         paper_ours = next(b.paper for b in BENCHES if b.env_id == env_id)
         for name in ABLATION_METHODS:
-            runs = results.get((env_id, name))
-            if not runs:
-                continue
-            s = summary(runs)
-            paper = {"fallback, ascending": f"{paper_ours:g}", "greedy": f"{PAPER_GREEDY[env_id]:g}"}.get(name, "")
-            lines.append(f"| {env_id} | {name} | {s['score']} | {s['seeds']} | {s['steps']} | {s['wall']:.1f} | {s['size']} | {paper} |")
+            for rows in groups.get((env_id, name), {}).values():
+                s = summary(rows)
+                paper = {"fallback, ascending": f"{paper_ours:g}", "greedy": f"{PAPER_GREEDY[env_id]:g}"}.get(name, "")
+                lines.append(
+                    f"| {env_id} | {name} | {s['score']} | {s['seeds']} | {s['budget']} | {s['steps']} | {s['wall']:.1f} | {s['size']} | {paper} |"
+                )
     return lines
+
+
+def render(rows: list) -> str:
+    """Both markdown tables from result rows (of any number of files and runs)."""
+    groups = grouped(rows)
+    episodes = sorted({r["episodes"] for r in rows})
+    machines = sorted({r["machine"] for r in rows})
+    dates = sorted({r["date"][:10] for r in rows})
+    out = ["# Classic control: btc beside stable-baselines3 (rl-zoo hyperparameters)", ""]
+    out += [f"Machine: {'; '.join(machines)}. Dates: {', '.join(dates)}. Evaluation episodes per seed: {', '.join(map(str, episodes))}.", ""]
+    commands = sorted({r["command"] for r in rows})
+    out += ["Commands:", "", *[f"    {c}" for c in commands], ""]
+    out += main_table(groups, BENCHES)
+    if any(k[1] in ABLATION_METHODS for k in groups):
+        out += [""] + ablation_table(groups)
+    return "\n".join(out) + "\n"
+
+
+def load_rows(paths: list) -> list:
+    rows = []
+    for p in paths:
+        rows += json.loads(Path(p).read_text(encoding="utf-8"))["runs"]
+    return rows
+
+
+def save_row(path: str, row: dict) -> None:
+    """Append ``row`` to the result file, replacing an earlier row of the same task, method,
+    seed and budget (a rerun)."""
+    file = Path(path)
+    rows = json.loads(file.read_text(encoding="utf-8"))["runs"] if file.exists() else []
+    key = lambda r: (r["task"], r["method"], r["seed"], r["budget"])  # noqa: E731
+    rows = [r for r in rows if key(r) != key(row)] + [row]
+    file.parent.mkdir(parents=True, exist_ok=True)
+    tmp = file.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"runs": rows}, indent=1) + "\n", encoding="utf-8")
+    tmp.replace(file)
 
 
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--tasks", default=",".join(b.env_id for b in BENCHES), help="comma-separated env ids")
-    ap.add_argument("--methods", default="ours,ppo,dqn,sac", help="comma-separated: ours, ppo, dqn, sac")
-    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--methods", default="ours,ppo,dqn,sac,ablation", help="comma-separated: ours, ppo, dqn, sac, ablation")
+    ap.add_argument("--seeds", type=int, default=3, help="how many seeds, from --first-seed on")
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=1000, help="evaluation episodes per trained agent")
     ap.add_argument("--steps", type=int, default=None, help="override every task's step budget")
-    ap.add_argument("--no-ablation", action="store_true", help="skip the extraction ablation")
     ap.add_argument("--quick", action="store_true", help="smoke run: 1 seed, 3 episodes, 2,000 steps")
-    ap.add_argument("--out", default=None, help="also write the markdown here")
+    ap.add_argument("--out", default=None, help="append the raw per-seed results to this JSON file as they finish")
+    ap.add_argument("--render", nargs="+", metavar="FILE.json", help="print the tables of these result files; train nothing")
     args = ap.parse_args(argv)
     if args.quick:
         args.seeds, args.episodes, args.steps = 1, 3, args.steps or 2_000
@@ -317,49 +383,45 @@ def main(argv=None) -> str:
 
     torch.set_num_threads(1)
     args = parse_args(argv)
+    if args.render:
+        text = render(load_rows(args.render))
+        print(text)
+        return text
     wanted = args.tasks.split(",")
     unknown = set(wanted) - {b.env_id for b in BENCHES}
     if unknown:
         raise SystemExit(f"unknown task(s) {', '.join(sorted(unknown))}; the tasks are {', '.join(b.env_id for b in BENCHES)}")
     benches = [b for b in BENCHES if b.env_id in wanted]
     methods = args.methods.split(",")
-    synthesize = load_synthesize() if "ours" in methods or not args.no_ablation else None
-    ablation = synthesize is not None and not args.no_ablation
-    if ablation and "extract" not in inspect.signature(synthesize).parameters:
-        print("note: the extraction ablation is skipped: synthesize() takes no extract= yet", file=sys.stderr)
-        ablation = False
-    results: dict = {}
+    command = " ".join(["python benchmarks/classic_control.py", *(sys.argv[1:] if argv is None else argv)])
+    where = machine()
+    rows: list = []
+
+    def done(bench, method, seed, run, budget):
+        date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        row = run.record(bench.env_id, method, seed, budget, machine=where, date=date, command=command)
+        rows.append(row)
+        if args.out:
+            save_row(args.out, row)
+        print(f"{bench.env_id} {method} seed {seed}: {row['mean']:.2f} ± {row['std']:.2f} after {row['env_steps']} steps in {run.wall_s:.1f}s", file=sys.stderr)
+
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     for bench in benches:
         steps = args.steps or bench.steps
         for method in methods:
             if method == "ours":
-                if synthesize is None:
-                    continue
-                run = lambda seed: run_ours(synthesize, bench, seed, steps, args.episodes)  # noqa: E731
+                for seed in seeds:
+                    done(bench, method, seed, *run_ours(bench, seed, args.steps, args.episodes))
             elif (method, bench.env_id) in ZOO:
-                run = lambda seed, m=method: run_baseline(m, bench, seed, steps, args.episodes)  # noqa: E731
-            else:
-                continue  # DQN on a continuous task, SAC on a discrete one
-            for seed in range(args.seeds):
-                r = run(seed)
-                results.setdefault((bench.env_id, method), []).append(r)
-                print(f"{bench.env_id} {method} seed {seed}: {np.mean(r.returns):.2f} in {r.wall_s:.1f}s", file=sys.stderr)
-        if ablation and bench.env_id in ABLATION_TASKS:
+                for seed in seeds:
+                    done(bench, method, seed, run_baseline(method, bench, seed, steps, args.episodes), steps)
+            # else: DQN on a continuous task, SAC on a discrete one
+        if "ablation" in methods and bench.env_id in ABLATION_TASKS:
             for name, extract in ABLATION_METHODS.items():
-                for seed in range(args.seeds):
-                    r = run_ours(synthesize, bench, seed, steps, args.episodes, extract=extract)
-                    results.setdefault((bench.env_id, name), []).append(r)
-    date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    out = ["# Classic control: btc beside stable-baselines3 (rl-zoo hyperparameters)", "", f"Machine: {machine()}. Date: {date}.", ""]
-    command = " ".join(["python benchmarks/classic_control.py", *(sys.argv[1:] if argv is None else argv)])
-    out += [f"Command: `{command}`", ""]
-    out += main_table(results, benches, args.seeds, args.episodes)
-    if any(k[1] in ABLATION_METHODS for k in results):
-        out += [""] + ablation_table(results, args.episodes)
-    text = "\n".join(out) + "\n"
+                for seed in seeds:
+                    done(bench, name, seed, *run_ours(bench, seed, args.steps, args.episodes, extract=extract))
+    text = render(rows) if rows else ""
     print(text)
-    if args.out:
-        Path(args.out).write_text(text, encoding="utf-8")
     return text
 
 
