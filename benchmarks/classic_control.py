@@ -182,22 +182,32 @@ def train_baseline(method: str, bench: Bench, seed: int, steps: int):
     return act, model.num_timesteps, wall
 
 
-def score_baseline(act, env_id: str, episodes: int) -> list:
+def score_baseline(act, env_id: str, episodes: int, batch: int = 100) -> list:
+    """The returns of episodes ``EVAL_SEED + i``.  ``batch`` environments step side by side
+    so that the policy is asked for a batch of actions at a time (each episode is the same
+    as run alone; it only makes 1000 episodes affordable)."""
     import gymnasium as gym
 
-    env = gym.make(env_id)
     returns = []
-    try:
-        for i in range(episodes):
-            obs, _ = env.reset(seed=EVAL_SEED + i)
-            total, done = 0.0, False
-            while not done:
-                obs, reward, terminated, truncated, _ = env.step(act(obs))
-                total += float(reward)
-                done = terminated or truncated
-            returns.append(total)
-    finally:
-        env.close()
+    for first in range(0, episodes, batch):
+        envs = [gym.make(env_id) for _ in range(min(batch, episodes - first))]
+        try:
+            obs = [env.reset(seed=EVAL_SEED + first + j)[0] for j, env in enumerate(envs)]
+            totals = [0.0] * len(envs)
+            live = list(range(len(envs)))
+            while live:
+                actions = act(np.stack([obs[j] for j in live]))
+                still = []
+                for j, action in zip(live, actions):
+                    obs[j], reward, terminated, truncated, _ = envs[j].step(action)
+                    totals[j] += float(reward)
+                    if not (terminated or truncated):
+                        still.append(j)
+                live = still
+            returns += totals
+        finally:
+            for env in envs:
+                env.close()
     return returns
 
 
