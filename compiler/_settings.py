@@ -41,6 +41,11 @@ SYNTH_SETTINGS = {
     "grad_clip": Setting(float, 0.5, "gradient-norm clip, per parameter group", 0),
     "log_std": Setting(float, 0.0, "initial log-std of the Gaussian policy (continuous actions)"),
     "critic_hidden": Setting(int, 64, "width of the critic MLP's two hidden layers", 1),
+    "action_noise": Setting(float, 0.0, "std of seeded Gaussian noise added to action nodes' initial parameters at the start of search", 0),
+    "condition_noise": Setting(float, 0.0, "std of seeded Gaussian noise added to condition nodes' initial parameters at the start of search", 0),
+    "default_scale": Setting(float, 1.0, "magnitude of the default action's logit in the soft model (discrete; the argmax, hence the hard tree, is unchanged)", 0.01),
+    "finetune_lr": Setting(float, 0.01, "learning rate of the node parameters θ during fine-tuning", 0),
+    "finetune_temperature": Setting(float, 1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", 0),
     "eval_episodes": Setting(int, 1000, "episodes of the final hard-tree evaluation", 1),
 }
 

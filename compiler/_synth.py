@@ -98,9 +98,15 @@ def search(program: Program, settings: dict, progress=None) -> SearchResult:
     ``progress(row)`` is called after every update.  Ctrl-C stops the search; the result
     then holds the best parameters so far (by recent mean return)."""
     from btc.runtime.ppo import PPOConfig, PPOTrainer
+    from btc.runtime.soft import SoftGraph
 
     graph = lower(program.grammar, settings["depth"])
-    trainer = PPOTrainer(graph, program.task, PPOConfig.from_settings(settings))
+    config = PPOConfig.from_settings(settings)
+    model = SoftGraph(
+        graph, program.task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=settings["default_scale"]
+    )
+    perturb_nodes(model, {"action": settings["action_noise"], "condition": settings["condition_noise"]}, settings["seed"])
+    trainer = PPOTrainer(graph, program.task, config, model=model)
     result = SearchResult(graph, trainer.model)
     start = time.time()
     try:
@@ -116,6 +122,25 @@ def search(program: Program, settings: dict, progress=None) -> SearchResult:
         trainer.model.load_state_dict(trainer.best, strict=False)
     result.seconds = time.time() - start
     return result
+
+
+def perturb_nodes(model, std: dict, seed: int) -> None:
+    """Add N(0, std[kind]²) noise, seeded, to the initial parameters of every node of each
+    kind ("action", "condition").  With constant actions that all start at 0 the initial
+    policy is uniform noise, tick by tick; random constants and random conditions make it
+    a random deterministic switch between actions, whose exploration is coherent over
+    time (what sparse-reward tasks like MountainCar need)."""
+    import numpy as np
+    import torch
+
+    rng = np.random.default_rng([seed, 1])
+    with torch.no_grad():
+        for g, sites in enumerate(model.site_groups):
+            s = std.get(sites[0].node.kind, 0.0)
+            if s <= 0:
+                continue
+            for p in model.theta[f"g{g}"].values():
+                p.add_(torch.as_tensor(rng.normal(0.0, s, p.shape), dtype=p.dtype))
 
 
 def greedy_tree(program: Program, result: SearchResult) -> Tree:
@@ -139,8 +164,10 @@ def finetune_tree(program: Program, settings: dict, tree: Tree, progress=None):
     from btc.runtime.finetune import finetune
     from btc.runtime.ppo import PPOConfig
 
-    config = PPOConfig.from_settings(settings, steps=settings["finetune"])
-    return finetune(program.task, tree.root, config, progress=progress)
+    config = PPOConfig.from_settings(
+        settings, steps=settings["finetune"], lr=settings["finetune_lr"], temperature=settings["finetune_temperature"]
+    )
+    return finetune(program.task, tree.root, config, default_scale=settings["default_scale"], progress=progress)
 
 
 def prune_and_evaluate(program: Program, settings: dict, tree: Tree):

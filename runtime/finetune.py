@@ -51,13 +51,14 @@ def finetune(
     eval_every: int = 5,
     eval_episodes: int = 20,
     eval_seed: int = 1_000_000,
+    default_scale: float = 1.0,
     progress=None,
 ) -> FinetuneResult:
     """Fine-tune ``root``'s parameters for ``config.steps`` environment steps.
     ``progress(row)`` is called after every update with that update's history row."""
     graph = graph_from_tree(root)
     config = dataclasses.replace(config, alternate=0)
-    model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std)
+    model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
     trainer = PPOTrainer(graph, task, config, model=model)
     n_updates = max(1, config.steps // (config.envs * config.rollout))
 

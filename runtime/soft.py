@@ -38,13 +38,18 @@ class SoftGraph(nn.Module):
     that synthesis alternates between.
     """
 
-    def __init__(self, graph: DerivationGraph, task, temperature: float = 1.0, seed: int = 0, dtype=None, log_std: float = 0.0):
+    def __init__(
+        self, graph: DerivationGraph, task, temperature: float = 1.0, seed: int = 0, dtype=None, log_std: float = 0.0, default_scale: float = 1.0
+    ):
         super().__init__()
         dtype = dtype or torch.get_default_dtype()
         self.graph, self.task, self.temperature = graph, task, float(temperature)
         self.n_act = task.action.n
         rng = np.random.default_rng(seed)
-        self.register_buffer("default", torch.as_tensor(task.action.default_value(), dtype=dtype), persistent=False)
+        # default_scale > 0 sharpens the default logits (a discrete tick that runs no action)
+        # without moving their argmax, so the hard semantics is unchanged.
+        default = task.action.default_value() * (default_scale if task.action.discrete else 1.0)
+        self.register_buffer("default", torch.as_tensor(default, dtype=dtype), persistent=False)
         k = N_STATUS + self.n_act
         base, slope, act = torch.zeros(k, dtype=dtype), torch.zeros(k, dtype=dtype), torch.zeros(N_STATUS, dtype=dtype)
         base[F0], slope[S0], slope[F0] = 1.0, 1.0, -1.0  # condition: S0 = p, F0 = 1 - p
