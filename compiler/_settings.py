@@ -46,6 +46,7 @@ SYNTH_SETTINGS = {
     "default_scale": Setting(float, 1.0, "magnitude of the default action's logit in the soft model (discrete; the argmax, hence the hard tree, is unchanged)", 0.01),
     "finetune_lr": Setting(float, 0.01, "learning rate of the node parameters θ during fine-tuning", 0),
     "finetune_temperature": Setting(float, 1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", 0),
+    "finetune_entropy": Setting(float, 0.0, "entropy bonus of the action distribution during fine-tuning", 0),
     "eval_episodes": Setting(int, 1000, "episodes of the final hard-tree evaluation", 1),
 }
 

@@ -165,7 +165,8 @@ def finetune_tree(program: Program, settings: dict, tree: Tree, progress=None):
     from btc.runtime.ppo import PPOConfig
 
     config = PPOConfig.from_settings(
-        settings, steps=settings["finetune"], lr=settings["finetune_lr"], temperature=settings["finetune_temperature"]
+        settings, steps=settings["finetune"], lr=settings["finetune_lr"], temperature=settings["finetune_temperature"],
+        entropy=settings["finetune_entropy"],
     )
     return finetune(program.task, tree.root, config, default_scale=settings["default_scale"], progress=progress)
 
