@@ -13,7 +13,7 @@ from ._print import call_text
 
 
 def show_text(tree: Tree, task) -> str:
-    lines = [f"{tree.name}"]
+    lines = [f"{tree.name} (a tick that runs no action: {default_label(task)})"]
     _walk(tree.root, task, "", True, lines, root=True)
     return "\n".join(lines) + "\n"
 
@@ -36,6 +36,12 @@ def label(node, task) -> str:
         formula = affine_formula(node, task)
         return (formula if formula else call_text(node)) + " ≥ 0"
     return action_label(node, task)
+
+
+def default_label(task) -> str:
+    if task.action.discrete:
+        return task.action.name_of(task.action.default)
+    return "zero action" if not np.any(task.action.default_value()) else "act [" + ", ".join(readable(v) for v in task.action.default_value()) + "]"
 
 
 def _components(task) -> list:

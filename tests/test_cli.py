@@ -67,7 +67,7 @@ def test_show_prints_readable_tree():
     result = invoke("show", HAND)
     assert result.exit_code == 0
     assert result.output == (
-        "cartpole\n"
+        "cartpole (a tick that runs no action: push_left)\n"
         "? fallback\n"
         "├── → seq\n"
         "│   ├── 0.10·cart_pos + 0.50·cart_vel + 10.00·pole_angle + 2.00·pole_vel ≥ 0\n"

@@ -32,7 +32,7 @@ def test_bt_conventions():
 
 def test_show_formats():
     assert CliRunner().invoke(main, ["show", HAND, "--format", "dot"]).output == export(*es.hand_trees()["cartpole_hand"], "dot")["cartpole.dot"]
-    assert CliRunner().invoke(main, ["show", HAND]).output.startswith("cartpole\n? fallback")
+    assert CliRunner().invoke(main, ["show", HAND]).output.startswith("cartpole (a tick that runs no action: push_left)\n? fallback")
 
 
 @pytest.mark.skipif(shutil.which("dot") is not None, reason="graphviz is installed")
