@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import platform
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from _machine import cpu  # benchmarks/_machine.py
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET = 475.0
@@ -108,15 +109,7 @@ def fmt(v, spec):
 
 
 def machine() -> str:
-    """The CPU model and core count, for the table's caption."""
-    import os
-
-    try:
-        with open("/proc/cpuinfo") as f:
-            name = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        name = platform.processor() or platform.machine()
-    return f"{name}, {os.cpu_count()} cores"
+    return cpu()
 
 
 def main() -> None:

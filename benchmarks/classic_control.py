@@ -35,7 +35,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import os
 import platform
 import sys
 import time
@@ -44,6 +43,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from _machine import cpu  # benchmarks/_machine.py
 
 ROOT = Path(__file__).resolve().parent.parent
 EVAL_SEED = 0
@@ -274,12 +275,6 @@ def grouped(rows: list) -> dict:
 
 
 def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
     import torch
 
     versions = [f"Python {platform.python_version()}", f"torch {torch.__version__}"]
@@ -289,7 +284,7 @@ def machine() -> str:
         versions.append(f"stable-baselines3 {stable_baselines3.__version__}")
     except ImportError:
         pass
-    return f"{cpu}, {os.cpu_count()} cores, {platform.system()}; " + ", ".join(versions)
+    return f"{cpu()}, {platform.system()}; " + ", ".join(versions)
 
 
 def main_table(groups: dict, benches: list) -> list:

@@ -36,6 +36,8 @@ import export_support as es  # noqa: E402  (the tests' hand trees and state samp
 from btc.compiler.backends import export  # noqa: E402
 from btc.runtime.tick import TreePolicy  # noqa: E402
 
+from _machine import cpu  # benchmarks/_machine.py
+
 TREES = ["cartpole_hand", "pendulum_pid", "acrobot_linear"]
 RESET_EVERY = 200
 
@@ -199,17 +201,7 @@ def soft_model(task, tree, states, repeats):
 
 
 def machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import os
-
-    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+    return f"{cpu()}, Python {platform.python_version()}, numpy {np.__version__}"
 
 
 def main(argv=None) -> None:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import platform
 import statistics
 import time
 
@@ -28,6 +27,8 @@ import torch
 from btc.compiler import load_text, lower
 from btc.runtime.expr import torch_ops
 from btc.runtime.soft import SoftGraph
+
+from _machine import cpu  # benchmarks/_machine.py
 
 PAPER = """task cartpole {
     env     = gym("CartPole-v1")
@@ -79,15 +80,7 @@ def env_step_seconds(batch: int, repeats: int) -> float:
 
 
 def machine() -> str:
-    """The CPU model and core count, for the table's caption."""
-    import os
-
-    try:
-        with open("/proc/cpuinfo") as f:
-            name = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        name = platform.processor() or platform.machine()
-    return f"{name}, {os.cpu_count()} cores"
+    return cpu()
 
 
 def main() -> None:
