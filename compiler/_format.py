@@ -45,10 +45,7 @@ def c_double(x: float) -> str:
     x = float(x)
     if math.isinf(x):
         return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
-    text = exact(x)
-    if not any(c in text for c in ".en"):
-        text += ".0"
-    return text
+    return _floating(x)
 
 
 def py_float(x: float) -> str:
@@ -56,7 +53,10 @@ def py_float(x: float) -> str:
     x = float(x)
     if math.isinf(x):
         return 'float("inf")' if x > 0 else '-float("inf")'
+    return _floating(x)
+
+
+def _floating(x: float) -> str:
+    """``exact(x)`` spelt as a floating literal (``3`` → ``3.0``)."""
     text = exact(x)
-    if not any(c in text for c in ".en"):
-        text += ".0"
-    return text
+    return text if any(c in text for c in ".en") else text + ".0"
