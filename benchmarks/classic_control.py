@@ -222,27 +222,32 @@ def run_baseline(method: str, bench: Bench, seed: int, steps: int, episodes: int
 
 def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=None) -> tuple:
     """Synthesize from the task's example file; returns the run and its step budget (search
-    + fine-tune).  Training time ends at the last PPO update (the final scoring excluded)."""
+    + fine-tune + polish).  Training time ends at the last training update (the final
+    scoring excluded)."""
     from btc.compiler import load
     from btc.compiler._synth import synthesize
     from btc.runtime.tree import count_nodes, count_params
 
     path = str(ROOT / bench.example)
-    search, finetune = None, None
+    search = finetune = polish = None
     if steps is not None:  # rescale the file's budgets to ``steps``, keeping their ratio
         synth = load(path).synth
-        search = max(1, round(steps * synth["search"] / (synth["search"] + synth["finetune"])))
-        finetune = steps - search
+        total = synth["search"] + synth["finetune"] + synth["polish"]
+        search = max(1, round(steps * synth["search"] / total))
+        polish = round(steps * synth["polish"] / total)
+        finetune = steps - search - polish
     last_update = [None]
 
     def progress(stage, row):
         last_update[0] = time.perf_counter()
 
     start = time.perf_counter()
-    result = synthesize(path, seed=seed, steps=search, finetune=finetune, extract=extract, episodes=episodes, progress=progress)
+    result = synthesize(
+        path, seed=seed, steps=search, finetune=finetune, polish=polish, extract=extract, episodes=episodes, progress=progress
+    )
     wall = (last_update[0] or time.perf_counter()) - start
     root = result.tree.root
-    budget = result.settings["search"] + result.settings["finetune"]
+    budget = result.settings["search"] + result.settings["finetune"] + result.settings["polish"]
     return Run(result.score.returns, result.env_steps, wall, count_nodes(root), count_params(root)), budget
 
 

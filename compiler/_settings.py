@@ -47,6 +47,10 @@ SYNTH_SETTINGS = {
     "finetune_lr": Setting(float, 0.01, "learning rate of the node parameters θ during fine-tuning", 0),
     "finetune_temperature": Setting(float, 1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", 0),
     "finetune_entropy": Setting(float, 0.0, "entropy bonus of the action distribution during fine-tuning", 0),
+    "polish": Setting(int, 0, "environment steps of polishing: the cross-entropy method on the tree's parameters, scored by the hard tree (0 skips it)", 0),
+    "polish_population": Setting(int, 16, "candidate trees per polishing generation", 2),
+    "polish_episodes": Setting(int, 3, "episodes that score each candidate (the same episodes for the whole generation)", 1),
+    "polish_sigma": Setting(float, 0.5, "initial spread of polishing, in units of each parameter's effect on its node's output", 0),
     "eval_episodes": Setting(int, 1000, "episodes of the final hard-tree evaluation", 1),
 }
 

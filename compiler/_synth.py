@@ -2,12 +2,14 @@
 
     settings → lower (derivation graph) → search (PPO over ω and θ)
              → extract (Algorithm 1, or greedy) → fine-tune (PPO on the tree, T → 0)
+             → polish (CEM on the tree's parameters, scored by the hard tree)
              → prune (drop nodes that never run) → evaluate (hard tree) → write the outputs
 
 Search trains the soft derivation graph (:mod:`btc.runtime.soft`) with PPO
 (:mod:`btc.runtime.ppo`); extraction (:mod:`._extract`) turns ω and θ into one discrete
 tree; fine-tuning (:mod:`btc.runtime.finetune`) trains that tree's parameters while the
-gate temperature anneals; pruning (:mod:`btc.runtime.prune`) drops what never ran; the
+gate temperature anneals; polishing (:mod:`btc.runtime.polish`) searches the tree's
+parameters without gradients, scoring candidates with the tick interpreter; pruning (:mod:`btc.runtime.prune`) drops what never ran; the
 final score is the hard tree's, ticked by the interpreter.  Ctrl-C during a training stage
 ends it and the pipeline goes straight to writing the best tree so far and the logs.
 """
@@ -49,6 +51,7 @@ class Synthesis:
     extracted: Tree
     tree: Tree
     finetuned: object = None  # FinetuneResult, or None when fine-tuning did not run
+    polished: object = None  # PolishResult, or None when polishing did not run
     pruned: object = None  # PruneReport, or None
     score: object = None  # Score of the final tree, or None when interrupted
     seconds: float = 0.0
@@ -60,18 +63,19 @@ class Synthesis:
 
     @property
     def env_steps(self) -> int:
-        """Training environment steps: search plus fine-tuning."""
-        return self.search.env_steps + (self.finetuned.env_steps if self.finetuned else 0)
+        """Training environment steps: search, fine-tuning and polishing."""
+        return self.search.env_steps + sum(stage.env_steps for stage in (self.finetuned, self.polished) if stage)
 
     @property
     def interrupted(self) -> bool:
-        return self.stopped or self.search.interrupted or bool(self.finetuned and self.finetuned.interrupted)
+        stages = (self.search, self.finetuned, self.polished)
+        return self.stopped or any(stage.interrupted for stage in stages if stage)
 
 
 # ---- stages ---------------------------------------------------------------------------
 
 
-def settings_for(program: Program, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None) -> dict:
+def settings_for(program: Program, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None, polish=None) -> dict:
     """The synth block's settings with the command line's overrides, checked."""
     if program.grammar is None:
         raise CompileError(None, "no grammar block: btc synth searches the trees a grammar derives", path=program.path)
@@ -80,6 +84,7 @@ def settings_for(program: Program, seed=None, steps=None, depth=None, extract=No
     settings = dict(program.synth)
     overrides = (
         ("seed", seed), ("search", steps), ("depth", depth), ("extract", extract), ("finetune", finetune), ("eval_episodes", episodes),
+        ("polish", polish),
     )
     for name, value in overrides:
         if value is not None:
@@ -171,6 +176,16 @@ def finetune_tree(program: Program, settings: dict, tree: Tree, progress=None):
     return finetune(program.task, tree.root, config, default_scale=settings["default_scale"], progress=progress)
 
 
+def polish_tree(program: Program, settings: dict, tree: Tree, progress=None):
+    """The cross-entropy method on the tree's parameters for ``settings['polish']`` steps."""
+    from btc.runtime.polish import polish
+
+    return polish(
+        program.task, tree.root, settings["polish"], population=settings["polish_population"],
+        episodes=settings["polish_episodes"], sigma=settings["polish_sigma"], seed=settings["seed"], progress=progress,
+    )
+
+
 def prune_and_evaluate(program: Program, settings: dict, tree: Tree):
     """The final score — the hard tree ticked by the interpreter over ``eval_episodes``
     episodes from seed 0, as ``btc eval`` runs them — and, counted in the same episodes,
@@ -246,9 +261,11 @@ def metrics_rows(synthesis: "Synthesis") -> list:
     """One row per PPO update of both training stages, with a ``stage`` column and the
     environment steps counted across stages."""
     rows = [{"stage": "search", **row} for row in synthesis.search.history]
-    if synthesis.finetuned is not None:
-        offset = synthesis.search.env_steps
-        rows += [{"stage": "finetune", **row, "step": row["step"] + offset} for row in synthesis.finetuned.history]
+    offset = synthesis.search.env_steps
+    for name, stage in (("finetune", synthesis.finetuned), ("polish", synthesis.polished)):
+        if stage is not None:
+            rows += [{"stage": name, **row, "step": row["step"] + offset} for row in stage.history]
+            offset += stage.env_steps
     return rows
 
 
@@ -267,6 +284,11 @@ def plot_learning_curve(history: list, path: str, title: str) -> None:
         hard = [r for r in tune if r.get("hard_mean") is not None]
         ax.plot([r["step"] for r in hard], [r["hard_mean"] for r in hard], "o", ms=3, color="black", label="fine-tune (hard tree)")
         ax.axvline(tune[0]["step"], color="grey", lw=0.8, ls="--")
+    polish = [r for r in history if r.get("stage") == "polish"]
+    if polish:
+        ax.plot([r["step"] for r in polish], [r["mean_return"] for r in polish], color="tab:purple", label="polish (hard trees, mean)")
+        ax.plot([r["step"] for r in polish], [r["best_return"] for r in polish], "^", ms=3, color="tab:purple", label="polish (best hard tree)")
+        ax.axvline(polish[0]["step"], color="grey", lw=0.8, ls="--")
     ax.set_xlabel("environment steps")
     ax.set_ylabel("mean return")
     ax.legend(loc="lower right", fontsize=7)
@@ -282,11 +304,14 @@ def plot_learning_curve(history: list, path: str, title: str) -> None:
 # ---- the pipeline -----------------------------------------------------------------------
 
 
-def synthesize(path: str, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None, progress=None) -> Synthesis:
+def synthesize(
+    path: str, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None, polish=None, progress=None
+) -> Synthesis:
     """Load ``path`` and run every stage (no files written).  ``progress(stage, row)`` is
-    called after every PPO update of the search and of fine-tuning."""
+    called after every PPO update of the search and of fine-tuning, and after every
+    polishing generation."""
     program = load(path)
-    settings = settings_for(program, seed, steps, depth, extract, finetune, episodes)
+    settings = settings_for(program, seed, steps, depth, extract, finetune, episodes, polish)
     return run_stages(program, settings, progress)
 
 
@@ -302,6 +327,9 @@ def run_stages(program: Program, settings: dict, progress=None) -> Synthesis:
     if not result.interrupted and settings["finetune"] > 0:
         synthesis.finetuned = finetune_tree(program, settings, extracted, report("finetune"))
         synthesis.tree = Tree(extracted.name, synthesis.finetuned.root)
+    if not synthesis.interrupted and settings["polish"] > 0:
+        synthesis.polished = polish_tree(program, settings, synthesis.tree, report("polish"))
+        synthesis.tree = Tree(extracted.name, synthesis.polished.root)
     if not synthesis.interrupted:
         try:
             synthesis.tree, synthesis.pruned, synthesis.score = prune_and_evaluate(program, settings, synthesis.tree)
@@ -316,7 +344,7 @@ class ProgressLine:
     gate temperature, time."""
 
     def __init__(self, settings: dict, stream=None):
-        self.totals = {"search": settings["search"], "finetune": settings["finetune"]}
+        self.totals = {stage: settings[stage] for stage in ("search", "finetune", "polish")}
         self.stream = stream or sys.stderr
         self.live = hasattr(self.stream, "isatty") and self.stream.isatty()  # else a line per tenth
         self.stage = None
@@ -333,7 +361,12 @@ class ProgressLine:
             return
         self.tenth = int(10 * frac)
         bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
-        extra = f"ω entropy {row['arch_entropy']:.3f}" if stage == "search" else f"temperature {row['temperature']:.3f}"
+        if stage == "search":
+            extra = f"ω entropy {row['arch_entropy']:.3f}"
+        elif stage == "finetune":
+            extra = f"temperature {row['temperature']:.3f}"
+        else:
+            extra = f"best {row['best_return']:.2f}"
         text = (
             f"{stage:>8} [{bar}] {row['step']:>8,}/{total:,} steps  mean return {row['mean_return']:8.2f}  "
             f"{extra}  {row['seconds']:5.0f}s"
@@ -347,11 +380,13 @@ class ProgressLine:
             self.stream.flush()
 
 
-def run_synth(path: str, out_dir: str, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None, show_progress=True):
+def run_synth(
+    path: str, out_dir: str, seed=None, steps=None, depth=None, extract=None, finetune=None, episodes=None, polish=None, show_progress=True
+):
     """``btc synth``: the pipeline with a progress line, then the files.  Returns the
     summary text and whether a stage was interrupted."""
     program = load(path)
-    settings = settings_for(program, seed, steps, depth, extract, finetune, episodes)
+    settings = settings_for(program, seed, steps, depth, extract, finetune, episodes, polish)
     line = ProgressLine(settings) if show_progress else None
     try:
         synthesis = run_stages(program, settings, line)
@@ -371,7 +406,8 @@ def summary_text(synthesis: Synthesis, paths: list) -> str:
         lines.append("interrupted: kept the best tree found so far")
     lines.append(
         f"trained {synthesis.env_steps:,} environment steps in {synthesis.seconds:.0f}s "
-        f"(search {synthesis.search.env_steps:,}, fine-tuning {synthesis.finetuned.env_steps if synthesis.finetuned else 0:,})"
+        f"(search {synthesis.search.env_steps:,}, fine-tuning {synthesis.finetuned.env_steps if synthesis.finetuned else 0:,}, "
+        f"polishing {synthesis.polished.env_steps if synthesis.polished else 0:,})"
     )
     if synthesis.pruned is not None:
         lines += synthesis.pruned.lines()

@@ -120,6 +120,7 @@ def _extract_option(ctx, param, value):
 @click.option("--seed", default=None, type=click.IntRange(min=0), help="Random seed (default: the synth block's).")
 @click.option("--steps", default=None, type=click.IntRange(min=0), help="Environment steps of search (default: the synth block's).")
 @click.option("--finetune", default=None, type=click.IntRange(min=0), help="Environment steps of fine-tuning; 0 skips it.")
+@click.option("--polish", default=None, type=click.IntRange(min=0), help="Environment steps of polishing; 0 skips it.")
 @click.option("--depth", default=None, type=click.IntRange(min=1), help="Derivation-graph depth bound (default: the synth block's).")
 @click.option(
     "--extract", default=None, callback=_extract_option, metavar="METHOD",
@@ -127,15 +128,16 @@ def _extract_option(ctx, param, value):
 )
 @click.option("--episodes", default=None, type=click.IntRange(min=1), help="Episodes of the final hard-tree evaluation (default 1000).")
 @reports_errors
-def synth(file, out, seed, steps, finetune, depth, extract, episodes):
+def synth(file, out, seed, steps, finetune, polish, depth, extract, episodes):
     """Synthesize a behavior tree for FILE's task from its grammar: search the derivation
     graph with PPO (architecture weights and node parameters), extract a discrete tree
     (the paper's Algorithm 1, or greedy), fine-tune its parameters while the gates anneal
-    to the hard semantics, drop the nodes that never run, and score the hard tree.
+    to the hard semantics, polish them with the cross-entropy method scored by the hard
+    tree itself, drop the nodes that never run, and score the hard tree.
 
     Writes DIR/<task>.bt (the task and the tree: `btc eval`, `btc show` and `btc export`
     read it), DIR/extracted.bt (the tree before fine-tuning), the trained graph
-    (graph.pt), metrics.csv and learning_curve.png for both stages, and the likeliest
+    (graph.pt), metrics.csv and learning_curve.png for every stage, and the likeliest
     productions per position (architectures.txt).  Ctrl-C ends the running stage and
     writes the best tree so far (exit status 130).  The same file and seed give the same
     tree, byte for byte.
@@ -148,7 +150,7 @@ def synth(file, out, seed, steps, finetune, depth, extract, episodes):
     """
     from ._synth import run_synth
 
-    text, interrupted = run_synth(file, out, seed, steps, depth, extract, finetune, episodes)
+    text, interrupted = run_synth(file, out, seed, steps, depth, extract, finetune, episodes, polish)
     click.echo(text)
     if interrupted:
         sys.exit(130)

@@ -9,10 +9,12 @@ semantics is the tick interpreter's, so what is trained approaches the hard tree
 temperature changes only between PPO updates, so each update's rollout and its loss see
 the same policy.
 
-Every ``eval_every`` updates the hard tree with the current parameters is scored with the
-tick interpreter over ``eval_episodes`` episodes, and the best one is kept; the tree as it
-came in is scored first, so fine-tuning never returns a worse tree than it was given (on
-those episodes).  Selection episodes start from seeds ``eval_seed + i``, by default far
+Every ``eval_every`` updates (by default four times over the run) the hard tree with the
+current parameters is scored with the tick interpreter over ``eval_episodes`` episodes,
+and the best one is kept; the tree as it came in is scored first, so fine-tuning never
+returns a worse tree than it was given (on those episodes).  Those episodes are
+environment steps too: they count towards ``config.steps``, and PPO stops when the two
+together reach it.  Selection episodes start from seeds ``eval_seed + i``, by default far
 from the seeds a final 1000-episode evaluation uses (0, 1, …), so the final score is not
 the one the selection was made on.  Ctrl-C stops training and returns the best tree so far.
 """
@@ -33,9 +35,10 @@ class FinetuneResult:
     root: object  # the best hard tree found (the input tree if nothing beat it)
     score: Score  # its selection score
     initial: Score  # the input tree's selection score
-    env_steps: int
+    env_steps: int  # PPO's steps plus the selection episodes' steps
     history: list = field(default_factory=list)  # one dict per update
     interrupted: bool = False
+    selection_steps: int = 0
 
 
 def temperature_at(frac: float, start: float, end: float) -> float:
@@ -48,8 +51,8 @@ def finetune(
     root,
     config: PPOConfig,
     final_temperature: float = 0.01,
-    eval_every: int = 5,
-    eval_episodes: int = 20,
+    eval_every: int | None = None,
+    eval_episodes: int = 10,
     eval_seed: int = 1_000_000,
     default_scale: float = 1.0,
     progress=None,
@@ -61,28 +64,40 @@ def finetune(
     model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
     trainer = PPOTrainer(graph, task, config, model=model)
     n_updates = max(1, config.steps // (config.envs * config.rollout))
+    eval_every = eval_every or max(1, n_updates // 4)
+    selection = cost = 0  # steps of all selection episodes so far, and of the last evaluation
 
     def evaluate(tree) -> Score:
-        return run_episodes(TreePolicy(task, tree), task, episodes=eval_episodes, seed=eval_seed)
+        nonlocal selection, cost
+        score = run_episodes(TreePolicy(task, tree), task, episodes=eval_episodes, seed=eval_seed)
+        cost = int(round(score.mean_length * eval_episodes))
+        selection += cost
+        return score
 
     initial = evaluate(root)
     best_root, best = root, initial
     history: list = []
     steps, interrupted = 0, False
+    batch = config.envs * config.rollout
     try:
-        for update in trainer.run():
-            steps = update.step
-            row = {**update.as_dict(), "temperature": model.temperature, "hard_mean": None}
-            if update.update % eval_every == 0 or update.update == n_updates:
-                candidate = tree_of(graph, model)
-                score = evaluate(candidate)
-                row["hard_mean"] = score.mean
-                if score.mean > best.mean:
-                    best_root, best = candidate, score
-            model.temperature = temperature_at(update.update / n_updates, config.temperature, final_temperature)
-            history.append(row)
-            if progress is not None:
-                progress(row)
+        if selection + batch + cost <= config.steps:  # else the budget holds no update and its evaluation
+            for update in trainer.run():
+                steps = update.step
+                room = steps + selection + cost <= config.steps  # for an evaluation now
+                more = room and steps + selection + batch + cost <= config.steps  # for another update and one
+                row = {**update.as_dict(), "step": steps + selection, "temperature": model.temperature, "hard_mean": None}
+                if room and (update.update % eval_every == 0 or update.update == n_updates or not more):
+                    candidate = tree_of(graph, model)
+                    score = evaluate(candidate)
+                    row["hard_mean"], row["step"] = score.mean, steps + selection
+                    if score.mean > best.mean:
+                        best_root, best = candidate, score
+                model.temperature = temperature_at(update.update / n_updates, config.temperature, final_temperature)
+                history.append(row)
+                if progress is not None:
+                    progress(row)
+                if not more:
+                    break
     except KeyboardInterrupt:
         interrupted = True
-    return FinetuneResult(best_root, best, initial, steps, history, interrupted)
+    return FinetuneResult(best_root, best, initial, steps + selection, history, interrupted, selection)

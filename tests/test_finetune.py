@@ -49,12 +49,15 @@ def test_temperature_anneals_geometrically():
 
 def test_finetune_keeps_the_structure_never_worsens_and_is_deterministic():
     config = PPOConfig(steps=3 * 4 * 64, envs=4, rollout=64, seed=3, temperature=1.0)
-    runs = [finetune(HAND.task, mistuned(), config, eval_every=1, eval_episodes=3) for _ in range(2)]
+    runs = [finetune(HAND.task, mistuned(), config, eval_every=1, eval_episodes=1) for _ in range(2)]
     first, second = runs
     assert shape_of(first.root) == shape_of(HAND.trees[0].root)
     assert first.score.mean >= first.initial.mean
-    # valid transitions only: a NEXT_STEP autoreset step is not one
-    assert 0 < first.env_steps <= 3 * 4 * 64 and len(first.history) == 3 and not first.interrupted
+    # the selection episodes count, and PPO stops where the next update and evaluation would
+    # pass the budget; PPO counts valid transitions only (a NEXT_STEP autoreset step is not one)
+    assert 0 < first.selection_steps < first.env_steps <= 3 * 4 * 64 and not first.interrupted
+    assert first.env_steps == first.history[-1]["step"] and first.env_steps - first.selection_steps <= len(first.history) * 4 * 64
+    assert 1 <= len(first.history) < 3
     temps = [row["temperature"] for row in first.history]
     assert temps[0] == 1.0 and all(a > b for a, b in zip(temps, temps[1:]))
     assert all(row["hard_mean"] is not None for row in first.history)

@@ -3,6 +3,7 @@ file it wrote, balances the pole (mean return ≥ 195 over 100 episodes); the sa
 gives the same file; Ctrl-C keeps the best tree so far.  Budget: about 45 s."""
 
 import csv
+import re
 
 import torch
 from click.testing import CliRunner
@@ -19,7 +20,7 @@ from strategies import TASKS
 def test_a_short_cartpole_search_writes_a_tree_that_balances(tmp_path):
     out = tmp_path / "out"
     runner = CliRunner()
-    args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), "--steps", "30000", "--finetune", "5000", "--episodes", "100"]
+    args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), "--steps", "30000", "--finetune", "12000", "--episodes", "100"]
     result = runner.invoke(main, args)
     assert result.exit_code == 0, result.output
     assert "hard tree: " in result.output and "over 100 episodes" in result.output
@@ -31,7 +32,7 @@ def test_a_short_cartpole_search_writes_a_tree_that_balances(tmp_path):
         rows = list(csv.DictReader(f))
     assert rows and {"stage", "step", "mean_return", "arch_entropy", "temperature", "hard_mean"} <= set(rows[0])
     assert {r["stage"] for r in rows} == {"search", "finetune"}
-    assert int(rows[-1]["step"]) <= 35000
+    assert int(rows[-1]["step"]) <= 42000
     assert "seq(Cond, BT)" in (out / "architectures.txt").read_text()
 
     program = load(str(out / "cartpole.bt"))
@@ -60,10 +61,16 @@ def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
     texts = []
     for run in ("a", "b"):
         args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / run), "--steps", "3000",
-                "--finetune", "1000", "--episodes", "5", "--seed", "4"]
-        assert runner.invoke(main, args).exit_code == 0
+                "--finetune", "1000", "--polish", "3000", "--episodes", "5", "--seed", "4"]
+        result = runner.invoke(main, args)
+        assert result.exit_code == 0, result.output
         texts.append((tmp_path / run / "cartpole.bt").read_text())
     assert texts[0] == texts[1]
+    polished = re.search(r"polishing ([\d,]+)\)", result.output)
+    assert polished and 0 < int(polished.group(1).replace(",", "")) <= 3000
+    with open(tmp_path / "b" / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["stage"] for r in rows][-1] == "polish" and {"generation", "best_return", "spread"} <= set(rows[0])
 
 
 def test_ctrl_c_keeps_the_best_tree_so_far(tmp_path):

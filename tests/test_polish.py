@@ -1,0 +1,93 @@
+"""Polishing a tree with the cross-entropy method: parameters in and out of the flat
+vector, steps scaled by each parameter's effect on its node's output, the budget kept,
+never worse than the input on the validation episodes, deterministic, and able to find
+MountainCar's goal from a tree that never reaches it."""
+
+import numpy as np
+from btc import compiler
+from btc.runtime.evaluate import run_episodes
+from btc.runtime.polish import parameter_scales, parameter_slots, polish, visited_samples, with_parameters
+from btc.runtime.tick import TreePolicy
+from btc.runtime.tree import leaves, structure
+
+from conftest import EXAMPLES
+
+MOUNTAINCAR = """
+task mountaincar {
+    env     = gym("MountainCar-v0")
+    input x = obs as [position, velocity]
+    actions = [push_left, no_push, push_right]
+    default = no_push
+    success = terminated
+}
+tree mountaincar {
+    fallback {
+        seq {
+            affine(x, w = [0.01, -0.02], b = -0.1)
+            constant(a = [0, 0, 1])
+        }
+        constant(a = [1, 0, 0])
+    }
+}
+"""
+
+
+def mountaincar(tmp_path):
+    path = tmp_path / "mc.bt"
+    path.write_text(MOUNTAINCAR)
+    return compiler.load(str(path))
+
+
+def test_parameters_go_into_the_flat_vector_and_back_in_tick_order():
+    program = compiler.load(str(EXAMPLES / "cartpole_hand.bt"))
+    root = program.trees[0].root
+    slots, vector = parameter_slots(root)
+    assert [(s.leaf, s.name, s.shape) for s in slots] == [(0, "w", (4,)), (0, "b", ()), (1, "a", (2,)), (2, "a", (2,))]
+    assert vector.tolist() == [0.1, 0.5, 10, 2, 0, 0, 1, 1, 0]
+    assert structure(with_parameters(root, slots, vector)) == structure(root)
+    moved = with_parameters(root, slots, vector + 1)
+    assert leaves(moved)[0].params["w"].tolist() == [1.1, 1.5, 11, 3] and leaves(root)[0].params["w"][0] == 0.1
+
+
+def test_steps_are_scaled_by_each_parameters_effect_on_the_output(tmp_path):
+    program = mountaincar(tmp_path)
+    root = program.trees[0].root
+    slots, vector = parameter_slots(root)
+    samples, steps = visited_samples(program.task, root, leaves(root), 1, seed=0)
+    assert steps == 200 and all(len(s) == 200 for s in samples)
+    scales = parameter_scales(program.task, leaves(root), slots, vector, samples)
+    x = np.stack([a["x"] for a, _ in samples[0]])
+    rms = np.sqrt(np.mean(x**2, axis=0))
+    w_pos, w_vel, b = scales[:3]
+    # affine: d(score)/dw_i = x_i, d(score)/db = 1, so the scales go as 1/RMS(x_i)
+    assert np.isclose(w_vel / w_pos, rms[0] / rms[1], rtol=1e-3) and np.isclose(w_pos * rms[0], b, rtol=1e-3)
+    assert w_vel / w_pos > 10  # the velocity is two orders of magnitude smaller than the position
+
+
+def test_polish_keeps_the_budget_never_worsens_and_is_deterministic(tmp_path):
+    program = mountaincar(tmp_path)
+    root = program.trees[0].root
+    runs = [polish(program.task, root, 30_000, population=8, episodes=2, seed=1) for _ in range(2)]
+    first, second = runs
+    assert first.env_steps <= 30_000 and len(first.history) >= 2 and not first.interrupted
+    assert first.score.mean >= first.initial.mean == -200.0
+    assert structure(first.root) == structure(second.root)
+    assert [{**r, "seconds": 0} for r in first.history] == [{**r, "seconds": 0} for r in second.history]
+    steps = [row["step"] for row in first.history]
+    assert steps == sorted(steps) and steps[-1] < first.env_steps  # the validation episodes come last
+
+
+def test_polish_finds_the_goal_from_a_tree_that_never_reaches_it(tmp_path):
+    program = mountaincar(tmp_path)
+    root = program.trees[0].root
+    assert run_episodes(TreePolicy(program.task, root), program.task, episodes=20).mean == -200.0
+    result = polish(program.task, root, 60_000, seed=0)
+    score = run_episodes(TreePolicy(program.task, result.root), program.task, episodes=100)
+    assert score.success_rate > 0.5 and score.mean > -170
+
+
+def test_a_budget_too_small_for_one_generation_returns_the_input_tree(tmp_path):
+    program = mountaincar(tmp_path)
+    root = program.trees[0].root
+    result = polish(program.task, root, 1_000)
+    assert result.root is root and result.score is None and result.history == [] and result.env_steps == 200
