@@ -10,7 +10,9 @@ At each position it keeps every production whose probability softmax(ω) is with
 the most likely one (p ≥ p_max − λ, so λ = 0 keeps exact ties only); several kept
 productions are wrapped in a Fallback with no condition, ordered by ascending probability
 (the paper's order: the likeliest is the last resort) or descending, ties in the order
-the grammar lists them.  The kept productions' child positions join the queue.  Finally
+the grammar lists them — except that candidates that never fail (an action, a Sequence
+of actions…) go behind those that can: a candidate that always succeeds ends every tick
+that reaches it, so any candidate behind it could never run.  The kept productions' child positions join the queue.  Finally
 a new Fallback root puts a catch-all action behind the tree.
 
 The catch-all is the standard library's ``constant()`` (the graph's own instance when the
@@ -111,6 +113,7 @@ def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: tupl
     def position(index: int):
         prods = graph.positions[index].productions
         trees = [pattern(prods[k].body) for k in chosen[index].kept]
+        trees.sort(key=never_fails)  # stable: the order chosen, within each group
         return trees[0] if len(trees) == 1 else Fallback(trees)
 
     def pattern(p):
@@ -125,6 +128,17 @@ def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: tupl
     if method[0] != "greedy":
         root = Fallback([root, catch_all(graph, task)])
     return simplify(root)
+
+
+def never_fails(node) -> bool:
+    """Whether a subtree succeeds on every tick (it runs an action on every path that
+    does not fail first).  Under an unconditioned Fallback such a candidate ends the tick
+    for all the candidates behind it, so extraction puts those that never fail last."""
+    if isinstance(node, Sequence):
+        return all(never_fails(c) for c in node.children)
+    if isinstance(node, Fallback):
+        return any(never_fails(c) for c in node.children)
+    return node.kind == "action"
 
 
 def weights_of(model) -> tuple:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from btc import compiler
-from btc.compiler._extract import catch_all, choices, extract
+from btc.compiler._extract import catch_all, choices, extract, never_fails
 from btc.runtime.simplify import simplify
 from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import Fallback, Leaf, Sequence, Tree, leaves, structure
@@ -93,13 +93,11 @@ def test_candidates_within_threshold_are_wrapped_in_a_fallback_in_order(depth, o
     assert names == (["seq(Cond, BT)", "Act"] if order == "ascending" else ["Act", "seq(Cond, BT)"])
 
     root = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 0.1, order))
-    # Fallback([Fallback([seq, Act]), catch-all]), the inner Fallback spliced into the root.
+    # Fallback([Fallback([seq, Act]), catch-all]), the inner Fallback spliced into the root;
+    # in both orders the Act goes behind the seq, which it would otherwise shadow
     assert isinstance(root, Fallback) and len(root.children) == 3
     first, second, last = root.children
-    if order == "ascending":
-        assert isinstance(first, Sequence) and isinstance(second, Leaf) and second.node.name == "constant"
-    else:
-        assert isinstance(first, Leaf) and first.node.name == "constant" and isinstance(second, Sequence)
+    assert isinstance(first, Sequence) and isinstance(second, Leaf) and second.node.name == "constant"
     assert isinstance(last, Leaf) and last.node.name == "constant" and not last.args
     np.testing.assert_array_equal(last.params["a"], CARTPOLE.task.action.default_value())
 
@@ -120,6 +118,21 @@ def test_threshold_one_keeps_every_production_and_shares_no_arrays():
     arrays = [v for leaf in leaves(root) for v in leaf.params.values()]
     assert len({id(a) for a in arrays}) == len(arrays)
     assert not any(a is v for a in arrays for params in theta.values() for v in params.values())
+
+
+def test_candidates_that_never_fail_go_behind_those_that_can():
+    program = compiler.load(str(EXAMPLES / "cartpole_hand.bt"))
+    cond, push_right, push_left = leaves(program.trees[0].root)
+    assert never_fails(push_left) and not never_fails(cond)
+    assert not never_fails(Sequence([cond, push_right])) and never_fails(Sequence([push_right, push_left]))
+    assert never_fails(Fallback([cond, push_left])) and not never_fails(Fallback([cond, cond]))
+    graph, theta = graph_and_theta(CARTPOLE, 3)
+    omega, labels = tie_at_root(graph, gap=0.05)  # Act, then seq kept at the root
+    kept = [labels[k] for k in choices(graph, omega, ("fallback", 0.1, "descending"))[0].kept]
+    assert kept[0] == "Act"
+    root = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 0.1, "descending"))
+    tick_order = [never_fails(c) for c in root.children]
+    assert tick_order == sorted(tick_order) and tick_order[-1]  # every candidate can run
 
 
 def test_the_catch_all_changes_no_action():
