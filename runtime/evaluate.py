@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -15,6 +15,7 @@ class Score:
     mean_length: float
     success_rate: float | None
     returns: list
+    lengths: list = field(default_factory=list)
 
     def as_dict(self) -> dict:
         return {
@@ -52,4 +53,5 @@ def run_episodes(policy, task, episodes: int = 100, seed: int = 0, env_id: str |
         mean_length=float(np.mean(lengths)),
         success_rate=float(np.mean(successes)) if successes else None,
         returns=returns,
+        lengths=lengths,
     )

@@ -70,7 +70,7 @@ def finetune(
     def evaluate(tree) -> Score:
         nonlocal selection, cost
         score = run_episodes(TreePolicy(task, tree), task, episodes=eval_episodes, seed=eval_seed)
-        cost = int(round(score.mean_length * eval_episodes))
+        cost = sum(score.lengths)
         selection += cost
         return score
 

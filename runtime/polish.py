@@ -224,7 +224,7 @@ def cem(
     def score(tree, n, first_seed) -> Score:
         nonlocal used
         result = run_episodes(TreePolicy(task, tree), task, episodes=n, seed=first_seed)
-        used += int(round(result.mean_length * n))
+        used += sum(result.lengths)
         return result
 
     history: list = []
@@ -238,8 +238,8 @@ def cem(
         used += probe_steps
         scales = parameter_scales(task, probe, slots, theta0, samples)
         spread = np.full_like(theta0, sigma)
-        episode_len = probe_steps
-        reserve = FINALISTS * validation_episodes * episode_len
+        episode_len = longest = probe_steps  # a generation's mean episode, the longest one seen
+        reserve = FINALISTS * validation_episodes * longest
         generation = 0
         while theta0.size and used + population * episodes * episode_len + reserve <= steps:
             first = SELECTION_SEED + 1000 * generation
@@ -248,7 +248,8 @@ def cem(
             results = [score(decode(theta0 + scales * z), episodes, first) for z in zs]
             means = np.array([r.mean for r in results])
             episode_len = max(1, int(np.mean([r.mean_length for r in results])))
-            reserve = FINALISTS * validation_episodes * episode_len
+            longest = max(longest, *(max(r.lengths) for r in results))
+            reserve = FINALISTS * validation_episodes * longest
             top = int(np.argmax(means))
             if means[top] > best_mean:
                 best_z, best_mean = zs[top].copy(), float(means[top])
