@@ -36,6 +36,7 @@ SYNTH_SETTINGS = {
     "minibatches": Setting(int, 1, "PPO minibatches per epoch", 1),
     "clip": Setting(float, 0.2, "PPO clip range", 0),
     "entropy": Setting(float, 0.0, "entropy bonus of the action distribution", 0),
+    "arch_entropy": Setting(float, 0.0, "entropy bonus on the architecture weights' choice of production: keeps ω from collapsing where the reward says nothing yet", 0),
     "alternate": Setting(int, 1, "minibatch steps per phase of the ω / θ alternation (0: step both together)", 0),
     "anneal": Setting(int, 1, "1: learning rates decay linearly to 0 over the run; 0: constant", 0),
     "grad_clip": Setting(float, 0.5, "gradient-norm clip, per parameter group", 0),

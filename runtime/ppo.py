@@ -42,6 +42,7 @@ class PPOConfig:
     minibatches: int = 1
     clip: float = 0.2
     entropy: float = 0.0
+    arch_entropy: float = 0.0  # entropy bonus on ω's production choice
     temperature: float = 1.0
     alternate: int = 1  # minibatch steps per ω / θ phase; 0: both every step
     anneal: int = 1  # 1: learning rates decay linearly to 0 over the run
@@ -258,6 +259,8 @@ class PPOTrainer:
                     ent = self._entropy(dist).mean()
                     v_loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
                     loss = pg - cfg.entropy * ent + v_loss  # the critic has its own optimizer
+                    if cfg.arch_entropy and phase != 0:
+                        loss = loss - cfg.arch_entropy * self.model.arch_entropy()
                     for opt in (self.opt_theta, self.opt_omega, self.opt_critic):
                         opt.zero_grad(set_to_none=True)
                     loss.backward()

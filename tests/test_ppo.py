@@ -136,3 +136,24 @@ def test_alternation_steps_one_group_at_a_time():
     assert len(seen) == 1  # ω stepped once, on the second minibatch
     omega_untouched, theta_same = seen[0]
     assert omega_untouched and not all(theta_same)  # θ had moved before ω's first step
+
+
+def test_the_architecture_entropy_bonus_holds_omega_near_uniform():
+    """MountainCar's reward is -1 everywhere a random policy goes: with nothing to learn,
+    ω drifts on noise; the entropy bonus on ω keeps its choice spread out instead."""
+    task = """task mountaincar {
+    env     = gym("MountainCar-v0")
+    input x = obs as [position, velocity]
+    actions = [push_left, no_push, push_right]
+}
+"""
+    text = task + CARTPOLE[CARTPOLE.index("grammar") :]
+    entropies = []
+    for bonus in (0.0, 1.0):
+        prog, tr = trainer(text, envs=2, rollout=64, steps=1280, seed=1, arch_entropy=bonus, arch_lr=0.05)
+        with torch.no_grad():
+            tr.model.omega.normal_(0.0, 1.0, generator=torch.Generator().manual_seed(0))
+        start = float(tr.model.arch_entropy())
+        list(tr.run())
+        entropies.append(float(tr.model.arch_entropy()))
+    assert entropies[0] < entropies[1] and entropies[1] > start
