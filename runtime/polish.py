@@ -46,6 +46,7 @@ VALIDATION_SEED = 3_000_000
 FINALISTS = 4  # the input tree, the best candidate, the best generation mean, the last mean
 SAMPLE_TICKS = 200  # states per leaf for measuring the parameters' effect
 SMOOTH = 0.5  # the spread moves half-way to the elite's each generation (it collapses too soon at 0)
+WIDEN, MAX_SPREAD = 1.5, 4.0  # a generation with no signal widens the spread, up to 4 σ
 
 
 @dataclass
@@ -255,11 +256,13 @@ def cem(
                 best_z, best_mean = zs[top].copy(), float(means[top])
             if means[0] > centre_mean:
                 centre_z, centre_mean = zs[0].copy(), float(means[0])
-            if np.ptp(means) > 0:  # all equal (a sparse reward not reached): keep searching wide
+            if np.ptp(means) > 0:
                 n_elite = max(2, int(round(elite * population)))
                 order = np.argsort(-means, kind="stable")[:n_elite]
                 mean = zs[order].mean(axis=0)
                 spread = np.maximum(SMOOTH * spread + (1 - SMOOTH) * zs[order].std(axis=0), 0.02 * sigma)
+            else:  # all equal (a sparse reward not reached): search wider around the same mean
+                spread = np.minimum(WIDEN * spread, MAX_SPREAD * sigma)
             row = {
                 "generation": generation, "step": used, "mean_return": float(means.mean()), "best_return": float(means[top]),
                 "spread": float(spread.mean()), "seconds": time.perf_counter() - start,
