@@ -24,8 +24,9 @@ merged files without training anything:
     python benchmarks/classic_control.py --render benchmarks/results/*.json
 
 Our column calls ``synthesize(path, seed=, extract=, episodes=)`` from the synthesis
-pipeline (``btc.compiler._synth``) with the example file's own search and fine-tune
-budgets (``--steps`` rescales both, keeping their ratio); it reports the pipeline's
+pipeline (``btc.compiler._synth``) with the example file's own search, fine-tune and
+polish budgets (``--steps`` rescales them, keeping their ratios); ``nopolish`` runs the
+same pipeline with the polishing steps given to fine-tuning; it reports the pipeline's
 training env steps, its hard-tree score and the pruned tree's size.  stable-baselines3 is an optional extra
 (``baselines``), never a dependency of btc itself.
 """
@@ -77,6 +78,7 @@ ABLATION_METHODS = {
     "fallback, descending": ("fallback", 0.1, "descending"),
     "greedy": ("greedy",),
 }
+NO_POLISH = "ours, no polish"
 # Table 2's baselines (DDQN in the paper; DQN here), for the discrete tasks.
 PAPER_BASELINES = {
     ("CartPole-v1", "ppo"): 500.00, ("CartPole-v1", "dqn"): 500.00,
@@ -220,22 +222,24 @@ def run_baseline(method: str, bench: Bench, seed: int, steps: int, episodes: int
 # ---- ours ----------------------------------------------------------------------------
 
 
-def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=None) -> tuple:
+def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=None, polished: bool = True) -> tuple:
     """Synthesize from the task's example file; returns the run and its step budget (search
     + fine-tune + polish).  Training time ends at the last training update (the final
-    scoring excluded)."""
+    scoring excluded).  ``polished=False``: the polishing ablation, the polishing steps
+    given to fine-tuning instead."""
     from btc.compiler import load
     from btc.compiler._synth import synthesize
     from btc.runtime.tree import count_nodes, count_params
 
     path = str(ROOT / bench.example)
-    search = finetune = polish = None
+    synth = load(path).synth
+    search, finetune, polish = synth["search"], synth["finetune"], synth["polish"]
     if steps is not None:  # rescale the file's budgets to ``steps``, keeping their ratio
-        synth = load(path).synth
-        total = synth["search"] + synth["finetune"] + synth["polish"]
-        search = max(1, round(steps * synth["search"] / total))
-        polish = round(steps * synth["polish"] / total)
+        total = search + finetune + polish
+        search, polish = max(1, round(steps * search / total)), round(steps * polish / total)
         finetune = steps - search - polish
+    if not polished:
+        finetune, polish = finetune + polish, 0
     last_update = [None]
 
     def progress(stage, row):
@@ -335,6 +339,31 @@ def ablation_table(groups: dict) -> list:
     return lines
 
 
+def load_program(path):
+    from btc.compiler import load
+
+    return load(str(path))
+
+
+def polish_table(groups: dict) -> list:
+    lines = [
+        "Polishing ablation: the same pipeline without polishing, its steps given to fine-tuning.",
+        "",
+        "| task | method | score | seeds: means | budget | env steps | train s | nodes / params |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for bench in BENCHES:
+        if (bench.env_id, NO_POLISH) not in groups:
+            continue
+        for method in ("ours", NO_POLISH):
+            for rows in groups.get((bench.env_id, method), {}).values():
+                s = summary(rows)
+                lines.append(
+                    f"| {bench.env_id} | {method} | {s['score']} | {s['seeds']} | {s['budget']} | {s['steps']} | {s['wall']:.1f} | {s['size']} |"
+                )
+    return lines
+
+
 def render(rows: list) -> str:
     """Both markdown tables from result rows (of any number of files and runs)."""
     groups = grouped(rows)
@@ -348,6 +377,8 @@ def render(rows: list) -> str:
     out += main_table(groups, BENCHES)
     if any(k[1] in ABLATION_METHODS for k in groups):
         out += [""] + ablation_table(groups)
+    if any(k[1] == NO_POLISH for k in groups):
+        out += [""] + polish_table(groups)
     return "\n".join(out) + "\n"
 
 
@@ -374,7 +405,10 @@ def save_row(path: str, row: dict) -> None:
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--tasks", default=",".join(b.env_id for b in BENCHES), help="comma-separated env ids")
-    ap.add_argument("--methods", default="ours,ppo,dqn,sac,ablation", help="comma-separated: ours, ppo, dqn, sac, ablation")
+    ap.add_argument(
+        "--methods", default="ours,ppo,dqn,sac,ablation,nopolish",
+        help="comma-separated: ours, ppo, dqn, sac, ablation (extraction), nopolish (ours without polishing)",
+    )
     ap.add_argument("--seeds", type=int, default=3, help="how many seeds, from --first-seed on")
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=1000, help="evaluation episodes per trained agent")
@@ -430,6 +464,9 @@ def main(argv=None) -> str:
             for name, extract in ABLATION_METHODS.items():
                 for seed in seeds:
                     done(bench, name, seed, *run_ours(bench, seed, args.steps, args.episodes, extract=extract))
+        if "nopolish" in methods and load_program(ROOT / bench.example).synth["polish"] > 0:
+            for seed in seeds:
+                done(bench, NO_POLISH, seed, *run_ours(bench, seed, args.steps, args.episodes, polished=False))
     text = render(rows) if rows else ""
     print(text)
     return text
