@@ -347,7 +347,7 @@ def load_program(path):
 
 def polish_table(groups: dict) -> list:
     lines = [
-        "Polishing ablation: the same pipeline without polishing, its steps given to fine-tuning.",
+        "Polishing ablation: the same pipeline without polishing, its steps given to fine-tuning, on the same seeds.",
         "",
         "| task | method | score | seeds: means | budget | env steps | train s | nodes / params |",
         "|---|---|---|---|---|---|---|---|",
@@ -355,8 +355,12 @@ def polish_table(groups: dict) -> list:
     for bench in BENCHES:
         if (bench.env_id, NO_POLISH) not in groups:
             continue
+        seeds = {r["seed"] for rows in groups[(bench.env_id, NO_POLISH)].values() for r in rows}
         for method in ("ours", NO_POLISH):
             for rows in groups.get((bench.env_id, method), {}).values():
+                rows = [r for r in rows if r["seed"] in seeds]  # the same seeds side by side
+                if not rows:
+                    continue
                 s = summary(rows)
                 lines.append(
                     f"| {bench.env_id} | {method} | {s['score']} | {s['seeds']} | {s['budget']} | {s['steps']} | {s['wall']:.1f} | {s['size']} |"
