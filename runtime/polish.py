@@ -246,11 +246,17 @@ def cem(
             first = SELECTION_SEED + 1000 * generation
             zs = mean + spread * rng.standard_normal((population, theta0.size))
             zs[0] = mean  # the current mean competes too (the input tree in generation 0)
-            results = [score(decode(theta0 + scales * z), episodes, first) for z in zs]
+            results = []
+            for z in zs:
+                if used + episodes * longest + reserve > steps:
+                    break  # the budget ends inside this generation: it is dropped unfinished
+                results.append(score(decode(theta0 + scales * z), episodes, first))
+                longest = max(longest, *results[-1].lengths)
+                reserve = FINALISTS * validation_episodes * longest
+            if len(results) < population:
+                break
             means = np.array([r.mean for r in results])
             episode_len = max(1, int(np.mean([r.mean_length for r in results])))
-            longest = max(longest, *(max(r.lengths) for r in results))
-            reserve = FINALISTS * validation_episodes * longest
             top = int(np.argmax(means))
             if means[top] > best_mean:
                 best_z, best_mean = zs[top].copy(), float(means[top])

@@ -91,3 +91,37 @@ def test_a_budget_too_small_for_one_generation_returns_the_input_tree(tmp_path):
     root = program.trees[0].root
     result = polish(program.task, root, 1_000)
     assert result.root is root and result.score is None and result.history == [] and result.env_steps == 200
+
+
+ACROBOT = """
+task acrobot {
+    env     = gym("Acrobot-v1")
+    input x = obs as [cos_a, sin_a, cos_b, sin_b, vel_a, vel_b]
+    actions = [torque_neg, torque_none, torque_pos]
+    default = torque_none
+    success = terminated
+}
+tree acrobot {
+    fallback {
+        affine(x, w = [-2.256392002105713, 0.5311353802680969, -2.4788713455200195, 2.1485297679901123, 0.3281600773334503, -0.23475541174411774], b = -1.760831356048584)
+        seq {
+            affine(x, w = [1.4125322103500366, -0.5661646127700806, 0.17194461822509766, 2.274231195449829, 0.690253734588623, -2.799395799636841], b = 0.24018746614456177)
+            constant(a = [3.049699544906616, -1.096165657043457, -1.8052128553390503])
+        }
+        constant(a = [-5.724189281463623, -1.7373815774917603, 4.898331165313721])
+    }
+}
+"""
+
+
+def test_the_budget_holds_when_the_candidates_run_longer_than_the_input(tmp_path):
+    """A synthesized Acrobot tree swings up in about 90 steps; many of its perturbations
+    never do and run the full 500.  Estimating a generation's cost from the input's
+    episodes once spent 23,983 steps of a 15,000-step budget: polishing now stops inside a
+    generation rather than pass its budget."""
+    path = tmp_path / "acrobot.bt"
+    path.write_text(ACROBOT)
+    program = compiler.load(str(path))
+    for budget in (7_500, 15_000):
+        result = polish(program.task, program.trees[0].root, budget)
+        assert result.env_steps <= budget, (budget, result.env_steps)
