@@ -24,9 +24,9 @@ move both terms alike: what input normalisation would give, without touching the
 The incoming tree is the first candidate of the first generation, and the result is the
 best of the incoming tree, the best candidate seen, the best of the generations' means
 (each generation scores its mean as its first candidate) and the final mean, chosen on
-``validation_episodes`` further episodes (by default three times a candidate's; seeds far
-from the final evaluation's 0, 1, …): polishing never returns a tree that did worse than
-its input there.
+``validation_episodes`` further episodes (by default three times a candidate's, and up to
+30 where the budget has room left; seeds far from the final evaluation's 0, 1, …):
+polishing never returns a tree that did worse than its input there.
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ from .tree import CONTROL, Leaf, leaves
 SELECTION_SEED = 2_000_000  # generation g's episodes start at SELECTION_SEED + 1000 · g
 VALIDATION_SEED = 3_000_000
 FINALISTS = 4  # the input tree, the best candidate, the best generation mean, the last mean
+MAX_VALIDATION = 30  # validation episodes per finalist when the budget has room for them
 SAMPLE_TICKS = 200  # states per leaf for measuring the parameters' effect
 SMOOTH = 0.5  # the spread moves half-way to the elite's each generation (it collapses too soon at 0)
 WIDEN, MAX_SPREAD = 1.5, 4.0  # a generation with no signal widens the spread, up to 4 σ
@@ -185,6 +186,17 @@ def parameter_scales(task, probe: list, slots, vector, samples) -> np.ndarray:
 # ---- the cross-entropy method ----------------------------------------------------------
 
 
+def pooled(runs: list) -> Score:
+    """One Score of several one-episode Scores."""
+    returns = [r for run in runs for r in run.returns]
+    lengths = [n for run in runs for n in run.lengths]
+    successes = [run.success_rate for run in runs if run.success_rate is not None]
+    return Score(
+        mean=float(np.mean(returns)), std=float(np.std(returns)), episodes=len(returns), mean_length=float(np.mean(lengths)),
+        success_rate=float(np.mean(successes)) if successes else None, returns=returns, lengths=lengths,
+    )
+
+
 def polish(task, root, steps: int, **options) -> PolishResult:
     """CEM over ``root``'s parameters within ``steps`` environment steps (every episode
     counted: measuring the scales, the generations and the validation); ``options`` are
@@ -288,9 +300,16 @@ def cem(
             finalists.append(z)
     vectors = [theta0 + scales * z if i else theta0 for i, z in enumerate(finalists)]
     trees = [decode(v) for v in vectors]
-    try:
-        scores = [score(t, validation_episodes, VALIDATION_SEED) for t in trees]
+    episodes_of = [[] for _ in trees]
+    try:  # the reserve holds validation_episodes rounds; what the budget has left buys more
+        for e in range(max(validation_episodes, MAX_VALIDATION)):
+            if e >= validation_episodes and used + len(trees) * longest > steps:
+                break
+            for i, t in enumerate(trees):
+                episodes_of[i].append(score(t, 1, VALIDATION_SEED + e))
     except KeyboardInterrupt:
         return PolishResult(root, None, None, used, history, True, theta0)
+    rounds = min(len(runs) for runs in episodes_of)
+    scores = [pooled(runs[:rounds]) for runs in episodes_of]
     pick = max(range(len(trees)), key=lambda i: (scores[i].mean, -i))  # ties keep the input tree
     return PolishResult(trees[pick], scores[pick], scores[0], used, history, interrupted, vectors[pick])
