@@ -146,6 +146,7 @@ def synth(file, out, seed, steps, finetune, polish, depth, extract, episodes):
     Examples:
       btc synth examples/cartpole.bt -o out
       btc synth examples/pendulum.bt -o out --seed 1 --extract fallback:0.2
+      btc synth examples/mountaincar.bt -o out --polish 200000
       btc eval out/cartpole.bt --episodes 1000
     """
     from ._synth import run_synth

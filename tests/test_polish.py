@@ -125,3 +125,23 @@ def test_the_budget_holds_when_the_candidates_run_longer_than_the_input(tmp_path
     for budget in (7_500, 15_000):
         result = polish(program.task, program.trees[0].root, budget)
         assert result.env_steps <= budget, (budget, result.env_steps)
+
+
+def test_ctrl_c_ends_the_generations_and_still_picks_the_best_tree(tmp_path, monkeypatch):
+    import btc.runtime.polish as polish_module
+
+    program = mountaincar(tmp_path)
+    root = program.trees[0].root
+    calls = []
+    real = polish_module.run_episodes
+
+    def interrupted_once(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 11:  # the third generation's third candidate
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(polish_module, "run_episodes", interrupted_once)
+    result = polish(program.task, root, 100_000, population=4, episodes=1)
+    assert result.interrupted and len(result.history) == 2
+    assert result.score is not None and result.score.mean >= result.initial.mean  # validated as usual
