@@ -58,14 +58,13 @@ class PolishResult:
     env_steps: int
     history: list = field(default_factory=list)  # one dict per generation
     interrupted: bool = False
-    vector: np.ndarray | None = None  # the chosen tree's parameter vector
 
 
 @dataclass(frozen=True)
 class Slot:
     """One parameter array of one leaf, at ``vector[start:stop]``."""
 
-    leaf: int | None  # index of the leaf (in tick order, or in the probe list); None: not a node's
+    leaf: int  # index of the leaf in tick order
     name: str
     shape: tuple
     start: int
@@ -103,13 +102,13 @@ def with_parameters(root, slots, vector):
 # ---- how much each parameter moves its leaf's output -----------------------------------
 
 
-def visited_samples(task, root, probe: list, episodes: int, seed: int):
-    """Every ``probe`` leaf's (arguments, history) on the ticks of ``episodes`` episodes
-    of the tree ``root``, whether or not the leaf is in the tree or ran in the tick
-    (arguments and history depend on the inputs only).  Returns (samples per probe leaf,
-    environment steps used)."""
+def visited_samples(task, root, episodes: int, seed: int):
+    """Every leaf's (arguments, history) on the ticks of ``episodes`` episodes of the tree,
+    whether or not the leaf ran in the tick (arguments and history depend on the inputs
+    only).  Returns (samples per leaf in tick order, environment steps used)."""
     from .features import HistoryFeatures
 
+    probe = leaves(root)
     policy = TreePolicy(task, root)
     features = HistoryFeatures([(leaf.node, leaf.args) for leaf in probe])
     samples = [[] for _ in probe]
@@ -153,12 +152,11 @@ def output_size(task, kind: str, outputs: np.ndarray) -> float:
     return rms if rms > 1e-8 else 1.0
 
 
-def parameter_scales(task, probe: list, slots, vector, samples) -> np.ndarray:
+def parameter_scales(task, root, slots, vector, samples) -> np.ndarray:
     """``scale_j``: the step of parameter j that moves its leaf's output by the output's
-    natural size, from the RMS finite-difference derivative over the visited states.
-    Slots index ``probe``; a slot of no leaf (an architecture logit) keeps scale 1."""
+    natural size, from the RMS finite-difference derivative over the visited states."""
     scales = np.ones_like(vector)
-    for i, leaf in enumerate(probe):
+    for i, leaf in enumerate(leaves(root)):
         mine = [s for s in slots if s.leaf == i]
         if not mine or not samples[i]:
             continue
@@ -197,24 +195,9 @@ def pooled(runs: list) -> Score:
     )
 
 
-def polish(task, root, steps: int, **options) -> PolishResult:
-    """CEM over ``root``'s parameters within ``steps`` environment steps (every episode
-    counted: measuring the scales, the generations and the validation); ``options`` are
-    :func:`cem`'s."""
-    slots, theta0 = parameter_slots(root)
-
-    def decode(vector):
-        return root if vector is theta0 else with_parameters(root, slots, vector)
-
-    return cem(task, decode, theta0, slots, leaves(root), steps, **options)
-
-
-def cem(
+def polish(
     task,
-    decode,
-    theta0: np.ndarray,
-    slots: list,
-    probe: list,
+    root,
     steps: int,
     population: int = 16,
     episodes: int = 3,
@@ -224,14 +207,13 @@ def cem(
     seed: int = 0,
     progress=None,
 ) -> PolishResult:
-    """The cross-entropy method over ``theta0``: ``decode(vector)`` is the tree a vector
-    stands for (``decode(theta0)`` the input tree), ``slots`` say which entries belong to
-    which ``probe`` leaf's parameters (for the scales).  ``progress(row)`` is called
-    after every generation; the result's ``vector`` is the chosen tree's."""
+    """CEM over ``root``'s parameters within ``steps`` environment steps, every episode
+    counted: measuring the scales, the generations and the validation.  ``progress(row)``
+    is called after every generation."""
     start = time.perf_counter()
     rng = np.random.default_rng([seed, 3])
     validation_episodes = validation_episodes or 3 * episodes
-    root = decode(theta0)
+    slots, theta0 = parameter_slots(root)
     used = 0
 
     def score(tree, n, first_seed) -> Score:
@@ -247,9 +229,9 @@ def cem(
     mean = np.zeros_like(theta0)
     scales = np.ones_like(theta0)
     try:
-        samples, probe_steps = visited_samples(task, root, probe, 1, VALIDATION_SEED + 500_000)
+        samples, probe_steps = visited_samples(task, root, 1, VALIDATION_SEED + 500_000)
         used += probe_steps
-        scales = parameter_scales(task, probe, slots, theta0, samples)
+        scales = parameter_scales(task, root, slots, theta0, samples)
         spread = np.full_like(theta0, sigma)
         episode_len = longest = probe_steps  # a generation's mean episode, the longest one seen
         reserve = FINALISTS * validation_episodes * longest
@@ -262,7 +244,7 @@ def cem(
             for z in zs:
                 if used + episodes * longest + reserve > steps:
                     break  # the budget ends inside this generation: it is dropped unfinished
-                results.append(score(decode(theta0 + scales * z), episodes, first))
+                results.append(score(with_parameters(root, slots, theta0 + scales * z), episodes, first))
                 longest = max(longest, *results[-1].lengths)
                 reserve = FINALISTS * validation_episodes * longest
             if len(results) < population:
@@ -293,13 +275,12 @@ def cem(
         interrupted = True
 
     if not history:  # no generation fitted in the budget (or Ctrl-C came first)
-        return PolishResult(root, None, None, used, history, interrupted, theta0)
+        return PolishResult(root, None, None, used, history, interrupted)
     finalists = [np.zeros_like(theta0)]
     for z in (best_z, centre_z, mean):
         if not any(np.array_equal(z, f) for f in finalists):
             finalists.append(z)
-    vectors = [theta0 + scales * z if i else theta0 for i, z in enumerate(finalists)]
-    trees = [decode(v) for v in vectors]
+    trees = [with_parameters(root, slots, theta0 + scales * z) if i else root for i, z in enumerate(finalists)]
     episodes_of = [[] for _ in trees]
     try:  # the reserve holds validation_episodes rounds; what the budget has left buys more
         for e in range(max(validation_episodes, MAX_VALIDATION)):
@@ -308,8 +289,8 @@ def cem(
             for i, t in enumerate(trees):
                 episodes_of[i].append(score(t, 1, VALIDATION_SEED + e))
     except KeyboardInterrupt:
-        return PolishResult(root, None, None, used, history, True, theta0)
+        return PolishResult(root, None, None, used, history, True)
     rounds = min(len(runs) for runs in episodes_of)
     scores = [pooled(runs[:rounds]) for runs in episodes_of]
     pick = max(range(len(trees)), key=lambda i: (scores[i].mean, -i))  # ties keep the input tree
-    return PolishResult(trees[pick], scores[pick], scores[0], used, history, interrupted, vectors[pick])
+    return PolishResult(trees[pick], scores[pick], scores[0], used, history, interrupted)

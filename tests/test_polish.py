@@ -53,9 +53,9 @@ def test_steps_are_scaled_by_each_parameters_effect_on_the_output(tmp_path):
     program = mountaincar(tmp_path)
     root = program.trees[0].root
     slots, vector = parameter_slots(root)
-    samples, steps = visited_samples(program.task, root, leaves(root), 1, seed=0)
+    samples, steps = visited_samples(program.task, root, 1, seed=0)
     assert steps == 200 and all(len(s) == 200 for s in samples)
-    scales = parameter_scales(program.task, leaves(root), slots, vector, samples)
+    scales = parameter_scales(program.task, root, slots, vector, samples)
     x = np.stack([a["x"] for a, _ in samples[0]])
     rms = np.sqrt(np.mean(x**2, axis=0))
     w_pos, w_vel, b = scales[:3]
