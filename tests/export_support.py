@@ -200,6 +200,16 @@ def episode_states(task, tree, episodes: int, seed: int = 0, max_steps: int = 30
     return out
 
 
+def assert_acts_as_the_interpreter(task, tree, actions) -> None:
+    """``actions(states, reset_every)`` — a backend's actions — agree with the tick
+    interpreter on 10k random states (history reset every 200) and on two real episodes."""
+    states = random_states(task, 10_000, seed=1)
+    assert_same_actions(task, reference_actions(task, tree, states, reset_every=200), actions(states, 200))
+    for episode in episode_states(task, tree, episodes=2, max_steps=200):
+        expected = reference_actions(task, tree, episode, reset_every=len(episode))
+        assert_same_actions(task, expected, actions(episode, len(episode)))
+
+
 def assert_same_actions(task, expected, actual) -> None:
     expected, actual = np.asarray(expected), np.asarray(actual)
     if task.action.discrete:

@@ -47,12 +47,7 @@ def sanitized(tmp_path_factory):
 @pytest.mark.parametrize("name", sorted(es.hand_trees()))
 def test_hand_trees_match_the_interpreter_on_10k_states_and_episodes(driver, name):
     prog, tree = es.hand_trees()[name]
-    states = es.random_states(prog.task, 10_000, seed=1)
-    expected = es.reference_actions(prog.task, tree, states, reset_every=200)
-    es.assert_same_actions(prog.task, expected, driver.actions(name, states, 200))
-    for episode in es.episode_states(prog.task, tree, episodes=2, max_steps=200):
-        expected = es.reference_actions(prog.task, tree, episode, reset_every=len(episode))
-        es.assert_same_actions(prog.task, expected, driver.actions(name, episode, len(episode)))
+    es.assert_acts_as_the_interpreter(prog.task, tree, lambda states, every: driver.actions(name, states, every))
 
 
 @pytest.mark.parametrize("k", range(N_RANDOM))

@@ -27,12 +27,7 @@ def write_module(tmp_path, prog, tree, name):
 def test_hand_trees_match_the_interpreter_on_10k_states_and_episodes(tmp_path, name):
     prog, tree = es.hand_trees()[name]
     module = es.import_module(write_module(tmp_path, prog, tree, name))
-    states = es.random_states(prog.task, 10_000, seed=1)
-    expected = es.reference_actions(prog.task, tree, states, reset_every=200)
-    es.assert_same_actions(prog.task, expected, es.python_actions(module, states, 200))
-    for episode in es.episode_states(prog.task, tree, episodes=2, max_steps=200):
-        expected = es.reference_actions(prog.task, tree, episode, reset_every=len(episode))
-        es.assert_same_actions(prog.task, expected, es.python_actions(module, episode, len(episode)))
+    es.assert_acts_as_the_interpreter(prog.task, tree, lambda states, every: es.python_actions(module, states, every))
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
