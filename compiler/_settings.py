@@ -16,6 +16,7 @@ class Setting:
     default: object
     doc: str
     low: float | None = None
+    high: float | None = None
 
 
 SYNTH_SETTINGS = {
@@ -42,12 +43,15 @@ SYNTH_SETTINGS = {
     "grad_clip": Setting(float, 0.5, "gradient-norm clip, per parameter group", 0),
     "log_std": Setting(float, 0.0, "initial log-std of the Gaussian policy (continuous actions)"),
     "critic_hidden": Setting(int, 64, "width of the critic MLP's two hidden layers", 1),
+    "critic_minibatches": Setting(int, 0, "0: the critic steps with each policy minibatch; N: the critic is fitted on its own after the policy's epochs, N minibatches an epoch", 0),
+    "noise_correlation": Setting(float, 0.0, "AR(1) coefficient ρ of the exploration noise on continuous actions: each push lasts about 1/(1−ρ) steps (0: independent noise)", 0, 1),
     "action_noise": Setting(float, 0.0, "std of seeded Gaussian noise added to action nodes' initial parameters at the start of search", 0),
     "condition_noise": Setting(float, 0.0, "std of seeded Gaussian noise added to condition nodes' initial parameters at the start of search", 0),
     "default_scale": Setting(float, 1.0, "magnitude of the default action's logit in the soft model (discrete; the argmax, hence the hard tree, is unchanged)", 0.01),
     "finetune_lr": Setting(float, 0.01, "learning rate of the node parameters θ during fine-tuning", 0),
     "finetune_temperature": Setting(float, 1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", 0),
     "finetune_entropy": Setting(float, 0.0, "entropy bonus of the action distribution during fine-tuning", 0),
+    "finetune_evals": Setting(int, 4, "times the hard tree is scored (10 episodes, counted in the budget) over fine-tuning; the best one is kept", 1),
     "polish": Setting(int, 0, "environment steps of polishing: the cross-entropy method on the tree's parameters, scored by the hard tree (0 skips it)", 0),
     "polish_population": Setting(int, 16, "candidate trees per polishing generation", 2),
     "polish_episodes": Setting(int, 3, "episodes that score each candidate (the same episodes for the whole generation)", 1),
@@ -93,6 +97,8 @@ def _value(name: str, spec: Setting, node):
         v = int(v)
     if spec.low is not None and v < spec.low:
         raise CompileError(node.span, f"synth setting '{name}' must be >= {spec.low:g}")
+    if spec.high is not None and v > spec.high:
+        raise CompileError(node.span, f"synth setting '{name}' must be <= {spec.high:g}")
     return v
 
 

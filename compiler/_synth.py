@@ -173,7 +173,9 @@ def finetune_tree(program: Program, settings: dict, tree: Tree, progress=None):
         settings, steps=settings["finetune"], lr=settings["finetune_lr"], temperature=settings["finetune_temperature"],
         entropy=settings["finetune_entropy"],
     )
-    return finetune(program.task, tree.root, config, default_scale=settings["default_scale"], progress=progress)
+    return finetune(
+        program.task, tree.root, config, evaluations=settings["finetune_evals"], default_scale=settings["default_scale"], progress=progress
+    )
 
 
 def polish_tree(program: Program, settings: dict, tree: Tree, progress=None):

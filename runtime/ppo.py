@@ -3,8 +3,19 @@ to bottom — settings, critic, rollout, GAE, update.
 
 It is in-house because the policy has two parameter groups: the architecture weights ω
 and the node parameters θ (with the log-std), each with its own Adam, stepped in
-alternating phases (``alternate`` minibatch steps each; 0 steps both together).  The
-critic is a small MLP on the raw observation and steps every minibatch.
+alternating phases (``alternate`` minibatch steps each; 0 steps both together; with
+``arch_lr = 0`` there is no ω to train and θ steps every minibatch).  The critic is a
+small MLP on the raw observation; it steps with every policy minibatch, or, with
+``critic_minibatches = N``, is fitted on its own after the policy's epochs, N minibatches
+an epoch — the policy's full-batch steps are few (10–20 an update), too few for a critic
+to track returns in the hundreds (Pendulum).
+
+Exploration noise on continuous actions can be correlated in time
+(``noise_correlation`` ρ): ε_t = ρ ε_{t−1} + √(1−ρ²) η_t, restarted each episode, so
+each step's noise is still N(0, 1) — the stored log-probabilities are the Gaussian's, as
+for independent noise — but a push lasts about 1/(1−ρ) steps.  Swing-up tasks need that
+(Pendulum: independent noise averages out before it pumps any energy), as gSDE provides
+SB3's PPO.
 
 Environments are gymnasium vector envs in NEXT_STEP autoreset mode: the step after an
 episode ends returns the next episode's first observation, ignores the action and is no
@@ -49,6 +60,8 @@ class PPOConfig:
     grad_clip: float = 0.5
     log_std: float = 0.0  # initial log-std of continuous actions
     critic_hidden: int = 64
+    critic_minibatches: int = 0  # 0: the critic steps with the policy's minibatches; N: fitted apart, N per epoch
+    noise_correlation: float = 0.0  # AR(1) coefficient of the exploration noise (continuous actions)
 
     @classmethod
     def from_settings(cls, settings: dict, **overrides) -> "PPOConfig":
@@ -202,7 +215,7 @@ class PPOTrainer:
             obs_t = torch.as_tensor(state.obs, dtype=dtype)
             with torch.inference_mode():
                 dist = self.model.distribution(self._value(obs_t, {k: torch.as_tensor(v, dtype=dtype) for k, v in hist.items()}))
-                action = dist.sample()
+                action = self._sample(dist, state)
                 logp = self._log_prob(dist, action)
                 value = self.critic(obs_t).squeeze(-1)
             a = action.numpy()
@@ -218,6 +231,17 @@ class PPOTrainer:
             state.obs = next_obs
             state.steps += int(valid.sum())
         return buf
+
+    def _sample(self, dist, state: "_EnvState") -> torch.Tensor:
+        rho = self.cfg.noise_correlation
+        if self.task.action.discrete or rho == 0:
+            return dist.sample()
+        fresh = torch.randn(dist.mean.shape, dtype=dist.mean.dtype)
+        if state.noise is None:
+            state.noise = fresh
+        going = torch.as_tensor(~state.first).unsqueeze(-1)  # an episode's first step starts afresh
+        state.noise = torch.where(going, rho * state.noise + (1 - rho**2) ** 0.5 * fresh, fresh)
+        return dist.mean + dist.stddev * state.noise
 
     def _learn(self, buf: "_Buffer", adv, ret, update: int) -> dict:
         cfg, task = self.cfg, self.task
@@ -245,6 +269,8 @@ class PPOTrainer:
                 for j in range(0, size - mb + 1, mb):
                     b = slice(None) if perm is None else perm[j : j + mb]
                     phase = 2 if cfg.alternate == 0 else (k // cfg.alternate) % 2  # 0: θ, 1: ω, 2: both
+                    if cfg.arch_lr == 0:
+                        phase = 0
                     for group, on in ((theta, phase != 1), (omega, phase != 0)):
                         for p in group:
                             p.requires_grad_(on)  # the frozen group's gradients are not even computed
@@ -257,14 +283,16 @@ class PPOTrainer:
                     a = (a - a.mean()) / (a.std() + 1e-8) if a.numel() > 1 else a
                     pg = torch.max(-a * ratio, -a * ratio.clamp(1 - cfg.clip, 1 + cfg.clip)).mean()
                     ent = self._entropy(dist).mean()
-                    v_loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
-                    loss = pg - cfg.entropy * ent + v_loss  # the critic has its own optimizer
+                    loss = pg - cfg.entropy * ent
+                    if not cfg.critic_minibatches:  # the critic has its own optimizer
+                        v_loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
+                        loss = loss + v_loss
                     if cfg.arch_entropy and phase != 0:
                         loss = loss - cfg.arch_entropy * self.model.arch_entropy()
                     for opt in (self.opt_theta, self.opt_omega, self.opt_critic):
                         opt.zero_grad(set_to_none=True)
                     loss.backward()
-                    groups = [(self.opt_critic, list(self.critic.parameters()))]
+                    groups = [] if cfg.critic_minibatches else [(self.opt_critic, list(self.critic.parameters()))]
                     if phase != 1:
                         groups.append((self.opt_theta, theta))
                     if phase != 0:
@@ -275,14 +303,36 @@ class PPOTrainer:
                     k += 1
                     with torch.no_grad():
                         sums["policy_loss"] += float(pg)
-                        sums["value_loss"] += float(v_loss)
+                        sums["value_loss"] += 0.0 if cfg.critic_minibatches else float(v_loss)
                         sums["entropy"] += float(ent)
                         sums["approx_kl"] += float(((ratio - 1) - log_ratio).mean())
                     count += 1
         finally:
             for p in theta + omega:
                 p.requires_grad_(True)
-        return {key: v / max(count, 1) for key, v in sums.items()}
+        stats = {key: v / max(count, 1) for key, v in sums.items()}
+        if cfg.critic_minibatches:
+            stats["value_loss"] = self._fit_critic(obs, b_ret, gen)
+        return stats
+
+    def _fit_critic(self, obs, returns, gen) -> float:
+        """``epochs`` passes over the rollout, ``critic_minibatches`` shuffled minibatches
+        each; returns the mean loss."""
+        cfg, size = self.cfg, len(obs)
+        mb = max(1, size // cfg.critic_minibatches)
+        params = list(self.critic.parameters())
+        total, count = 0.0, 0
+        for _ in range(cfg.epochs):
+            perm = torch.randperm(size, generator=gen)
+            for j in range(0, size - mb + 1, mb):
+                b = perm[j : j + mb]
+                loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - returns[b]) ** 2).mean()
+                self.opt_critic.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True)
+                self.opt_critic.step()
+                total, count = total + float(loss), count + 1
+        return total / max(count, 1)
 
 
 class _EnvState:
@@ -294,6 +344,7 @@ class _EnvState:
         self.first = np.ones(n, dtype=bool)  # obs is an episode's first observation
         self.ep_return = np.zeros(n)
         self.steps = 0  # valid environment steps so far
+        self.noise = None  # the correlated exploration noise, per env
 
 
 class _Buffer:

@@ -63,3 +63,16 @@ def test_finetune_keeps_the_structure_never_worsens_and_is_deterministic():
     assert all(row["hard_mean"] is not None for row in first.history)
     assert structure(first.root) == structure(second.root)
     assert [r["hard_mean"] for r in first.history] == [r["hard_mean"] for r in second.history]
+
+
+def test_evaluations_set_how_often_the_hard_tree_is_scored():
+    """``evaluations`` (the ``finetune_evals`` setting) spreads that many hard-tree scores
+    over the run, plus the last update's."""
+    config = PPOConfig(steps=16 * 2 * 16, envs=2, rollout=16, seed=0, temperature=1.0, epochs=1)
+    scored = {}
+    for evaluations in (2, 8):
+        root = mistuned()
+        leaves(root)[0].params["b"] = np.array(-100.0)  # always pushes left: 1-episode evaluations are short
+        result = finetune(HAND.task, root, config, evaluations=evaluations, eval_episodes=1)
+        scored[evaluations] = sum(row["hard_mean"] is not None for row in result.history)
+    assert 2 <= scored[2] <= 3 and scored[8] >= 2 * scored[2]  # the budget, selection episodes included, cuts the last few

@@ -157,3 +157,77 @@ def test_the_architecture_entropy_bonus_holds_omega_near_uniform():
         list(tr.run())
         entropies.append(float(tr.model.arch_entropy()))
     assert entropies[0] < entropies[1] and entropies[1] > start
+
+
+def test_correlated_noise_is_standard_normal_per_step_and_lasts():
+    """With ``noise_correlation`` ρ the exploration noise (action − mean) / std is N(0, 1)
+    at every step, its lag-1 autocorrelation is ρ within an episode, and it starts afresh
+    at each episode's first step."""
+    prog, tr = trainer(PENDULUM, envs=4, rollout=400, seed=0, noise_correlation=0.9)
+    envs = make_envs(prog.task, 4)
+    state = tr.start(envs)
+    seen = []
+    original = tr._sample
+
+    def spy(dist, st):
+        action = original(dist, st)
+        seen.append(((action - dist.mean) / dist.stddev).squeeze(-1).numpy().copy())
+        return action
+
+    tr._sample = spy
+    buf = tr.collect(envs, state)
+    envs.close()
+    noise = np.array(seen)  # [T, N]
+    assert abs(noise.mean()) < 0.15 and abs(noise.std() - 1) < 0.1
+    same_episode = (buf.valid[1:] == 1) & (buf.valid[:-1] == 1)
+    lag1 = np.corrcoef(noise[:-1][same_episode], noise[1:][same_episode])[0, 1]
+    assert 0.85 < lag1 < 0.95
+    first = np.flatnonzero(buf.valid[:, 0] == 0) + 1  # env 0's second episode starts after its reset step
+    t = first[0]
+    assert abs(noise[t, 0] - 0.9 * noise[t - 2, 0]) > 1e-6  # not the old episode's noise carried on
+
+
+def test_independent_noise_is_the_default():
+    prog, tr = trainer(PENDULUM, envs=2, rollout=300, seed=0)
+    envs = make_envs(prog.task, 2)
+    state = tr.start(envs)
+    seen = []
+    original = tr._sample
+    tr._sample = lambda dist, st: seen.append(((a := original(dist, st)) - dist.mean).squeeze(-1).numpy().copy()) or a
+    tr.collect(envs, state)
+    envs.close()
+    noise = np.array(seen)
+    assert abs(np.corrcoef(noise[:-1].ravel(), noise[1:].ravel())[0, 1]) < 0.1
+
+
+def critic_error(critic_minibatches: int, seed: int) -> float:
+    """The critic's mean squared error on a fresh rollout after six PPO updates."""
+    prog, tr = trainer(PENDULUM, envs=4, rollout=200, steps=6 * 800, epochs=5, seed=seed, gamma=0.9, anneal=0,
+                       critic_minibatches=critic_minibatches)
+    list(tr.run())
+    envs = make_envs(prog.task, 4)
+    state = tr.start(envs)
+    buf = tr.collect(envs, state)
+    envs.close()
+    with torch.no_grad():
+        next_value = tr.critic(torch.as_tensor(state.obs, dtype=torch.get_default_dtype())).squeeze(-1).numpy()
+    _, ret = gae(buf.rewards, buf.values, next_value, buf.terminated, buf.dones, buf.valid, 0.9, 0.95)
+    valid = buf.valid == 1
+    return float(np.mean((buf.values[valid] - ret[valid]) ** 2))
+
+
+def test_a_critic_fitted_apart_learns_the_returns_faster():
+    """``critic_minibatches`` fits the critic on its own, many small steps an update: on
+    Pendulum (returns of −100s) its error after a few updates is far below the one the
+    critic reaches stepping with the policy's single full-batch minibatch."""
+    assert critic_error(16, 0) < 0.5 * critic_error(0, 0)
+
+
+def test_without_an_architecture_rate_theta_steps_every_minibatch():
+    prog, tr = trainer(CARTPOLE, envs=2, rollout=16, steps=32, epochs=1, minibatches=2, arch_lr=0, anneal=0)
+    steps = []
+    original = tr.opt_theta.step
+    tr.opt_theta.step = lambda *a, **k: steps.append(1) or original(*a, **k)
+    omega0 = tr.model.omega.detach().clone()
+    list(tr.run())
+    assert len(steps) == 2 and torch.equal(tr.model.omega, omega0)
