@@ -331,7 +331,7 @@ class PPOTrainer:
                 loss.backward()
                 nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True)
                 self.opt_critic.step()
-                total, count = total + float(loss), count + 1
+                total, count = total + float(loss.detach()), count + 1
         return total / max(count, 1)
 
 
