@@ -413,6 +413,10 @@ def parse_args(argv=None):
         "--methods", default="ours,ppo,dqn,sac,ablation,nopolish",
         help="comma-separated: ours, ppo, dqn, sac, ablation (extraction), nopolish (ours without polishing)",
     )
+    ap.add_argument(
+        "--extractions", default=",".join(ABLATION_METHODS),
+        help="the extraction ablation's variants, comma-separated (default: all of " + "; ".join(ABLATION_METHODS) + ")",
+    )
     ap.add_argument("--seeds", type=int, default=3, help="how many seeds, from --first-seed on")
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=1000, help="evaluation episodes per trained agent")
@@ -421,6 +425,10 @@ def parse_args(argv=None):
     ap.add_argument("--out", default=None, help="append the raw per-seed results to this JSON file as they finish")
     ap.add_argument("--render", nargs="+", metavar="FILE.json", help="print the tables of these result files; train nothing")
     args = ap.parse_args(argv)
+    args.extractions = [name.strip() for name in args.extractions.split(",")]
+    unknown = [name for name in args.extractions if name not in ABLATION_METHODS]
+    if unknown:
+        ap.error(f"unknown extraction {unknown[0]!r}; the variants are " + "; ".join(ABLATION_METHODS))
     if args.quick:
         args.seeds, args.episodes, args.steps = 1, 3, args.steps or 2_000
     return args
@@ -465,7 +473,8 @@ def main(argv=None) -> str:
                     done(bench, method, seed, run_baseline(method, bench, seed, steps, args.episodes), steps)
             # else: DQN on a continuous task, SAC on a discrete one
         if "ablation" in methods and bench.env_id in ABLATION_TASKS:
-            for name, extract in ABLATION_METHODS.items():
+            for name in args.extractions:
+                extract = ABLATION_METHODS[name]
                 for seed in seeds:
                     done(bench, name, seed, *run_ours(bench, seed, args.steps, args.episodes, extract=extract))
         if "nopolish" in methods and load_program(ROOT / bench.example).synth["polish"] > 0:
