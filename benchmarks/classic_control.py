@@ -414,8 +414,8 @@ def parse_args(argv=None):
         help="comma-separated: ours, ppo, dqn, sac, ablation (extraction), nopolish (ours without polishing)",
     )
     ap.add_argument(
-        "--extractions", default=",".join(ABLATION_METHODS),
-        help="the extraction ablation's variants, comma-separated (default: all of " + "; ".join(ABLATION_METHODS) + ")",
+        "--extractions", default="ascending,descending,greedy",
+        help="the extraction ablation's variants, comma-separated: ascending, descending (fallback extraction's orders), greedy",
     )
     ap.add_argument("--seeds", type=int, default=3, help="how many seeds, from --first-seed on")
     ap.add_argument("--first-seed", type=int, default=0)
@@ -425,10 +425,11 @@ def parse_args(argv=None):
     ap.add_argument("--out", default=None, help="append the raw per-seed results to this JSON file as they finish")
     ap.add_argument("--render", nargs="+", metavar="FILE.json", help="print the tables of these result files; train nothing")
     args = ap.parse_args(argv)
-    args.extractions = [name.strip() for name in args.extractions.split(",")]
-    unknown = [name for name in args.extractions if name not in ABLATION_METHODS]
+    short = {name.split()[-1]: name for name in ABLATION_METHODS}  # "fallback, ascending" → ascending
+    unknown = [name for name in args.extractions.split(",") if name.strip() not in short]
     if unknown:
-        ap.error(f"unknown extraction {unknown[0]!r}; the variants are " + "; ".join(ABLATION_METHODS))
+        ap.error(f"unknown extraction {unknown[0]!r}; the variants are " + ", ".join(short))
+    args.extractions = [short[name.strip()] for name in args.extractions.split(",")]
     if args.quick:
         args.seeds, args.episodes, args.steps = 1, 3, args.steps or 2_000
     return args
