@@ -162,9 +162,10 @@ def test_the_architecture_entropy_bonus_holds_omega_near_uniform():
 def test_correlated_noise_is_standard_normal_per_step_and_lasts():
     """With ``noise_correlation`` ρ the exploration noise (action − mean) / std is N(0, 1)
     at every step, its lag-1 autocorrelation is ρ within an episode, and it starts afresh
-    at each episode's first step."""
-    prog, tr = trainer(PENDULUM, envs=4, rollout=400, seed=0, noise_correlation=0.9)
-    envs = make_envs(prog.task, 4)
+    at each episode's first step (Pendulum's episodes end at step 200; row 200 is the
+    reset step, row 201 the next episode's first)."""
+    prog, tr = trainer(PENDULUM, envs=48, rollout=203, seed=0, noise_correlation=0.9)
+    envs = make_envs(prog.task, 48)
     state = tr.start(envs)
     seen = []
     original = tr._sample
@@ -178,13 +179,12 @@ def test_correlated_noise_is_standard_normal_per_step_and_lasts():
     buf = tr.collect(envs, state)
     envs.close()
     noise = np.array(seen)  # [T, N]
-    assert abs(noise.mean()) < 0.15 and abs(noise.std() - 1) < 0.1
-    same_episode = (buf.valid[1:] == 1) & (buf.valid[:-1] == 1)
-    lag1 = np.corrcoef(noise[:-1][same_episode], noise[1:][same_episode])[0, 1]
-    assert 0.85 < lag1 < 0.95
-    first = np.flatnonzero(buf.valid[:, 0] == 0) + 1  # env 0's second episode starts after its reset step
-    t = first[0]
-    assert abs(noise[t, 0] - 0.9 * noise[t - 2, 0]) > 1e-6  # not the old episode's noise carried on
+    assert buf.valid[200].sum() == 0 and buf.valid[201].all()
+    assert abs(noise.mean()) < 0.05 and abs(noise.std() - 1) < 0.05
+    within = np.corrcoef(noise[:199].ravel(), noise[1:200].ravel())[0, 1]
+    assert 0.88 < within < 0.92
+    across = np.corrcoef(noise[199], noise[201])[0, 1]  # ρ² ≈ 0.81 if the noise carried over
+    assert abs(across) < 0.45
 
 
 def test_independent_noise_is_the_default():
