@@ -95,10 +95,10 @@ def _value(name: str, spec: Setting, node):
         if v != int(v):
             raise CompileError(node.span, f"synth setting '{name}' takes a whole number")
         v = int(v)
+    if spec.high is not None and not spec.low <= v <= spec.high:
+        raise CompileError(node.span, f"synth setting '{name}' must be between {spec.low:g} and {spec.high:g}")
     if spec.low is not None and v < spec.low:
         raise CompileError(node.span, f"synth setting '{name}' must be >= {spec.low:g}")
-    if spec.high is not None and v > spec.high:
-        raise CompileError(node.span, f"synth setting '{name}' must be <= {spec.high:g}")
     return v
 
 
