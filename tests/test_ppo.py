@@ -153,9 +153,9 @@ def test_the_architecture_entropy_bonus_holds_omega_near_uniform():
         prog, tr = trainer(text, envs=2, rollout=64, steps=1280, seed=1, arch_entropy=bonus, arch_lr=0.05)
         with torch.no_grad():
             tr.model.omega.normal_(0.0, 1.0, generator=torch.Generator().manual_seed(0))
-        start = float(tr.model.arch_entropy())
+        start = float(tr.model.arch_entropy().detach())
         list(tr.run())
-        entropies.append(float(tr.model.arch_entropy()))
+        entropies.append(float(tr.model.arch_entropy().detach()))
     assert entropies[0] < entropies[1] and entropies[1] > start
 
 
