@@ -227,12 +227,11 @@ def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=
     + fine-tune + polish).  Training time ends at the last training update (the final
     scoring excluded).  ``polished=False``: the polishing ablation, the polishing steps
     given to fine-tuning instead."""
-    from btc.compiler import load
     from btc.compiler._synth import synthesize
     from btc.runtime.tree import count_nodes, count_params
 
     path = str(ROOT / bench.example)
-    synth = load(path).synth
+    synth = load_program(path).synth
     search, finetune, polish = synth["search"], synth["finetune"], synth["polish"]
     if steps is not None:  # rescale the file's budgets to ``steps``, keeping their ratio
         total = search + finetune + polish

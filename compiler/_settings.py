@@ -95,10 +95,14 @@ def _value(name: str, spec: Setting, node):
         if v != int(v):
             raise CompileError(node.span, f"synth setting '{name}' takes a whole number")
         v = int(v)
-    if spec.high is not None and not spec.low <= v <= spec.high:
-        raise CompileError(node.span, f"synth setting '{name}' must be between {spec.low:g} and {spec.high:g}")
-    if spec.low is not None and v < spec.low:
-        raise CompileError(node.span, f"synth setting '{name}' must be >= {spec.low:g}")
+    too_low = spec.low is not None and v < spec.low
+    too_high = spec.high is not None and v > spec.high
+    if too_low or too_high:
+        if spec.low is not None and spec.high is not None:
+            bound = f"between {spec.low:g} and {spec.high:g}"
+        else:
+            bound = f">= {spec.low:g}" if too_low else f"<= {spec.high:g}"
+        raise CompileError(node.span, f"synth setting '{name}' must be {bound}")
     return v
 
 

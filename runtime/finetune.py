@@ -9,9 +9,9 @@ semantics is the tick interpreter's, so what is trained approaches the hard tree
 temperature changes only between PPO updates, so each update's rollout and its loss see
 the same policy.
 
-Every ``eval_every`` updates (by default ``evaluations`` = 4 times over the run) the hard tree with the
-current parameters is scored with the tick interpreter over ``eval_episodes`` episodes,
-and the best one is kept; the tree as it came in is scored first, so fine-tuning never
+``evaluations`` times over the run (every n_updates // evaluations updates, and after the
+last) the hard tree with the current parameters is scored with the tick interpreter over
+``eval_episodes`` episodes, and the best one is kept; the tree as it came in is scored first, so fine-tuning never
 returns a worse tree than it was given (on those episodes).  Those episodes are
 environment steps too: they count towards ``config.steps``, and PPO stops when the two
 together reach it.  Selection episodes start from seeds ``eval_seed + i``, by default far
@@ -51,7 +51,6 @@ def finetune(
     root,
     config: PPOConfig,
     final_temperature: float = 0.01,
-    eval_every: int | None = None,
     evaluations: int = 4,
     eval_episodes: int = 10,
     eval_seed: int = 1_000_000,
@@ -65,7 +64,7 @@ def finetune(
     model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
     trainer = PPOTrainer(graph, task, config, model=model)
     n_updates = max(1, config.steps // (config.envs * config.rollout))
-    eval_every = eval_every or max(1, n_updates // evaluations)
+    eval_every = max(1, n_updates // evaluations)
     selection = cost = 0  # steps of all selection episodes so far, and of the last evaluation
 
     def evaluate(tree) -> Score:

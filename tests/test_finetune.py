@@ -49,7 +49,7 @@ def test_temperature_anneals_geometrically():
 
 def test_finetune_keeps_the_structure_never_worsens_and_is_deterministic():
     config = PPOConfig(steps=3 * 4 * 64, envs=4, rollout=64, seed=3, temperature=1.0)
-    runs = [finetune(HAND.task, mistuned(), config, eval_every=1, eval_episodes=1) for _ in range(2)]
+    runs = [finetune(HAND.task, mistuned(), config, evaluations=3, eval_episodes=1) for _ in range(2)]  # every update scored
     first, second = runs
     assert shape_of(first.root) == shape_of(HAND.trees[0].root)
     assert first.score.mean >= first.initial.mean
