@@ -26,9 +26,6 @@ import numpy as np
 
 from _machine import cpu  # benchmarks/_machine.py
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
 KEYS = {"population": int, "episodes": int, "sigma": float}
 
 
@@ -79,7 +76,8 @@ def main(argv=None) -> None:
         rows.append({"setting": setting, "trees": args.trees, "scores": per_tree, "mean": float(pooled.mean())})
     if args.out:
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        meta = {"machine": cpu(), "date": stamp, "steps": args.steps, "episodes": args.episodes, "command": " ".join(sys.argv)}
+        command = " ".join(["python benchmarks/polish_settings.py", *(sys.argv[1:] if argv is None else argv)])
+        meta = {"machine": cpu(), "date": stamp, "steps": args.steps, "episodes": args.episodes, "command": command}
         Path(args.out).write_text(json.dumps({"meta": meta, "rows": rows}, indent=1) + "\n")
 
 
