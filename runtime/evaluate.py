@@ -16,6 +16,12 @@ class Score:
     success_rate: float | None
     returns: list
     lengths: list = field(default_factory=list)
+    cut_steps: int = 0  # steps of an episode that a step limit cut short (not counted)
+
+    @property
+    def steps(self) -> int:
+        """Every environment step taken, the cut-short episode's included."""
+        return sum(self.lengths) + self.cut_steps
 
     def as_dict(self) -> dict:
         return {
@@ -27,31 +33,46 @@ class Score:
         }
 
 
-def run_episodes(policy, task, episodes: int = 100, seed: int = 0, env_id: str | None = None) -> Score:
-    """Episode ``i`` starts from ``env.reset(seed=seed + i)``, so a score is reproducible."""
+def run_episodes(policy, task, episodes: int = 100, seed: int = 0, env_id: str | None = None, max_steps: int | None = None) -> Score:
+    """Episode ``i`` starts from ``env.reset(seed=seed + i)``, so a score is reproducible.
+    With ``max_steps``, no more than that many steps are taken in all: the episode the
+    limit cuts short is dropped (``episodes`` says how many were counted; ``cut_steps``,
+    its steps) and no further one starts."""
     env = task.make_env(env_id)
     returns, lengths, successes = [], [], []
+    taken = cut = 0
     try:
         for i in range(episodes):
+            if max_steps is not None and taken >= max_steps:
+                break
             obs, _ = env.reset(seed=seed + i)
             policy.reset()
             total, length, terminated, truncated = 0.0, 0, False, False
             while not (terminated or truncated):
+                if max_steps is not None and taken >= max_steps:
+                    cut = length
+                    break
                 obs, reward, terminated, truncated, _ = env.step(policy.act(obs))
                 total += float(reward)
                 length += 1
+                taken += 1
+            if cut:
+                break
             returns.append(total)
             lengths.append(length)
             if task.success is not None:
                 successes.append(task.success(total, terminated))
     finally:
         env.close()
+    if not returns:
+        return Score(float("nan"), float("nan"), 0, float("nan"), None, [], [], cut)
     return Score(
         mean=float(np.mean(returns)),
         std=float(np.std(returns)),
-        episodes=episodes,
+        episodes=len(returns),
         mean_length=float(np.mean(lengths)),
         success_rate=float(np.mean(successes)) if successes else None,
         returns=returns,
         lengths=lengths,
+        cut_steps=cut,
     )

@@ -14,7 +14,9 @@ last) the hard tree with the current parameters is scored with the tick interpre
 ``eval_episodes`` episodes, and the best one is kept; the tree as it came in is scored first, so fine-tuning never
 returns a worse tree than it was given (on those episodes).  Those episodes are
 environment steps too: they count towards ``config.steps``, and PPO stops when the two
-together reach it.  Selection episodes start from seeds ``eval_seed + i``, by default far
+together reach it.  An evaluation never passes the budget: one that the budget ends inside
+is dropped unfinished and its tree is not judged (when that is the input tree's, there is
+no room to train and the input tree is returned).  Selection episodes start from seeds ``eval_seed + i``, by default far
 from the seeds a final 1000-episode evaluation uses (0, 1, …), so the final score is not
 the one the selection was made on.  Ctrl-C stops training and returns the best tree so far.
 """
@@ -67,31 +69,37 @@ def finetune(
     eval_every = max(1, n_updates // evaluations)
     selection = cost = 0  # steps of all selection episodes so far, and of the last evaluation
 
-    def evaluate(tree) -> Score:
+    def evaluate(tree, used: int) -> Score:
+        """The hard tree over the selection episodes, within what the budget has left."""
         nonlocal selection, cost
-        score = run_episodes(TreePolicy(task, tree), task, episodes=eval_episodes, seed=eval_seed)
-        cost = sum(score.lengths)
+        score = run_episodes(TreePolicy(task, tree), task, episodes=eval_episodes, seed=eval_seed, max_steps=config.steps - used)
+        cost = score.steps
         selection += cost
         return score
 
-    initial = evaluate(root)
+    initial = evaluate(root, 0)
     best_root, best = root, initial
     history: list = []
     steps, interrupted = 0, False
     batch = config.envs * config.rollout
     try:
-        if selection + batch + cost <= config.steps:  # else the budget holds no update and its evaluation
+        # the budget must hold the input tree's evaluation, then an update and its evaluation
+        if initial.episodes == eval_episodes and selection + batch + cost <= config.steps:
             for update in trainer.run():
                 steps = update.step
-                room = steps + selection + cost <= config.steps  # for an evaluation now
+                room = steps + selection + cost <= config.steps  # for an evaluation now, if it costs what the last did
                 more = room and steps + selection + batch + cost <= config.steps  # for another update and one
                 row = {**update.as_dict(), "step": steps + selection, "temperature": model.temperature, "hard_mean": None}
                 if room and (update.update % eval_every == 0 or update.update == n_updates or not more):
                     candidate = tree_of(graph, model)
-                    score = evaluate(candidate)
-                    row["hard_mean"], row["step"] = score.mean, steps + selection
-                    if score.mean > best.mean:
-                        best_root, best = candidate, score
+                    score = evaluate(candidate, steps + selection)
+                    row["step"] = steps + selection
+                    if score.episodes < eval_episodes:  # the budget ended inside it: the candidate goes unjudged
+                        more = False
+                    else:
+                        row["hard_mean"] = score.mean
+                        if score.mean > best.mean:
+                            best_root, best = candidate, score
                 model.temperature = temperature_at(update.update / n_updates, config.temperature, final_temperature)
                 history.append(row)
                 if progress is not None:

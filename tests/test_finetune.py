@@ -4,9 +4,11 @@ selection episodes, and is deterministic."""
 
 import numpy as np
 from btc import compiler
+from btc.runtime.evaluate import run_episodes
 from btc.runtime.finetune import finetune, temperature_at
 from btc.runtime.ppo import PPOConfig
 from btc.runtime.soft import SoftGraph, graph_from_tree
+from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import leaves, structure
 
 from conftest import EXAMPLES
@@ -76,3 +78,32 @@ def test_evaluations_set_how_often_the_hard_tree_is_scored():
         result = finetune(HAND.task, root, config, evaluations=evaluations, eval_episodes=1)
         scored[evaluations] = sum(row["hard_mean"] is not None for row in result.history)
     assert 2 <= scored[2] <= 3 and scored[8] >= 2 * scored[2]  # the budget, selection episodes included, cuts the last few
+
+
+def test_a_step_limit_drops_the_episode_it_cuts_short():
+    policy = TreePolicy(HAND.task, mistuned())
+    full = run_episodes(policy, HAND.task, episodes=10, seed=1_000_000)
+    limit = sum(full.lengths[:3]) + 5  # inside the fourth episode
+    cut = run_episodes(policy, HAND.task, episodes=10, seed=1_000_000, max_steps=limit)
+    assert cut.returns == full.returns[:3] and cut.episodes == 3
+    assert cut.cut_steps == 5 and cut.steps == limit
+    assert run_episodes(policy, HAND.task, episodes=10, seed=1_000_000, max_steps=10_000).returns == full.returns
+
+
+def test_a_budget_that_ends_inside_the_input_trees_evaluation_returns_it_untrained():
+    """The hand tree balances for 500 steps an episode: a 1,200-step budget ends inside its
+    third selection episode.  Fine-tuning takes exactly the budget and trains nothing."""
+    root = HAND.trees[0].root
+    config = PPOConfig(steps=1_200, envs=4, rollout=64, seed=3, temperature=1.0)
+    result = finetune(HAND.task, root, config, eval_episodes=10)
+    assert result.root is root and result.history == []
+    assert result.env_steps == result.selection_steps == 1_200
+    assert result.initial.episodes == 2 and result.initial.mean == 500.0
+
+
+def test_fine_tuning_never_passes_its_budget():
+    for budget in (300, 700, 1_000, 1_500, 2_600):
+        config = PPOConfig(steps=budget, envs=4, rollout=64, seed=3, temperature=1.0)
+        result = finetune(HAND.task, mistuned(), config, evaluations=3, eval_episodes=10)
+        assert result.env_steps <= budget, (budget, result.env_steps)
+        assert all(row["step"] <= budget for row in result.history)
