@@ -37,6 +37,13 @@ def readable(x: float) -> str:
     return f"{x:.1e}"
 
 
+def readable_array(value) -> str:
+    value = np.asarray(value, dtype=np.float64)
+    if value.ndim == 0:
+        return readable(value)
+    return "[" + ", ".join(readable_array(v) for v in value) + "]"
+
+
 def c_double(x: float) -> str:
     """A C (and C++) double literal that reads back as exactly ``x``: ``exact``'s shortest
     round-trip decimal (compilers round decimal literals correctly), always spelt as a

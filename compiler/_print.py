@@ -28,9 +28,11 @@ def _node(node, level: int, lines: list) -> None:
         lines.append(pad + call_text(node))
 
 
-def call_text(leaf: Leaf) -> str:
+def call_text(leaf: Leaf, number=exact_array) -> str:
+    """``pid(s, [1, 0, 0], kp = [[…]], …)``; ``number`` prints the parameter values
+    (exactly, so that the text parses back to the same tree, unless told otherwise)."""
     parts = [expr_text(e) for e in leaf.args.values()]
-    parts += [f"{p.name} = {exact_array(leaf.params[p.name])}" for p in leaf.node.params if p.name in leaf.params]
+    parts += [f"{p.name} = {number(leaf.params[p.name])}" for p in leaf.node.params if p.name in leaf.params]
     return f"{leaf.node.name}({', '.join(parts)})"
 
 

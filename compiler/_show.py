@@ -8,7 +8,7 @@ import numpy as np
 from btc.runtime.expr import refs
 from btc.runtime.tree import CONTROL, Fallback, Leaf, Tree
 
-from ._format import readable
+from ._format import readable, readable_array
 from ._print import call_text
 
 
@@ -34,7 +34,7 @@ def label(node, task) -> str:
         return "→ seq"
     if node.kind == "condition":
         formula = affine_formula(node, task)
-        return (formula if formula else call_text(node)) + " ≥ 0"
+        return (formula if formula else call_text(node, readable_array)) + " ≥ 0"
     return action_label(node, task)
 
 
@@ -114,7 +114,7 @@ def affine_formula(leaf: Leaf, task) -> str | None:
 def action_label(leaf: Leaf, task) -> str:
     constant = not any(kind in ("arg",) for kind, _ in refs(leaf.node.body)) and not _reads_history(leaf)
     if not constant:
-        return call_text(leaf)
+        return call_text(leaf, readable_array)
     value = _value(leaf, {})
     if task.action.discrete:
         return task.action.name_of(int(np.argmax(value)))

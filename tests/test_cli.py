@@ -76,6 +76,42 @@ def test_show_prints_readable_tree():
     )
 
 
+PID_TREE = """
+task pendulum {
+    env     = gym("Pendulum-v1")
+    input s = obs as [cos_theta, sin_theta, theta_dot]
+    actions = [torque]
+}
+
+tree pendulum {
+    fallback {
+        seq {
+            affine(s, w = [0.30000000000000004, 0, 0], b = -0.2857142857142857)
+            pid(s, [1, 0, 0], kp = [[-2.0000000000000004, -12.123456789, -1.5]], ki = [[0, 0.0012345, 0]], kd = [[0, 0.5, 0.25]])
+        }
+        constant(a = [1.7320508075688772])
+    }
+}
+"""
+
+
+def test_show_prints_node_calls_with_readable_numbers(tmp_path):
+    """What is not an affine score or a constant action is shown as its call, the
+    parameters rounded for people (the file keeps them exact)."""
+    path = tmp_path / "pid.bt"
+    path.write_text(PID_TREE)
+    result = invoke("show", str(path))
+    assert result.exit_code == 0
+    assert result.output == (
+        "pendulum (a tick that runs no action: zero action)\n"
+        "? fallback\n"
+        "├── → seq\n"
+        "│   ├── 0.30·cos_theta - 0.29 ≥ 0\n"
+        "│   └── pid(s, [1, 0, 0], kp = [[-2.00, -12.12, -1.50]], ki = [[0.00, 1.2e-03, 0.00]], kd = [[0.00, 0.50, 0.25]])\n"
+        "└── torque = 1.73\n"
+    )
+
+
 def test_missing_file_is_a_user_error():
     result = invoke("check", "no/such/file.bt")
     assert result.exit_code == 1
