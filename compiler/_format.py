@@ -21,11 +21,16 @@ def exact(x: float) -> str:
     return repr(x)
 
 
-def exact_array(value) -> str:
+def array_text(value, number) -> str:
+    """A scalar or nested array as ``number`` prints each element: ``[[1, 2.5], [0, -3]]``."""
     value = np.asarray(value, dtype=np.float64)
     if value.ndim == 0:
-        return exact(value)
-    return "[" + ", ".join(exact_array(v) for v in value) + "]"
+        return number(value)
+    return "[" + ", ".join(array_text(v, number) for v in value) + "]"
+
+
+def exact_array(value) -> str:
+    return array_text(value, exact)
 
 
 def readable(x: float) -> str:
@@ -38,10 +43,7 @@ def readable(x: float) -> str:
 
 
 def readable_array(value) -> str:
-    value = np.asarray(value, dtype=np.float64)
-    if value.ndim == 0:
-        return readable(value)
-    return "[" + ", ".join(readable_array(v) for v in value) + "]"
+    return array_text(value, readable)
 
 
 def c_double(x: float) -> str:
