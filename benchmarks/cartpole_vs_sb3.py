@@ -38,7 +38,7 @@ def run_btc(seed: int, steps: int) -> dict:
     from btc.compiler import load, lower
     from btc.compiler._synth import SearchResult, greedy_tree, settings_for
     from btc.runtime.evaluate import run_episodes
-    from btc.runtime.ppo import PPOConfig, PPOTrainer
+    from btc.runtime.train.ppo import PPOConfig, PPOTrainer
     from btc.runtime.tick import TreePolicy
 
     program = load(str(ROOT / "examples" / "cartpole.bt"))

@@ -74,9 +74,9 @@ BENCHES = [
 ]
 ABLATION_TASKS = ("MountainCarContinuous-v0", "Pendulum-v1")
 ABLATION_METHODS = {
-    "fallback, ascending": ("fallback", 0.1, "ascending"),
-    "fallback, descending": ("fallback", 0.1, "descending"),
-    "greedy": ("greedy",),
+    "fallback, ascending": Extract("fallback", 0.1, "ascending"),
+    "fallback, descending": Extract("fallback", 0.1, "descending"),
+    "greedy": Extract("greedy"),
 }
 NO_POLISH = "ours, no polish"
 # Table 2's baselines (DDQN in the paper; DQN here), for the discrete tasks.

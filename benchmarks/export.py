@@ -167,9 +167,9 @@ def soft_model(task, tree, states, repeats):
     try:
         import torch
 
-        from btc.runtime.expr import torch_ops
+        from btc.runtime.train.torch_ops import torch_ops
         from btc.runtime.features import HistoryFeatures
-        from btc.runtime.soft import SoftGraph, graph_from_tree
+        from btc.runtime.train.soft import SoftGraph, graph_from_tree
         from btc.runtime.tree import leaves
     except ImportError:
         return None

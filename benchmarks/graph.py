@@ -25,8 +25,8 @@ import numpy as np
 import torch
 
 from btc.compiler import load_text, lower
-from btc.runtime.expr import torch_ops
-from btc.runtime.soft import SoftGraph
+from btc.runtime.train.torch_ops import torch_ops
+from btc.runtime.train.soft import SoftGraph
 
 from _machine import cpu  # benchmarks/_machine.py
 

@@ -42,7 +42,7 @@ def parse_setting(text: str) -> dict:
 def main(argv=None) -> None:
     from btc.compiler import CompileError, load
     from btc.runtime.evaluate import run_episodes
-    from btc.runtime.polish import polish
+    from btc.runtime.train.polish import polish
     from btc.runtime.tick import TreePolicy
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -1,10 +1,46 @@
-"""btc, a behavior tree compiler.
+"""btc, a behavior tree compiler: a task, a grammar of behavior trees and node
+definitions in a ``.bt`` file in; a synthesized, scored, discrete tree out, printed for
+people and generated as Python, C or BehaviorTree.CPP code.
+
+    import btc
+    program = btc.load("examples/cartpole.bt")
+    result = btc.synthesize(program, search=20000)
+    print(result.score.mean, btc.show(result))
+    btc.export(result, "c", out="build/")
 
 The package's parts live in the repository's top-level folders: ``grammar/`` (the
-language's lark grammar), ``compiler/`` (front end, lowering, extraction, backends, CLI),
-``runtime/`` (what runs compiled programs) and ``stdlib/`` (the standard node library).
-pyproject.toml maps them to ``btc.grammar``, ``btc.compiler``, ``btc.runtime`` and
-``btc.stdlib``.
+language's lark grammar), ``compiler/`` (front end, lowering, backends, CLI), ``runtime/``
+(what runs a compiled tree, numpy only), ``runtime/train/`` (what trains one, torch) and
+``stdlib/`` (the standard node library).  This module is the contract; docs/api.md
+documents it.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+
+from btc._api import Policy, Synthesis, configure, evaluate, export, load, loads, show, synthesize
+from btc.compiler import CompileError, Program
+from btc.compiler.backends import TARGETS
+from btc.runtime.evaluate import Score
+from btc.runtime.train.config import Extract, SynthConfig, settings_table
+from btc.runtime.tree import Tree
+
+__all__ = [
+    "TARGETS",
+    "CompileError",
+    "Extract",
+    "Policy",
+    "Program",
+    "Score",
+    "SynthConfig",
+    "Synthesis",
+    "Tree",
+    "__version__",
+    "configure",
+    "evaluate",
+    "export",
+    "load",
+    "loads",
+    "settings_table",
+    "show",
+    "synthesize",
+]

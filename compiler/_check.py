@@ -13,6 +13,7 @@ from btc.runtime import expr as ir
 from btc.runtime.task import ActionSpace, Input, SuccessRule, Task
 from btc.runtime.tree import Fallback, Leaf, Sequence, Tree
 from btc.runtime.nodes import NodeInstance, Value
+from btc.runtime.train.config import SynthConfig
 
 from . import ast
 from ._exprs import ExprChecker, Scope, constant, describe, suggest
@@ -63,7 +64,7 @@ class Program:
     task: Task | None
     templates: dict
     grammar: Grammar | None
-    synth: dict
+    synth: SynthConfig
     trees: list
     task_text: str = ""
     synth_span: Span | None = None
@@ -239,7 +240,8 @@ class Checker:
         action = self._action_space(act_space, env_id, settings)
         inputs = self._inputs(block, obs_shape)
         success = self._success(settings.get("success"))
-        return Task(block.name.id, env_id, kwargs, obs_shape, inputs, action, success, adapter)
+        constant = self.templates["constant"].instantiate((), action)
+        return Task(block.name.id, env_id, kwargs, obs_shape, inputs, action, success, adapter, constant=constant)
 
     def _env(self, node):
         if not isinstance(node, ast.Call) or node.func.id != "gym":
@@ -249,11 +251,9 @@ class Checker:
         env_id = node.args[0].value
         import gymnasium as gym
 
-        if env_id not in gym.registry:
-            raise CompileError(
-                node.args[0].span,
-                f"unknown gymnasium environment '{env_id}'" + (suggest(env_id, gym.registry.keys()) or "; see gymnasium.registry for the ids"),
-            )
+        problem = unknown_env(env_id)
+        if problem:
+            raise CompileError(node.args[0].span, problem)
         kwargs = {kw.name.id: self._literal(kw.value) for kw in node.keywords}
         try:
             env = gym.make(env_id, **kwargs)
@@ -435,7 +435,7 @@ class Checker:
             )
 
     # ---- grammar
-    def _grammar(self, block: ast.GrammarBlock, task: Task, synth: dict, synth_block) -> Grammar:
+    def _grammar(self, block: ast.GrammarBlock, task: Task, synth: SynthConfig, synth_block) -> Grammar:
         if not block.rules:
             raise CompileError(block.span, "empty grammar: write at least one rule, e.g. BT := constant()")
         spans: dict = {}
@@ -451,7 +451,7 @@ class Checker:
             rules[rule.name.id] = [self._production(p, task, spans, top=True) for p in rule.productions]
         start = block.rules[0].name.id
         grammar = Grammar(start, rules, spans)
-        self._check_termination(grammar, synth["depth"], synth_block)
+        self._check_termination(grammar, synth.depth, synth_block)
         return grammar
 
     def _production(self, node, task: Task, spans: dict, top: bool):
@@ -549,14 +549,34 @@ def min_heights(grammar: Grammar) -> dict:
     return h
 
 
+def unknown_env(env_id: str) -> str | None:
+    """Why ``env_id`` names no gymnasium environment (None: it does).  An id of the form
+    ``module:EnvId`` imports the module first, as ``gymnasium.make`` does, so a
+    third-party package registers its environments."""
+    import importlib
+
+    import gymnasium as gym
+
+    module, _, name = env_id.rpartition(":")
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            return f"cannot import module '{module}' for environment '{env_id}': {e}"
+    if name in gym.registry:
+        return None
+    return f"unknown gymnasium environment '{env_id}'" + (suggest(name, gym.registry.keys()) or "; see gymnasium.registry for the ids")
+
+
 def check_env_override(task: Task, env_id: str) -> None:
     """``btc eval --env ID``: the other environment must exist and fit the task's
     observation and action spaces."""
     import gymnasium as gym
     from gymnasium import spaces
 
-    if env_id not in gym.registry:
-        raise CompileError(None, f"unknown gymnasium environment '{env_id}'" + suggest(env_id, gym.registry.keys()))
+    problem = unknown_env(env_id)
+    if problem:
+        raise CompileError(None, problem)
     env = task.make_env(env_id)
     try:
         obs, act = env.observation_space, env.action_space

@@ -38,3 +38,20 @@ def describe_program(program, graph) -> str:
     for tree in program.trees:
         lines.append(f"tree {tree.name}: {count_nodes(tree.root)} nodes, {count_params(tree.root)} parameters")
     return "\n".join(lines)
+
+
+def describe_settings(config) -> str:
+    """Every synth setting: its value in this file (marked where it is not the default),
+    the default, the range and the meaning."""
+    from btc.runtime.train.config import specs
+
+    lines = ["synth settings (* set in this file):"]
+    width = max(len(name) for name in specs())
+    for s in specs().values():
+        value = getattr(config, s.name)
+        mark = "*" if value != s.default else " "
+        shown = str(value)
+        default = "" if value == s.default else f"  (default {s.default})"
+        bound = f"  [{s.range_text}]" if s.range_text else ""
+        lines.append(f" {mark}{s.name:<{width}}  {shown}{default}{bound}  {s.doc}")
+    return "\n".join(lines)

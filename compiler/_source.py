@@ -50,6 +50,18 @@ class CompileError(Exception):
         self.message = message
         self.path = path
 
+    @property
+    def file(self) -> str | None:
+        return self.span.source.path if self.span is not None else self.path
+
+    @property
+    def line(self) -> int | None:
+        return self.span.line if self.span is not None else None
+
+    @property
+    def col(self) -> int | None:
+        return self.span.col if self.span is not None else None
+
     def report(self) -> str:
         if self.span is None:
             return f"{self.path or 'btc'}: error: {self.message}"

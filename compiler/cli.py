@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import shlex
 import sys
 import traceback
 
@@ -68,92 +69,177 @@ def main():
 
 
 def _load(path: str):
-    from . import load
+    import btc
 
-    return load(path)
+    return btc.load(path)
 
 
 def _tree(program, name: str | None):
-    if not program.trees:
-        fail(f"{program.path} has no tree block: write one, or run `btc synth {program.path} -o DIR` to make one")
-    if name is None:
-        return program.trees[0]
-    for tree in program.trees:
-        if tree.name == name:
-            return tree
-    fail(f"{program.path} has no tree '{name}'; it has " + ", ".join(t.name for t in program.trees))
+    import btc
+
+    return btc._api.resolve(program, name)[1]
 
 
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--settings", "list_settings", is_flag=True, help="Also list every synth setting: its value here, default, range and meaning.")
 @reports_errors
-def check(file):
+def check(file, list_settings):
     """Check FILE and describe it: the task, its inputs, the grammar, and the size of
     the derivation graph at the depth bound.
 
     \b
-    Example:
+    Examples:
       btc check examples/cartpole.bt
+      btc check examples/pendulum.bt --settings
     """
     from . import lower
-    from ._describe import describe_program
+    from ._describe import describe_program, describe_settings
 
     program = _load(file)
-    graph = lower(program.grammar, program.synth["depth"]) if program.grammar else None
+    graph = lower(program.grammar, program.synth.depth) if program.grammar else None
     click.echo(describe_program(program, graph))
+    if list_settings:
+        click.echo(describe_settings(program.synth))
+
+
+@main.command("settings")
+@reports_errors
+def settings_():
+    """List every synth setting: type, default, range and meaning (Markdown).
+
+    \b
+    Example:
+      btc settings
+    """
+    from btc.runtime.train.config import settings_table
+
+    click.echo(settings_table(), nl=False)
 
 
 def _extract_option(ctx, param, value):
     if value is None:
         return None
-    from ._settings import parse_extract_option
+    from btc.runtime.train.config import Extract, SettingError
 
     try:
-        return parse_extract_option(value)
-    except ValueError as e:
-        raise click.BadParameter(str(e)) from None
+        return Extract.parse(value)
+    except SettingError as e:
+        raise click.BadParameter(e.message) from None
+
+
+def _set_option(ctx, param, values):
+    """``--set KEY=VALUE``, repeatable: {key: value as text}."""
+    out = {}
+    for item in values:
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise click.BadParameter(f"expected KEY=VALUE, got '{item}'")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _setting_values(texts: dict) -> dict:
+    """--set's texts as the settings' values ('20000' → 20000, '3e-4' → 0.0003)."""
+    from btc.runtime.train.config import Extract, SettingError, spec
+
+    values = {}
+    for key, text in texts.items():
+        try:
+            s = spec(key)
+        except SettingError as e:
+            raise click.BadParameter(e.message, param_hint="--set") from None
+        if s.type is Extract:
+            values[key] = text
+            continue
+        try:
+            values[key] = float(text.replace("_", ""))
+        except ValueError:
+            raise click.BadParameter(f"synth setting '{key}' takes a number, not '{text}'", param_hint="--set") from None
+    return values
+
+
+def _reproducible_command(argv: list) -> str:
+    """The command line without its output options: what reproduces the run."""
+    out, skip = ["btc"], False
+    for arg in argv:
+        if skip:
+            skip = False
+        elif arg in ("-o", "--out"):
+            skip = True
+        elif arg == "--force" or arg.startswith("-o") and len(arg) > 2 or arg.startswith("--out="):
+            continue
+        else:
+            out.append(arg)
+    return shlex.join(out)
 
 
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory.")
+@click.option("-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force).")
+@click.option("--force", is_flag=True, help="Write into a non-empty output directory, replacing btc's files there.")
 @click.option("--seed", default=None, type=click.IntRange(min=0), help="Random seed (default: the synth block's).")
-@click.option("--steps", default=None, type=click.IntRange(min=0), help="Environment steps of search (default: the synth block's).")
-@click.option("--finetune", default=None, type=click.IntRange(min=0), help="Environment steps of fine-tuning; 0 skips it.")
-@click.option("--polish", default=None, type=click.IntRange(min=0), help="Environment steps of polishing; 0 skips it.")
+@click.option("--search", default=None, type=click.IntRange(min=0), help="Budget of the search stage, in environment steps.")
+@click.option("--finetune", default=None, type=click.IntRange(min=0), help="Budget of fine-tuning, in environment steps; 0 skips it.")
+@click.option("--polish", default=None, type=click.IntRange(min=0), help="Budget of polishing, in environment steps; 0 skips it.")
 @click.option("--depth", default=None, type=click.IntRange(min=1), help="Derivation-graph depth bound (default: the synth block's).")
 @click.option(
     "--extract", default=None, callback=_extract_option, metavar="METHOD",
     help="greedy, fallback, or fallback:THRESHOLD[:ascending|descending] (default: the synth block's).",
 )
 @click.option("--episodes", default=None, type=click.IntRange(min=1), help="Episodes of the final hard-tree evaluation (default 1000).")
+@click.option("--set", "sets", multiple=True, callback=_set_option, metavar="KEY=VALUE",
+              help="Any synth setting (repeatable), e.g. --set lr=0.003; `btc settings` lists them.")
 @reports_errors
-def synth(file, out, seed, steps, finetune, polish, depth, extract, episodes):
+def synth(file, out, force, seed, search, finetune, polish, depth, extract, episodes, sets):
     """Synthesize a behavior tree for FILE's task from its grammar: search the derivation
     graph with PPO (architecture weights and node parameters), extract a discrete tree
     (the paper's Algorithm 1, or greedy), fine-tune its parameters while the gates anneal
     to the hard semantics, polish them with the cross-entropy method scored by the hard
     tree itself, drop the nodes that never run, and score the hard tree.
 
+    The training budget is the sum of three stages' budgets, each in environment steps:
+    --search, --finetune and --polish (every episode counts, evaluations included).
+
     Writes DIR/<task>.bt (the task and the tree: `btc eval`, `btc show` and `btc export`
-    read it), DIR/extracted.bt (the tree before fine-tuning), the trained graph
-    (graph.pt), metrics.csv and learning_curve.png for every stage, and the likeliest
-    productions per position (architectures.txt).  Ctrl-C ends the running stage and
-    writes the best tree so far (exit status 130).  The same file and seed give the same
-    tree, byte for byte.
+    read it; its header records the command, every setting that differs from the
+    defaults, btc's version and FILE's sha256), DIR/extracted.bt (the tree before
+    fine-tuning), the trained graph (graph.pt), metrics.csv and learning_curve.png for
+    every stage, and the likeliest productions per position (architectures.txt).  Ctrl-C
+    ends the running stage and writes the best tree so far (exit status 130).  The same
+    file and seed give the same tree, byte for byte.
 
     \b
     Examples:
       btc synth examples/cartpole.bt -o out
+      btc synth examples/cartpole.bt -o out --search 20000 --finetune 5000
       btc synth examples/pendulum.bt -o out --seed 1 --extract fallback:0.2
-      btc synth examples/mountaincar.bt -o out --polish 200000
+      btc synth examples/mountaincar.bt -o out --set polish_sigma=0.3 --force
       btc eval out/cartpole.bt --episodes 1000
     """
-    from ._synth import run_synth
+    import btc
 
-    text, interrupted = run_synth(file, out, seed, steps, depth, extract, finetune, episodes, polish)
-    click.echo(text)
-    if interrupted:
+    from ._report import ProgressLine, summary_text
+
+    btc._api.refuse_nonempty(out, force)
+    program = btc.load(file)
+    overrides = _setting_values(sets)
+    named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
+    overrides.update({k: v for k, v in named.items() if v is not None})
+    config = btc.configure(program, seed=seed, **overrides)
+    click.echo(
+        f"training budget {config.total_steps:,} environment steps: search {config.search:,}, "
+        f"fine-tuning {config.finetune:,}, polishing {config.polish:,}",
+        err=True,
+    )
+    line = ProgressLine(config)
+    try:
+        result = btc.synthesize(program, progress=line, **config.as_dict())
+    finally:
+        line.close()
+    paths = result.save(out, force=True, command=_reproducible_command(sys.argv[1:]))
+    click.echo(summary_text(result, paths))
+    if result.interrupted:
         sys.exit(130)
 
 
@@ -161,11 +247,12 @@ def synth(file, out, seed, steps, finetune, polish, depth, extract, episodes):
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--episodes", "-n", default=100, show_default=True, type=click.IntRange(min=1), help="Episodes to run.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Episode i starts from reset(seed = SEED + i).")
-@click.option("--env", "env_id", default=None, help="Another gymnasium id to run the tree in (generalisation).")
+@click.option("--env", "env_id", default=None, help="Another gymnasium id to run the tree in (generalisation); module:EnvId imports the module first.")
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object: the score, env id, seed and every episode's return.")
+@click.option("--video", "video_dir", default=None, type=click.Path(file_okay=False), help="Record the episodes as MP4 videos in this directory.")
 @reports_errors
-def eval_(file, episodes, seed, env_id, tree_name, as_json):
+def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
     """Run FILE's tree in its environment and score it: mean ± std of the return over
     the episodes, the mean episode length, and the success rate where the task defines
     success.  Scores come from the discrete tree, ticked by the interpreter.
@@ -173,19 +260,20 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json):
     \b
     Examples:
       btc eval examples/cartpole_hand.bt
-      btc eval out/cartpole.bt --episodes 1000 --json
-      btc eval examples/mountaincar.bt --env MountainCar-v0 --seed 7
+      btc eval examples/cartpole_hand.bt --episodes 1000 --json
+      btc eval examples/cartpole_hand.bt --env CartPole-v0 --seed 7
+      btc eval examples/cartpole_hand.bt --episodes 3 --video videos/
     """
-    from btc.runtime.evaluate import run_episodes
-    from btc.runtime.tick import TreePolicy
-
-    from ._check import check_env_override
+    import btc
 
     program = _load(file)
     tree = _tree(program, tree_name)
-    if env_id is not None:
-        check_env_override(program.task, env_id)
-    score = run_episodes(TreePolicy(program.task, tree.root), program.task, episodes, seed, env_id)
+    if video_dir is not None:
+        from ._video import record
+
+        score = record(program, tree, video_dir, episodes, seed, env_id)
+    else:
+        score = btc.evaluate(program, episodes=episodes, seed=seed, env=env_id, tree=tree_name)
     if as_json:
         click.echo(json.dumps(score.as_dict()))
         return
@@ -203,39 +291,61 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json):
               help="text, Graphviz source, or SVG (needs graphviz's dot).")
 @reports_errors
 def show(file, tree_name, fmt):
-    """Print FILE's tree for people: conditions as formulas over the inputs' names,
-    actions by name where the task declares them.
+    """Print FILE's tree for people: conditions and actions as formulas over the
+    inputs' names, actions by name where the task declares them.
 
     \b
-    Example:
+    Examples:
       btc show examples/cartpole_hand.bt
       btc show examples/cartpole_hand.bt --format svg > tree.svg
     """
-    from .backends._cli import show_formatted
+    import btc
 
     program = _load(file)
-    click.echo(show_formatted(program, _tree(program, tree_name), fmt), nl=False)
+    if fmt == "text":
+        click.echo(btc.show(program, tree_name), nl=False)
+        return
+    from .backends.dot import dot_text, svg
+
+    source = dot_text(program.task, _tree(program, tree_name))
+    click.echo(source if fmt == "dot" else svg(source), nl=False)
+
+
+def _targets():
+    from .backends import TARGETS
+
+    return list(TARGETS)
 
 
 @main.command("export")
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("--target", "-t", required=True, type=click.Choice(["python", "c", "btcpp", "dot"]), help="What to generate.")
-@click.option("-o", "out", default=None, help="Output directory (or file, for python and dot); default: stdout for one file, else the current directory.")
+@click.option("--target", "-t", required=True, type=click.Choice(_targets()), help="What to generate (see docs/export.md).")
+@click.option("-o", "out", default=None,
+              help="Output directory (or file, for the one-file targets python and dot); default: stdout for one file, else the current directory.")
+@click.option("--force", is_flag=True, help="Overwrite files that exist.")
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
 @click.option("--name", default=None, help="Name of the generated files and identifiers (default: the tree's name).")
 @reports_errors
-def export_(file, target, out, tree_name, name):
+def export_(file, target, out, force, tree_name, name):
     """Generate code for FILE's tree: a standalone Python module, C99 (header and
     source), BehaviorTree.CPP v4 XML with a C++ node header, or Graphviz source.
-    docs/export.md describes each target's API.
+    docs/export.md describes each target's API.  Existing files are not overwritten
+    without --force.
 
     \b
     Examples:
       btc export examples/cartpole_hand.bt --target python -o cartpole_policy.py
       btc export examples/cartpole_hand.bt --target c -o build/
     """
-    from .backends._cli import write_export
+    import btc
 
     program = _load(file)
-    for text in write_export(program, _tree(program, tree_name), target, out, name):
-        click.echo(text, nl=False)
+    if out is None:
+        files = btc.export(program, target, name=name, tree=tree_name)
+        if len(files) == 1:
+            click.echo(next(iter(files.values())), nl=False)
+            return
+        out = "."
+    files = btc.export(program, target, out, name=name, tree=tree_name, force=force)
+    for path in files.paths:
+        click.echo(f"wrote {path}")

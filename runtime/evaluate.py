@@ -17,6 +17,8 @@ class Score:
     returns: list
     lengths: list = field(default_factory=list)
     cut_steps: int = 0  # steps of an episode that a step limit cut short (not counted)
+    env_id: str | None = None
+    seed: int | None = None  # episode i started from reset(seed = seed + i)
 
     @property
     def steps(self) -> int:
@@ -30,15 +32,21 @@ class Score:
             "episodes": self.episodes,
             "mean_length": self.mean_length,
             "success_rate": self.success_rate,
+            "env_id": self.env_id,
+            "seed": self.seed,
+            "returns": [float(r) for r in self.returns],
         }
 
 
-def run_episodes(policy, task, episodes: int = 100, seed: int = 0, env_id: str | None = None, max_steps: int | None = None) -> Score:
+def run_episodes(
+    policy, task, episodes: int = 100, seed: int = 0, env_id: str | None = None, max_steps: int | None = None, make_env=None
+) -> Score:
     """Episode ``i`` starts from ``env.reset(seed=seed + i)``, so a score is reproducible.
     With ``max_steps``, no more than that many steps are taken in all: the episode the
     limit cuts short is dropped (``episodes`` says how many were counted; ``cut_steps``,
-    its steps) and no further one starts."""
-    env = task.make_env(env_id)
+    its steps) and no further one starts.  ``make_env(env_id)`` replaces the task's own
+    (a wrapped environment, e.g. one that records video)."""
+    env = (make_env or task.make_env)(env_id)
     returns, lengths, successes = [], [], []
     taken = cut = 0
     try:
@@ -65,7 +73,7 @@ def run_episodes(policy, task, episodes: int = 100, seed: int = 0, env_id: str |
     finally:
         env.close()
     if not returns:
-        return Score(float("nan"), float("nan"), 0, float("nan"), None, [], [], cut)
+        return Score(float("nan"), float("nan"), 0, float("nan"), None, [], [], cut, env_id or task.env_id, seed)
     return Score(
         mean=float(np.mean(returns)),
         std=float(np.std(returns)),
@@ -75,4 +83,6 @@ def run_episodes(policy, task, episodes: int = 100, seed: int = 0, env_id: str |
         returns=returns,
         lengths=lengths,
         cut_steps=cut,
+        env_id=env_id or task.env_id,
+        seed=seed,
     )

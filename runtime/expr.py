@@ -134,52 +134,7 @@ class _Numpy:
         return z / np.sum(z, axis=-1, keepdims=True)
 
 
-def _torch_ops():
-    import torch
-
-    class _Torch:
-        """Array operations for torch tensors (imported only when the soft model is used)."""
-
-        @staticmethod
-        def asarray(v):
-            if isinstance(v, torch.Tensor):
-                return v
-            return torch.as_tensor(np.asarray(v), dtype=torch.get_default_dtype())
-
-        @staticmethod
-        def stack(items, axis):
-            return torch.stack(torch.broadcast_tensors(*items), dim=axis)
-
-        matmul = staticmethod(torch.matmul)
-        sum = staticmethod(lambda v, axis: torch.sum(v, dim=axis))
-        atan2 = staticmethod(torch.atan2)
-        minimum = staticmethod(torch.minimum)
-        maximum = staticmethod(torch.maximum)
-        clip = staticmethod(lambda v, lo, hi: torch.minimum(torch.maximum(v, lo), hi))
-        exp = staticmethod(torch.exp)
-        log = staticmethod(torch.log)
-        tanh = staticmethod(torch.tanh)
-        sin = staticmethod(torch.sin)
-        cos = staticmethod(torch.cos)
-        abs = staticmethod(torch.abs)
-        sqrt = staticmethod(torch.sqrt)
-        sign = staticmethod(torch.sign)
-        sigmoid = staticmethod(torch.sigmoid)
-        relu = staticmethod(torch.relu)
-        softmax = staticmethod(lambda v: torch.softmax(v, dim=-1))
-
-    return _Torch
-
-
 NUMPY = _Numpy
-_TORCH = None
-
-
-def torch_ops():
-    global _TORCH
-    if _TORCH is None:
-        _TORCH = _torch_ops()
-    return _TORCH
 
 
 def _lift(value, from_rank: int, to_rank: int):

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .expr import NUMPY, Expr, evaluate
+from .nodes import NodeInstance
 
 
 @dataclass(eq=False)
@@ -86,6 +87,8 @@ class Task:
     success: SuccessRule | None = None
     adapter: str = "gym"
     settings: dict = field(default_factory=dict)
+    # the standard library's constant() for this action space: extraction's catch-all
+    constant: NodeInstance | None = None
 
     def input(self, name: str) -> Input:
         return next(i for i in self.inputs if i.name == name)

@@ -29,8 +29,9 @@ def test_eval_hand_tree_scores_500_over_100_episodes():
     result = invoke("eval", HAND, "--episodes", "100", "--json")
     assert result.exit_code == 0
     score = json.loads(result.output)
-    assert set(score) == {"mean", "std", "episodes", "mean_length", "success_rate"}
+    assert set(score) == {"mean", "std", "episodes", "mean_length", "success_rate", "env_id", "seed", "returns"}
     assert score["mean"] == 500.0 and score["episodes"] == 100 and score["success_rate"] == 1.0
+    assert score["env_id"] == "CartPole-v1" and score["seed"] == 0 and score["returns"] == [500.0] * 100
 
 
 def test_eval_text_output_and_other_env():
@@ -39,10 +40,21 @@ def test_eval_text_output_and_other_env():
     assert result.output.startswith("cartpole on CartPole-v0: 200.00 ± 0.00 over 3 episodes, mean length 200.0")
 
 
-def test_eval_is_reproducible_under_seed():
-    a = invoke("eval", str(EXAMPLES / "cartpole_hand.bt"), "-n", "5", "--seed", "3", "--json").output
-    b = invoke("eval", str(EXAMPLES / "cartpole_hand.bt"), "-n", "5", "--seed", "3", "--json").output
-    assert a == b
+def test_eval_seed_chooses_the_episodes(tmp_path):
+    """Episode i starts from reset(seed = SEED + i): the same seed repeats the returns, and
+    --seed 4 starts where --seed 3's second episode did (a tree whose return depends on
+    the start, unlike the hand CartPole tree that scores 500 from every one)."""
+    path = tmp_path / "pid.bt"
+    path.write_text(PID_TREE)
+
+    def returns(seed):
+        result = invoke("eval", str(path), "-n", "3", "--seed", str(seed), "--json")
+        assert result.exit_code == 0, result.output
+        return json.loads(result.output)["returns"]
+
+    a, b, c = returns(3), returns(3), returns(4)
+    assert a == b and len(set(a)) == 3
+    assert c[:2] == a[1:] and c[0] != a[0]
 
 
 def test_eval_unknown_env_is_a_user_error():
@@ -54,7 +66,8 @@ def test_eval_unknown_env_is_a_user_error():
 def test_eval_env_with_other_spaces_is_a_user_error():
     result = invoke("eval", HAND, "--env", "Pendulum-v1")
     assert result.exit_code == 1
-    assert "does not fit" in result.output or "observations are" in result.output
+    assert result.output.startswith("btc: error: Pendulum-v1's observations are Box(")
+    assert result.output.endswith(", but task 'cartpole' reads vec[4]\n")
 
 
 def test_eval_file_without_tree():

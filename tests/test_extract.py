@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from btc import compiler
-from btc.compiler._extract import catch_all, choices, extract, never_fails
+from btc.runtime.train.config import Extract
+from btc.runtime.train.extract import catch_all, choices, extract, never_fails
 from btc.runtime.simplify import simplify
 from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import Fallback, Leaf, Sequence, Tree, leaves, structure
@@ -63,8 +64,8 @@ def observations(n, width, seed=0):
 def test_one_dominant_production_makes_fallback_extraction_greedy_plus_catch_all(depth):
     graph, theta = graph_and_theta(CARTPOLE, depth)
     omega = dominant_omega(graph, seed=depth)
-    greedy = extract(graph, omega, theta, CARTPOLE.task, ("greedy",))
-    fallback = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 0.1, "ascending"))
+    greedy = extract(graph, omega, theta, CARTPOLE.task, Extract("greedy"))
+    fallback = extract(graph, omega, theta, CARTPOLE.task, Extract("fallback", 0.1, "ascending"))
     expected = simplify(Fallback([greedy, catch_all(graph, CARTPOLE.task)]))
     assert structure(fallback) == structure(expected)
     assert all(len(c.kept) == 1 for c in choices(graph, omega).values())
@@ -88,11 +89,11 @@ def tie_at_root(graph, gap):
 def test_candidates_within_threshold_are_wrapped_in_a_fallback_in_order(depth, order):
     graph, theta = graph_and_theta(CARTPOLE, depth)
     omega, labels = tie_at_root(graph, gap=0.05)
-    kept = choices(graph, omega, ("fallback", 0.1, order))[0].kept
+    kept = choices(graph, omega, Extract("fallback", 0.1, order))[0].kept
     names = [labels[k] for k in kept]
     assert names == (["seq(Cond, BT)", "Act"] if order == "ascending" else ["Act", "seq(Cond, BT)"])
 
-    root = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 0.1, order))
+    root = extract(graph, omega, theta, CARTPOLE.task, Extract("fallback", 0.1, order))
     # Fallback([Fallback([seq, Act]), catch-all]), the inner Fallback spliced into the root;
     # in both orders the Act goes behind the seq, which it would otherwise shadow
     assert isinstance(root, Fallback) and len(root.children) == 3
@@ -105,16 +106,16 @@ def test_candidates_within_threshold_are_wrapped_in_a_fallback_in_order(depth, o
 def test_a_gap_beyond_threshold_keeps_one_candidate():
     graph, theta = graph_and_theta(CARTPOLE, 3)
     omega, labels = tie_at_root(graph, gap=0.15)
-    assert [labels[k] for k in choices(graph, omega, ("fallback", 0.1, "ascending"))[0].kept] == ["Act"]
-    assert choices(graph, omega, ("fallback", 0.2, "ascending"))[0].kept == (0, 2)
+    assert [labels[k] for k in choices(graph, omega, Extract("fallback", 0.1, "ascending"))[0].kept] == ["Act"]
+    assert choices(graph, omega, Extract("fallback", 0.2, "ascending"))[0].kept == (0, 2)
 
 
 def test_threshold_one_keeps_every_production_and_shares_no_arrays():
     graph, theta = graph_and_theta(CARTPOLE, 3)
     omega = {pos.index: np.zeros(pos.n_choices) for pos in graph.positions if pos.n_choices > 1}
-    chosen = choices(graph, omega, ("fallback", 1.0, "ascending"))
+    chosen = choices(graph, omega, Extract("fallback", 1.0, "ascending"))
     assert set(chosen) == set(range(len(graph.positions)))  # every position reached
-    root = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 1.0, "ascending"))
+    root = extract(graph, omega, theta, CARTPOLE.task, Extract("fallback", 1.0, "ascending"))
     arrays = [v for leaf in leaves(root) for v in leaf.params.values()]
     assert len({id(a) for a in arrays}) == len(arrays)
     assert not any(a is v for a in arrays for params in theta.values() for v in params.values())
@@ -128,9 +129,9 @@ def test_candidates_that_never_fail_go_behind_those_that_can():
     assert never_fails(Fallback([cond, push_left])) and not never_fails(Fallback([cond, cond]))
     graph, theta = graph_and_theta(CARTPOLE, 3)
     omega, labels = tie_at_root(graph, gap=0.05)  # Act, then seq kept at the root
-    kept = [labels[k] for k in choices(graph, omega, ("fallback", 0.1, "descending"))[0].kept]
+    kept = [labels[k] for k in choices(graph, omega, Extract("fallback", 0.1, "descending"))[0].kept]
     assert kept[0] == "Act"
-    root = extract(graph, omega, theta, CARTPOLE.task, ("fallback", 0.1, "descending"))
+    root = extract(graph, omega, theta, CARTPOLE.task, Extract("fallback", 0.1, "descending"))
     tick_order = [never_fails(c) for c in root.children]
     assert tick_order == sorted(tick_order) and tick_order[-1]  # every candidate can run
 
@@ -138,7 +139,7 @@ def test_candidates_that_never_fail_go_behind_those_that_can():
 def test_the_catch_all_changes_no_action():
     graph, theta = graph_and_theta(CARTPOLE, 4)
     omega = dominant_omega(graph, seed=1)
-    greedy = extract(graph, omega, theta, CARTPOLE.task, ("greedy",))
+    greedy = extract(graph, omega, theta, CARTPOLE.task, Extract("greedy"))
     obs = observations(300, 4)
     with_catch_all = Fallback([greedy, catch_all(graph, CARTPOLE.task)])
     np.testing.assert_array_equal(
@@ -172,7 +173,7 @@ def test_simplify_keeps_the_hard_semantics_on_random_trees_with_history():
 
 
 @pytest.mark.parametrize("depth", [2, 3, 4])
-@pytest.mark.parametrize("method", [("greedy",), ("fallback", 0.3, "ascending"), ("fallback", 0.3, "descending")])
+@pytest.mark.parametrize("method", [Extract("greedy"), Extract("fallback", 0.3, "ascending"), Extract("fallback", 0.3, "descending")])
 def test_extracted_tree_prints_parses_back_and_ticks_the_same(depth, method):
     graph, theta = graph_and_theta(CARTPOLE, depth)
     rng = np.random.default_rng(depth)
@@ -189,7 +190,7 @@ def test_pid_grammar_extraction_round_trips_with_history():
     program = compiler.load_text(PID_PROGRAM)
     graph, theta = graph_and_theta(program, 4)
     omega = {p.index: np.zeros(p.n_choices) for p in graph.positions if p.n_choices > 1}
-    root = extract(graph, omega, theta, program.task, ("fallback", 0.01, "ascending"))
+    root = extract(graph, omega, theta, program.task, Extract("fallback", 0.01, "ascending"))
     assert any(leaf.node.name == "pid" for leaf in leaves(root))
     text = compiler.program_text(program.task_text, program.user_node_texts(), Tree("pendulum", root))
     loaded = compiler.load_text(text).trees[0]
@@ -201,9 +202,9 @@ def test_pid_grammar_extraction_round_trips_with_history():
 def test_greedy_extraction_acts_as_the_soft_graph_does_at_low_temperature(depth):
     import torch
 
-    from btc.compiler._extract import weights_of
-    from btc.runtime.expr import torch_ops
-    from btc.runtime.soft import SoftGraph
+    from btc.runtime.train.extract import weights_of
+    from btc.runtime.train.torch_ops import torch_ops
+    from btc.runtime.train.soft import SoftGraph
 
     graph = compiler.lower(CARTPOLE.grammar, depth)
     model = SoftGraph(graph, CARTPOLE.task, temperature=1e-7, seed=depth, dtype=torch.float64)
@@ -217,7 +218,7 @@ def test_greedy_extraction_acts_as_the_soft_graph_does_at_low_temperature(depth)
             if "a" in params:
                 params["a"].normal_(generator=torch.Generator().manual_seed(depth))
     omega, theta = weights_of(model)
-    root = extract(graph, omega, theta, CARTPOLE.task, ("greedy",))
+    root = extract(graph, omega, theta, CARTPOLE.task, Extract("greedy"))
     obs = observations(300, 4, seed=depth)
     with torch.no_grad():
         soft = model(CARTPOLE.task.input_values(torch.as_tensor(obs), torch_ops())).numpy()

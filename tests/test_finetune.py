@@ -5,9 +5,10 @@ selection episodes, and is deterministic."""
 import numpy as np
 from btc import compiler
 from btc.runtime.evaluate import run_episodes
-from btc.runtime.finetune import finetune, temperature_at
-from btc.runtime.ppo import PPOConfig
-from btc.runtime.soft import SoftGraph, graph_from_tree
+from btc.runtime.train.finetune import finetune, temperature_at
+from btc.runtime.train.config import SynthConfig
+from btc.runtime.train.ppo import PPOConfig
+from btc.runtime.train.soft import SoftGraph, graph_from_tree
 from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import leaves, structure
 
@@ -50,7 +51,7 @@ def test_temperature_anneals_geometrically():
 
 
 def test_finetune_keeps_the_structure_never_worsens_and_is_deterministic():
-    config = PPOConfig(steps=3 * 4 * 64, envs=4, rollout=64, seed=3, temperature=1.0)
+    config = PPOConfig.of(SynthConfig(envs=4, rollout=64, seed=3), steps=3 * 4 * 64)
     runs = [finetune(HAND.task, mistuned(), config, evaluations=3, eval_episodes=1) for _ in range(2)]  # every update scored
     first, second = runs
     assert shape_of(first.root) == shape_of(HAND.trees[0].root)
@@ -70,7 +71,7 @@ def test_finetune_keeps_the_structure_never_worsens_and_is_deterministic():
 def test_evaluations_set_how_often_the_hard_tree_is_scored():
     """``evaluations`` (the ``finetune_evals`` setting) spreads that many hard-tree scores
     over the run, plus the last update's."""
-    config = PPOConfig(steps=16 * 2 * 16, envs=2, rollout=16, seed=0, temperature=1.0, epochs=1)
+    config = PPOConfig.of(SynthConfig(envs=2, rollout=16, seed=0, epochs=1), steps=16 * 2 * 16)
     scored = {}
     for evaluations in (2, 8):
         root = mistuned()
@@ -94,7 +95,7 @@ def test_a_budget_that_ends_inside_the_input_trees_evaluation_returns_it_untrain
     """The hand tree balances for 500 steps an episode: a 1,200-step budget ends inside its
     third selection episode.  Fine-tuning takes exactly the budget and trains nothing."""
     root = HAND.trees[0].root
-    config = PPOConfig(steps=1_200, envs=4, rollout=64, seed=3, temperature=1.0)
+    config = PPOConfig.of(SynthConfig(envs=4, rollout=64, seed=3), steps=1_200)
     result = finetune(HAND.task, root, config, eval_episodes=10)
     assert result.root is root and result.history == []
     assert result.env_steps == result.selection_steps == 1_200
@@ -103,7 +104,7 @@ def test_a_budget_that_ends_inside_the_input_trees_evaluation_returns_it_untrain
 
 def test_fine_tuning_never_passes_its_budget():
     for budget in (300, 700, 1_000, 1_500, 2_600):
-        config = PPOConfig(steps=budget, envs=4, rollout=64, seed=3, temperature=1.0)
+        config = PPOConfig.of(SynthConfig(envs=4, rollout=64, seed=3), steps=budget)
         result = finetune(HAND.task, mistuned(), config, evaluations=3, eval_episodes=10)
         assert result.env_steps <= budget, (budget, result.env_steps)
         assert all(row["step"] <= budget for row in result.history)

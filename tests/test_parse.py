@@ -55,8 +55,8 @@ def test_crlf_error_positions_are_the_same_as_lf():
 
 def test_numbers_with_underscores_and_exponents():
     program = load_text(TASK + "synth { search = 100_000\n lr = 3e-4 }\n")
-    assert program.synth["search"] == 100000
-    assert program.synth["lr"] == 3e-4
+    assert program.synth.search == 100000
+    assert program.synth.lr == 3e-4
 
 
 def test_input_expressions():

@@ -6,7 +6,7 @@ MountainCar's goal from a tree that never reaches it."""
 import numpy as np
 from btc import compiler
 from btc.runtime.evaluate import run_episodes
-from btc.runtime.polish import parameter_scales, parameter_slots, polish, visited_samples, with_parameters
+from btc.runtime.train.polish import parameter_scales, parameter_slots, polish, visited_samples, with_parameters
 from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import leaves, structure
 
@@ -128,7 +128,7 @@ def test_the_budget_holds_when_the_candidates_run_longer_than_the_input(tmp_path
 
 
 def test_ctrl_c_ends_the_generations_and_still_picks_the_best_tree(tmp_path, monkeypatch):
-    import btc.runtime.polish as polish_module
+    import btc.runtime.train.polish as polish_module
 
     program = mountaincar(tmp_path)
     root = program.trees[0].root

@@ -7,7 +7,7 @@ import numpy as np
 import torch
 
 from btc.compiler import load_text, lower
-from btc.runtime.ppo import PPOConfig, PPOTrainer, gae, make_envs
+from btc.runtime.train.ppo import PPOConfig, PPOTrainer, gae, make_envs
 
 from strategies import TASKS
 
@@ -46,8 +46,9 @@ def test_gae_by_hand():
 
 def trainer(text, **overrides):
     prog = load_text(text, "t.bt")
-    cfg = PPOConfig.from_settings(prog.synth, **overrides)
-    return prog, PPOTrainer(lower(prog.grammar, prog.synth["depth"]), prog.task, cfg)
+    steps = overrides.pop("steps", None)
+    cfg = PPOConfig.of(prog.synth.replace(**overrides), steps=steps)
+    return prog, PPOTrainer(lower(prog.grammar, prog.synth.depth), prog.task, cfg)
 
 
 def test_next_step_autoreset_rows_are_masked_and_replay_exactly():

@@ -4,7 +4,7 @@ on the states that were counted."""
 import numpy as np
 
 from btc import compiler
-from btc.runtime.prune import CountingPolicy, PruneReport, drop_unrun, prune
+from btc.runtime.train.prune import CountingPolicy, PruneReport, drop_unrun, prune
 from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import Fallback, Leaf, Sequence, leaves, structure
 
@@ -15,9 +15,7 @@ HAND = compiler.load(str(EXAMPLES / "cartpole_hand.bt"))
 
 
 def constant(task, values):
-    from btc.compiler._extract import stdlib_constant
-
-    return Leaf(stdlib_constant(task), {}, {"a": np.array(values, dtype=np.float64)})
+    return Leaf(task.constant, {}, {"a": np.array(values, dtype=np.float64)})
 
 
 def test_a_catch_all_that_never_runs_is_dropped_and_the_score_is_the_same():

@@ -10,9 +10,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from btc.compiler import load_text, lower
-from btc.runtime.expr import evaluate, torch_ops
+from btc.runtime.expr import evaluate
+from btc.runtime.train.torch_ops import torch_ops
 from btc.runtime.features import HistoryFeatures
-from btc.runtime.soft import SoftGraph, graph_from_tree, tree_of
+from btc.runtime.train.soft import SoftGraph, graph_from_tree, tree_of
 from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import Leaf, leaves
 

@@ -20,7 +20,7 @@ from strategies import TASKS
 def test_a_short_cartpole_search_writes_a_tree_that_balances(tmp_path):
     out = tmp_path / "out"
     runner = CliRunner()
-    args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), "--steps", "30000", "--finetune", "12000", "--episodes", "100"]
+    args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), "--search", "30000", "--finetune", "12000", "--episodes", "100"]
     result = runner.invoke(main, args)
     assert result.exit_code == 0, result.output
     assert "hard tree: " in result.output and "over 100 episodes" in result.output
@@ -60,7 +60,7 @@ def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
     runner = CliRunner()
     texts = []
     for run in ("a", "b"):
-        args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / run), "--steps", "3000",
+        args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / run), "--search", "3000",
                 "--finetune", "1000", "--polish", "3000", "--episodes", "5", "--seed", "4"]
         result = runner.invoke(main, args)
         assert result.exit_code == 0, result.output
@@ -74,44 +74,42 @@ def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
 
 
 def test_ctrl_c_keeps_the_best_tree_so_far(tmp_path):
-    from btc.compiler._synth import run_stages, settings_for, write_outputs
-
-    program = load(str(EXAMPLES / "cartpole.bt"))
-    settings = settings_for(program, steps=20000, finetune=5000, episodes=5)
+    import btc
 
     def progress(stage, row):
         if row["step"] > 3000:
             raise KeyboardInterrupt
 
-    synthesis = run_stages(program, settings, progress)
-    assert synthesis.interrupted and synthesis.finetuned is None and synthesis.score is None
-    assert synthesis.search.env_steps < 20000
-    write_outputs(str(tmp_path), synthesis)
+    synthesis = btc.synthesize(EXAMPLES / "cartpole.bt", search=20000, finetune=5000, eval_episodes=5, progress=progress)
+    assert synthesis.interrupted and synthesis.run.finetuned is None and synthesis.score is None
+    assert synthesis.run.search.env_steps < 20000
+    synthesis.save(tmp_path)
     text = (tmp_path / "cartpole.bt").read_text()
-    assert "# Interrupted: this is the best tree found before the stop." in text
+    assert "# Interrupted: this is the best tree found before the stop; it was not scored." in text
     assert load(str(tmp_path / "cartpole.bt")).trees
 
 
 def test_ctrl_c_during_the_final_evaluation_still_writes_the_tree(tmp_path, monkeypatch):
-    from btc.compiler import _synth
+    import btc
+    from btc.runtime.train import pipeline
 
     def stop(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(_synth, "prune_and_evaluate", stop)
-    program = load(str(EXAMPLES / "cartpole.bt"))
-    settings = _synth.settings_for(program, steps=2000, finetune=500, episodes=5)
-    synthesis = _synth.run_stages(program, settings)
+    monkeypatch.setattr(pipeline, "prune_and_evaluate", stop)
+    synthesis = btc.synthesize(EXAMPLES / "cartpole.bt", search=2000, finetune=500, eval_episodes=5)
     assert synthesis.interrupted and synthesis.score is None
-    _synth.write_outputs(str(tmp_path), synthesis)
+    synthesis.save(tmp_path)
     assert load(str(tmp_path / "cartpole.bt")).trees
 
 
 def test_ctrl_c_keeps_the_best_parameters_so_far():
-    from btc.compiler._synth import search, settings_for
+    import btc
+    from btc.compiler import lower
+    from btc.runtime.train.pipeline import search
 
     program = load(str(EXAMPLES / "cartpole.bt"))
-    settings = settings_for(program, seed=0, steps=5000)
+    config = btc.configure(program, seed=0, search=5000)
     seen = []
 
     def progress(row):
@@ -119,7 +117,7 @@ def test_ctrl_c_keeps_the_best_parameters_so_far():
         if len(seen) == 3:
             raise KeyboardInterrupt
 
-    result = search(program, settings, progress)
+    result = search(lower(program.grammar, config.depth), program.task, config, progress)
     assert result.interrupted and len(result.history) == 3 and result.env_steps == seen[-1]["step"]
     best = max(r["mean_return"] for r in seen)
     assert best == max(r["mean_return"] for r in result.history)

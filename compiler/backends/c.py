@@ -17,7 +17,7 @@ from btc.runtime import expr as ir
 
 from .._format import c_double
 from .._source import CompileError
-from ._ops import Act, Cond, Lowered, size
+from ._ops import Act, Cond, Lowered, lower_tree, size
 from ._templates import indent, render
 
 C_KEYWORDS = frozenset(
@@ -47,8 +47,8 @@ def check_identifier(name: str, language: str = "C") -> None:
         raise CompileError(None, f"'{name}' cannot name the generated {language} code: it {reason}; pass --name NAME")
 
 
-def generate(low: Lowered) -> dict:
-    name = low.tree_name
+def generate(task, tree, name: str) -> dict[str, str]:
+    low = lower_tree(task, tree, name)
     check_identifier(name)
     context = c_context(low, name)
     return {f"{name}.h": render("c_header.h.j2", **context), f"{name}.c": render("c_source.c.j2", **context)}

@@ -13,7 +13,7 @@ from btc.runtime import expr as ir
 
 from .._format import py_float
 from .._source import CompileError
-from ._ops import Act, Cond, Control, Lowered, size
+from ._ops import Act, Cond, Control, Lowered, lower_tree, size
 from ._templates import indent, render
 
 
@@ -22,7 +22,8 @@ def check_name(name: str) -> None:
         raise CompileError(None, f"'{name}' cannot name a Python module (it is not an identifier, or is a keyword); pass --name NAME")
 
 
-def generate(low: Lowered) -> dict:
+def generate(task, tree, name: str) -> dict[str, str]:
+    low = lower_tree(task, tree, name)
     check_name(low.tree_name)
     return {f"{low.tree_name}.py": render("python.py.j2", **_context(low))}
 

@@ -23,9 +23,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from .expr import evaluate, torch_ops
-from .graph import DerivationGraph, GControl, GRef, GSite, Position, Production
-from .tree import CONTROL, Fallback, Leaf, Sequence, control_name
+from ..expr import evaluate
+from .torch_ops import torch_ops
+from ..graph import DerivationGraph, GControl, GRef, GSite, Position, Production
+from ..tree import CONTROL, Fallback, Leaf, Sequence, control_name
 
 
 class SoftGraph(nn.Module):

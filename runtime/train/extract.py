@@ -38,12 +38,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from btc.runtime.graph import DerivationGraph, GControl, GRef, GSite
-from btc.runtime.simplify import simplify
-from btc.runtime.tree import Fallback, Leaf, Sequence
-
-ORDERS = ("ascending", "descending")
-
+from ..graph import DerivationGraph, GControl, GRef, GSite
+from ..simplify import simplify
+from ..tree import Fallback, Leaf, Sequence
+from .config import Extract
 
 @dataclass(frozen=True)
 class Choice:
@@ -66,21 +64,18 @@ def probabilities(graph: DerivationGraph, omega: dict, index: int) -> np.ndarray
     return e / e.sum()
 
 
-def identify(probs: np.ndarray, method: tuple) -> tuple:
+def identify(probs: np.ndarray, method: Extract) -> tuple:
     """The IDENTIFY function of Algorithm 1: the productions kept at a position, in the
     order they go under the position's Fallback."""
-    if method[0] == "greedy":
+    if method.method == "greedy":
         return (int(np.argmax(probs)),)
-    _, threshold, order = method
-    if order not in ORDERS:
-        raise ValueError(f"order is one of {ORDERS}, not {order!r}")
     top = probs.max()
-    kept = [i for i, p in enumerate(probs) if p >= top - threshold]
-    sign = 1.0 if order == "ascending" else -1.0
+    kept = [i for i, p in enumerate(probs) if p >= top - method.threshold]
+    sign = 1.0 if method.order == "ascending" else -1.0
     return tuple(sorted(kept, key=lambda i: (sign * probs[i], i)))
 
 
-def choices(graph: DerivationGraph, omega: dict, method: tuple = ("fallback", 0.1, "ascending")) -> dict:
+def choices(graph: DerivationGraph, omega: dict, method: Extract = Extract()) -> dict:
     """Breadth first from the root: {position index: Choice} for every position reached."""
     out: dict = {}
     queue = [0]
@@ -105,9 +100,8 @@ def refs(pattern) -> list:
     return []
 
 
-def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: tuple = ("fallback", 0.1, "ascending")):
-    """The extracted tree's root.  ``method`` is the ``extract`` synth setting:
-    ``("fallback", λ, order)`` or ``("greedy",)``."""
+def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: Extract = Extract()):
+    """The extracted tree's root, by the ``extract`` synth setting."""
     chosen = choices(graph, omega, method)
 
     def position(index: int):
@@ -125,7 +119,7 @@ def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: tupl
         return Sequence(children) if p.kind == "seq" else Fallback(children)
 
     root = position(0)
-    if method[0] != "greedy":
+    if method.method != "greedy":
         root = Fallback([root, catch_all(graph, task)])
     return simplify(root)
 
@@ -158,23 +152,10 @@ def site_params(site: GSite, theta: dict) -> dict:
 
 def catch_all(graph: DerivationGraph, task) -> Leaf:
     """``constant(a = default value)``: acts exactly as a tick that runs no action."""
-    node = next((s.node for s in graph.sites if _is_stdlib_constant(s.node)), None)
-    if node is None:
-        node = stdlib_constant(task)
+    node = next((s.node for s in graph.sites if _is_stdlib_constant(s.node)), task.constant)
     return Leaf(node, {}, {"a": np.array(task.action.default_value(), dtype=np.float64)})
 
 
 def _is_stdlib_constant(node) -> bool:
     # User files cannot redefine a standard-library node, so the name identifies it.
     return node.name == "constant" and node.kind == "action" and not node.args
-
-
-def stdlib_constant(task):
-    from . import ast
-    from ._check import _stdlib_module, slice_text
-    from ._nodes import NodeTemplate
-
-    module = _stdlib_module()
-    item = next(i for i in module.items if isinstance(i, ast.NodeDef) and i.name.id == "constant")
-    template = NodeTemplate(item, slice_text(item.span.source, item.span), from_stdlib=True)
-    return template.instantiate((), task.action)

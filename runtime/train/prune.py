@@ -22,9 +22,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .simplify import simplify
-from .tick import Tick, TreePolicy, tick
-from .tree import CONTROL, Fallback, Sequence, control_name, count_nodes
+from ..simplify import simplify
+from ..tick import Tick, TreePolicy, tick
+from ..tree import CONTROL, Fallback, Sequence, control_name, count_nodes
 
 
 class _Counted:
@@ -120,7 +120,7 @@ def prune(task, root, episodes: int = 100, seed: int = 0, env_id: str | None = N
     """Run ``episodes`` evaluation episodes (as :func:`~btc.runtime.evaluate.run_episodes`
     does: episode i from ``reset(seed=seed + i)``), then drop what never ran.
     Returns (pruned root, :class:`PruneReport`, the episodes' Score)."""
-    from .evaluate import run_episodes
+    from ..evaluate import run_episodes
 
     policy = CountingPolicy(task, root)
     score = run_episodes(policy, task, episodes=episodes, seed=seed, env_id=env_id)

@@ -26,10 +26,10 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from .evaluate import Score, run_episodes
+from ..evaluate import Score, run_episodes
 from .ppo import PPOConfig, PPOTrainer
 from .soft import SoftGraph, graph_from_tree, tree_of
-from .tick import TreePolicy
+from ..tick import TreePolicy
 
 
 @dataclass

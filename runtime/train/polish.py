@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .evaluate import Score, run_episodes
-from .expr import evaluate
-from .tick import TreePolicy
-from .tree import CONTROL, Leaf, leaves
+from ..evaluate import Score, run_episodes
+from ..expr import evaluate
+from ..tick import TreePolicy
+from ..tree import CONTROL, Leaf, leaves
 
 SELECTION_SEED = 2_000_000  # generation g's episodes start at SELECTION_SEED + 1000 · g
 VALIDATION_SEED = 3_000_000
@@ -106,7 +106,7 @@ def visited_samples(task, root, episodes: int, seed: int):
     """Every leaf's (arguments, history) on the ticks of ``episodes`` episodes of the tree,
     whether or not the leaf ran in the tick (arguments and history depend on the inputs
     only).  Returns (samples per leaf in tick order, environment steps used)."""
-    from .features import HistoryFeatures
+    from ..features import HistoryFeatures
 
     probe = leaves(root)
     policy = TreePolicy(task, root)

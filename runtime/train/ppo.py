@@ -33,44 +33,48 @@ import numpy as np
 import torch
 from torch import nn
 
-from .expr import torch_ops
-from .features import HistoryFeatures
+from .torch_ops import torch_ops
+from ..features import HistoryFeatures
+from .config import SynthConfig
 from .soft import SoftGraph
 
 
-@dataclass
+@dataclass(frozen=True)
 class PPOConfig:
-    steps: int = 100_000  # environment steps (all envs together)
-    seed: int = 0
-    envs: int = 8
-    rollout: int = 32  # steps per env per update
-    lr: float = 0.01  # θ (and log-std)
-    arch_lr: float = 0.01  # ω
-    critic_lr: float = 0.001
-    gamma: float = 0.98
-    gae_lambda: float = 0.8
-    epochs: int = 20
-    minibatches: int = 1
-    clip: float = 0.2
-    entropy: float = 0.0
-    arch_entropy: float = 0.0  # entropy bonus on ω's production choice
-    temperature: float = 1.0
-    alternate: int = 1  # minibatch steps per ω / θ phase; 0: both every step
-    anneal: int = 1  # 1: learning rates decay linearly to 0 over the run
-    grad_clip: float = 0.5
-    log_std: float = 0.0  # initial log-std of continuous actions
-    critic_hidden: int = 64
-    critic_minibatches: int = 0  # 0: the critic steps with the policy's minibatches; N: fitted apart, N per epoch
-    noise_correlation: float = 0.0  # AR(1) coefficient of the exploration noise (continuous actions)
+    """What one PPO run reads: a stage's budget and the search settings of a
+    :class:`~btc.runtime.train.config.SynthConfig` (whose fields document them; the
+    defaults live there only)."""
+
+    steps: int  # environment steps (all envs together)
+    seed: int
+    envs: int
+    rollout: int  # steps per env per update
+    lr: float  # θ (and log-std)
+    arch_lr: float  # ω
+    critic_lr: float
+    gamma: float
+    gae_lambda: float
+    epochs: int
+    minibatches: int
+    clip: float
+    entropy: float
+    arch_entropy: float
+    temperature: float
+    alternate: int
+    anneal: int
+    grad_clip: float
+    log_std: float
+    critic_hidden: int
+    critic_minibatches: int
+    noise_correlation: float
 
     @classmethod
-    def from_settings(cls, settings: dict, **overrides) -> "PPOConfig":
-        names = {f.name for f in fields(cls)}
-        values = {k: v for k, v in settings.items() if k in names}
-        if "search" in settings:
-            values["steps"] = settings["search"]
-        values.update({k: v for k, v in overrides.items() if v is not None})
-        return cls(**values)
+    def of(cls, config: SynthConfig, steps: int | None = None, **overrides) -> "PPOConfig":
+        """The search's PPO run (``steps`` defaults to ``config.search``); ``overrides``
+        replace settings by name (fine-tuning's learning rate, temperature, …)."""
+        values = {f.name: getattr(config, f.name) for f in fields(cls) if f.name != "steps"}
+        values.update(overrides)
+        return cls(steps=config.search if steps is None else steps, **values)
 
 
 @dataclass

@@ -1,0 +1,228 @@
+"""The public API: load a program, synthesize a tree for it, score it, export it, run it.
+
+Everything the CLI does goes through these functions; the benchmarks use nothing else.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any, Callable, Union
+
+from btc.compiler import CompileError, Program, load_text
+from btc.compiler import load as _load
+from btc.runtime.evaluate import Score, run_episodes
+from btc.runtime.tick import TreePolicy
+from btc.runtime.train.config import SettingError, SynthConfig
+from btc.runtime.tree import Tree
+
+
+def load(path: str | os.PathLike) -> Program:
+    """Parse and check a .bt file; a mistake raises :class:`CompileError`."""
+    return _load(os.fspath(path))
+
+
+def loads(text: str, name: str = "<string>") -> Program:
+    """Parse and check .bt source text; ``name`` is the file name its errors show."""
+    return load_text(text, name)
+
+
+def configure(program: Program, *, seed: int | None = None, **settings: Any) -> SynthConfig:
+    """The program's synth block with ``settings`` (and ``seed``) replaced, checked as the
+    block is: an unknown name or a value out of range raises :class:`CompileError`."""
+    from btc.compiler._check import min_heights
+
+    if program.grammar is None:
+        raise CompileError(None, "no grammar block: synthesis searches the trees a grammar derives", path=program.path)
+    if program.task is None:
+        raise CompileError(None, "no task block: synthesis needs the task to train in", path=program.path)
+    if seed is not None:
+        settings["seed"] = seed
+    try:
+        config = program.synth.replace(**settings)
+    except SettingError as e:
+        raise CompileError(None, e.message) from None
+    need = min_heights(program.grammar)[program.grammar.start]
+    if need > config.depth:
+        raise CompileError(
+            program.grammar.spans[program.grammar.start],
+            f"start symbol '{program.grammar.start}' needs depth {need} to derive a complete tree; depth {config.depth} is too small",
+        )
+    return config
+
+
+@dataclass
+class Synthesis:
+    """What :func:`synthesize` returns: the program, the settings used, and the run —
+    each stage's result, the final tree and its hard-tree score."""
+
+    program: Program
+    config: SynthConfig
+    run: Any  # btc.runtime.train.pipeline.Run
+
+    @property
+    def tree(self) -> Tree:
+        """The final tree (fine-tuned, polished, pruned)."""
+        return self.run.tree
+
+    @property
+    def extracted(self) -> Tree:
+        """The tree extraction gave, before fine-tuning."""
+        return self.run.extracted
+
+    @property
+    def score(self) -> Score | None:
+        """The final tree's hard-tree score over ``eval_episodes`` episodes (None when the
+        run was interrupted before it)."""
+        return self.run.score
+
+    @property
+    def metrics(self) -> list:
+        """One row (a dict) per PPO update and per polishing generation, every stage."""
+        from btc.compiler._outputs import metrics_rows
+
+        return metrics_rows(self.run)
+
+    @property
+    def interrupted(self) -> bool:
+        return self.run.interrupted
+
+    @property
+    def env_steps(self) -> int:
+        return self.run.env_steps
+
+    @property
+    def seconds(self) -> float:
+        return self.run.seconds
+
+    def save(self, directory: str | os.PathLike, *, force: bool = False, command: str | None = None) -> list:
+        """Write what ``btc synth -o DIR`` writes; returns the paths.  A directory that
+        holds other files is refused unless ``force``.  ``command`` goes in the tree's
+        header (default: the equivalent ``btc synth`` command)."""
+        from btc.compiler._outputs import write_outputs
+
+        directory = os.fspath(directory)
+        refuse_nonempty(directory, force)
+        return write_outputs(directory, self, command or self.command())
+
+    def command(self) -> str:
+        """A ``btc synth`` command line that reproduces this run."""
+        parts = ["btc", "synth", os.path.basename(self.program.path), "-o", "OUT"]
+        for name, value in self.config.as_dict().items():
+            if getattr(self.program.synth, name) != value:
+                parts += ["--set", f"{name}={value.option_text() if name == 'extract' else value}"]
+        return " ".join(parts)
+
+
+def refuse_nonempty(directory: str, force: bool) -> None:
+    if not force and os.path.isdir(directory) and os.listdir(directory):
+        raise CompileError(None, f"{directory} is not empty: choose another directory, or pass --force (force=True) to overwrite it")
+
+
+def synthesize(
+    program: Program | str | os.PathLike,
+    *,
+    seed: int | None = None,
+    progress: Callable[[str, dict], None] | None = None,
+    **settings: Any,
+) -> Synthesis:
+    """Search, extract, fine-tune, polish, prune and score a tree for ``program``'s task.
+    Any synth setting may be given by keyword (``search=20000``, ``depth=4``); ``progress``
+    is called as ``progress(stage, row)`` after every update.  Ctrl-C ends the running
+    stage and the result holds the best tree so far (``.interrupted``)."""
+    from btc.compiler import lower
+    from btc.runtime.train.pipeline import run
+
+    if not isinstance(program, Program):
+        program = load(program)
+    config = configure(program, seed=seed, **settings)
+    graph = lower(program.grammar, config.depth)
+    return Synthesis(program, config, run(graph, program.task, config, progress))
+
+
+Treelike = Union[Program, Synthesis, str, "os.PathLike[str]"]
+
+
+def resolve(obj: Treelike, tree: str | None = None) -> tuple[Program, Tree]:
+    """(program, tree) from a program (its first tree, or the one named ``tree``), a
+    synthesis (its final tree) or a path."""
+    if isinstance(obj, Synthesis):
+        return obj.program, obj.tree
+    program = obj if isinstance(obj, Program) else load(obj)
+    if not program.trees:
+        raise CompileError(None, f"{program.path} has no tree block: write one, or run `btc synth {program.path} -o DIR` to make one")
+    if tree is None:
+        return program, program.trees[0]
+    for t in program.trees:
+        if t.name == tree:
+            return program, t
+    raise CompileError(None, f"{program.path} has no tree '{tree}'; it has " + ", ".join(t.name for t in program.trees))
+
+
+def evaluate(obj: Treelike, *, episodes: int = 100, seed: int = 0, env: str | None = None, tree: str | None = None) -> Score:
+    """Score the hard tree: episode ``i`` starts from ``reset(seed=seed + i)``.  ``env``
+    runs it in another gymnasium environment of the same spaces (an id, or
+    ``"module:EnvId"``).  The result is what ``btc eval --json`` prints."""
+    from btc.compiler._check import check_env_override
+
+    program, t = resolve(obj, tree)
+    if env is not None:
+        check_env_override(program.task, env)
+    return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, env)
+
+
+def export(obj: Treelike, target: str, out: str | os.PathLike | None = None, *, name: str | None = None,
+           tree: str | None = None, force: bool = False) -> "Files":
+    """The generated files ``{file name: text}`` for ``target`` (one of
+    :data:`btc.TARGETS`); with ``out`` they are also written there (a directory, or for
+    a one-file target a file path).  An existing file is refused unless ``force``."""
+    from btc.compiler.backends import export as generate
+    from btc.compiler.backends import write_files
+
+    program, t = resolve(obj, tree)
+    if out is not None and target == "python" and name is None and os.fspath(out).endswith(".py"):
+        name = os.path.basename(os.fspath(out))[:-3]  # the module's own name, for its docstring's import
+    files = Files(generate(program, t, target, name))
+    if out is not None:
+        files.paths = write_files(files, os.fspath(out), force)
+    return files
+
+
+class Files(dict):
+    """``{file name: text}``; ``.paths`` lists where they were written (empty if not)."""
+
+    paths: list[str] = []
+
+
+class Policy:
+    """The tick interpreter as a policy for your own gymnasium loop::
+
+        policy = btc.Policy(btc.load("out/cartpole.bt"))
+        obs, _ = env.reset(seed=0); policy.reset()
+        action = policy.act(obs)
+
+    ``reset()`` at each episode's start (it clears history features), ``act(obs)`` each
+    step: the action in the environment's own format."""
+
+    def __init__(self, obj: Treelike, tree: str | None = None):
+        self.program, self.tree = resolve(obj, tree)
+        self._policy = TreePolicy(self.program.task, self.tree.root)
+
+    def reset(self) -> None:
+        self._policy.reset()
+
+    def act(self, obs: Any) -> Any:
+        return self._policy.act(obs)
+
+    def make_env(self, **kwargs: Any) -> Any:
+        """The task's environment (gymnasium), e.g. ``make_env(render_mode="human")``."""
+        return self.program.task.make_env(**kwargs)
+
+
+def show(obj: Treelike, tree: str | None = None) -> str:
+    """The tree for people, as ``btc show`` prints it: conditions and actions as
+    formulas over the inputs' names."""
+    from btc.compiler import show_text
+
+    program, t = resolve(obj, tree)
+    return show_text(t, program.task)

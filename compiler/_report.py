@@ -1,0 +1,79 @@
+"""What ``btc synth`` prints: a progress line while it trains and a summary at the end."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+
+def number(value, fmt: str = "8.2f") -> str:
+    """A value for the progress line: "—" before there is one (no episode finished yet)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—".rjust(int(fmt.split(".")[0] or 0))
+    return format(value, fmt)
+
+
+class ProgressLine:
+    """A one-line progress display on stderr: stage, steps, mean return, ω entropy or the
+    gate temperature, time.  On a terminal it redraws one line; elsewhere it prints a
+    line per tenth of each stage."""
+
+    def __init__(self, config, stream=None):
+        self.totals = {"search": config.search, "finetune": config.finetune, "polish": config.polish}
+        self.stream = stream or sys.stderr
+        self.live = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.stage: str | None = None
+        self.tenth = -1
+
+    def __call__(self, stage: str, row: dict) -> None:
+        if stage != self.stage:
+            if self.stage is not None and self.live:
+                self.stream.write("\n")
+            self.stage, self.tenth = stage, -1
+        total = self.totals[stage]
+        frac = min(row["step"] / max(total, 1), 1.0)
+        if not self.live and int(10 * frac) == self.tenth:
+            return
+        self.tenth = int(10 * frac)
+        bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
+        if stage == "search":
+            extra = f"ω entropy {row['arch_entropy']:.3f}"
+        elif stage == "finetune":
+            extra = f"temperature {row['temperature']:.3f}"
+        else:
+            extra = f"best {number(row['best_return'], '.2f')}"
+        text = (
+            f"{stage:>8} [{bar}] {row['step']:>8,}/{total:,} steps  mean return {number(row['mean_return'])}  "
+            f"{extra}  {row['seconds']:5.0f}s"
+        )
+        self.stream.write("\r" + text if self.live else text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.stage is not None and self.live:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def summary_text(synthesis, paths: list) -> str:
+    from btc.runtime.tree import count_nodes, count_params
+
+    run = synthesis.run
+    root = run.tree.root
+    lines = []
+    if run.interrupted:
+        lines.append("interrupted: kept the best tree found so far; run the same command again to start over")
+    lines.append(
+        f"trained {run.env_steps:,} environment steps in {run.seconds:.0f}s "
+        f"(search {run.search.env_steps:,}, fine-tuning {run.finetuned.env_steps if run.finetuned else 0:,}, "
+        f"polishing {run.polished.env_steps if run.polished else 0:,})"
+    )
+    if run.pruned is not None:
+        lines += run.pruned.lines()
+    if run.score is not None:
+        s = run.score
+        lines.append(f"hard tree: {s.mean:.2f} ± {s.std:.2f} over {s.episodes} episodes; {count_nodes(root)} nodes, {count_params(root)} parameters")
+    else:
+        lines.append("hard tree: not scored (interrupted before the final evaluation)")
+    lines.append("wrote " + ", ".join(paths))
+    return "\n".join(lines)

@@ -1,0 +1,26 @@
+"""``btc eval --video DIR``: the hard tree's episodes recorded with gymnasium's
+RecordVideo (one MP4 per episode; it needs moviepy, in the ``video`` extra)."""
+
+from __future__ import annotations
+
+from ._source import CompileError
+
+
+def record(program, tree, directory: str, episodes: int, seed: int, env_id: str | None):
+    """Score the tree as ``btc eval`` does while recording every episode."""
+    import gymnasium as gym
+
+    from btc.runtime.evaluate import run_episodes
+    from btc.runtime.tick import TreePolicy
+
+    try:
+        import moviepy  # noqa: F401  (RecordVideo's encoder)
+    except ImportError:
+        raise CompileError(None, "--video needs moviepy: pip install 'btc[video]'") from None
+    task = program.task
+
+    def make_env(other: str | None = None):
+        env = task.make_env(other, render_mode="rgb_array")
+        return gym.wrappers.RecordVideo(env, directory, episode_trigger=lambda _: True, name_prefix=tree.name, disable_logger=True)
+
+    return run_episodes(TreePolicy(task, tree.root), task, episodes, seed, env_id, make_env=make_env)

@@ -1,0 +1,233 @@
+"""Every synthesis setting, once: its type, default, range and one-line doc.
+
+:class:`SynthConfig` is the one place they live.  The ``.bt`` synth block, the command
+line (``--set KEY=VALUE``) and the Python API (``btc.synthesize(..., search=20000)``)
+are all checked by :func:`check_setting` against it, so each gets the same message for
+the same mistake; docs/language.md's settings table is generated from it
+(:func:`settings_table`).  Torch-free: checking a file needs no training code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+
+class SettingError(ValueError):
+    """A setting's name or value is wrong; ``str()`` is the message a user sees."""
+
+    def __init__(self, name: str, message: str):
+        super().__init__(message)
+        self.name = name
+        self.message = message
+
+
+@dataclass(frozen=True)
+class Extract:
+    """How the trained graph becomes one tree: ``fallback`` (the paper's Algorithm 1:
+    every production within ``threshold`` of the likeliest kept, ordered by ``order`` of
+    probability) or ``greedy`` (the likeliest production everywhere)."""
+
+    method: Literal["fallback", "greedy"] = "fallback"
+    threshold: float = 0.1
+    order: Literal["ascending", "descending"] = "ascending"
+
+    def __post_init__(self) -> None:
+        if self.method not in ("fallback", "greedy"):
+            raise SettingError("extract", "extract takes fallback(threshold = 0.1) or greedy()")
+        if not 0 <= self.threshold <= 1:
+            raise SettingError("extract", "threshold is a probability gap, between 0 and 1")
+        if self.order not in ("ascending", "descending"):
+            raise SettingError("extract", "order is ascending or descending (of probability)")
+
+    def __str__(self) -> str:
+        if self.method == "greedy":
+            return "greedy()"
+        return f"fallback(threshold = {self.threshold:g}, order = {self.order})"
+
+    def option_text(self) -> str:
+        """The form :meth:`parse` reads."""
+        return "greedy" if self.method == "greedy" else f"fallback:{self.threshold:g}:{self.order}"
+
+    @classmethod
+    def parse(cls, text: str) -> "Extract":
+        """The command line's form: ``greedy``, ``fallback`` or ``fallback:0.2[:descending]``."""
+        if text == "greedy":
+            return cls("greedy")
+        kind, _, rest = text.partition(":")
+        if kind != "fallback":
+            raise SettingError("extract", "expected greedy, fallback or fallback:THRESHOLD[:ascending|descending]")
+        threshold, _, order = rest.partition(":")
+        try:
+            value = float(threshold) if threshold else 0.1
+        except ValueError:
+            raise SettingError("extract", f"the threshold must be a number, not '{threshold}'") from None
+        return cls("fallback", value, order or "ascending")  # type: ignore[arg-type]
+
+
+def setting(default: Any, doc: str, low: float | None = None, high: float | None = None, *, above: float | None = None) -> Any:
+    """A field of :class:`SynthConfig`: ``low``/``high`` are inclusive bounds, ``above`` an
+    exclusive lower bound (a temperature must be > 0)."""
+    return field(default=default, metadata={"doc": doc, "low": low, "high": high, "above": above})
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """The settings of one synthesis run.  ``SynthConfig(search=20000)`` is checked like a
+    synth block; :meth:`replace` returns a checked copy."""
+
+    # budgets and shape
+    depth: int = setting(3, "derivation-graph depth bound d (levels of nodes, root = 1)", 1)
+    search: int = setting(100_000, "environment steps of architecture search", 0)
+    finetune: int = setting(50_000, "environment steps of fine-tuning the extracted tree", 0)
+    polish: int = setting(0, "environment steps of polishing: the cross-entropy method on the tree's parameters, scored by the hard tree (0 skips it)", 0)
+    extract: Extract = setting(Extract(), "fallback(threshold = λ, order = ascending) or greedy()")
+    seed: int = setting(0, "random seed: the same file and seed give the same tree", 0)
+    eval_episodes: int = setting(1000, "episodes of the final hard-tree evaluation", 1)
+    # search: PPO over ω and θ
+    temperature: float = setting(1.0, "gate temperature of the soft semantics during search", above=0)
+    envs: int = setting(8, "parallel environments", 1)
+    rollout: int = setting(32, "steps per environment per PPO update", 1)
+    lr: float = setting(0.01, "learning rate of the node parameters θ", 0)
+    arch_lr: float = setting(0.01, "learning rate of the architecture weights ω", 0)
+    critic_lr: float = setting(0.001, "learning rate of the critic", 0)
+    gamma: float = setting(0.98, "discount factor", 0, 1)
+    gae_lambda: float = setting(0.8, "GAE λ", 0, 1)
+    epochs: int = setting(20, "PPO epochs per update", 1)
+    minibatches: int = setting(1, "PPO minibatches per epoch", 1)
+    clip: float = setting(0.2, "PPO clip range", 0)
+    entropy: float = setting(0.0, "entropy bonus of the action distribution", 0)
+    arch_entropy: float = setting(0.0, "entropy bonus on the architecture weights' choice of production: keeps ω from collapsing where the reward says nothing yet", 0)
+    alternate: int = setting(1, "minibatch steps per phase of the ω / θ alternation (0: step both together)", 0)
+    anneal: int = setting(1, "1: learning rates decay linearly to 0 over the run; 0: constant", 0, 1)
+    grad_clip: float = setting(0.5, "gradient-norm clip, per parameter group", 0)
+    log_std: float = setting(0.0, "initial log-std of the Gaussian policy (continuous actions)")
+    critic_hidden: int = setting(64, "width of the critic MLP's two hidden layers", 1)
+    critic_minibatches: int = setting(0, "0: the critic steps with each policy minibatch; N: the critic is fitted on its own after the policy's epochs, N minibatches an epoch", 0)
+    noise_correlation: float = setting(0.0, "AR(1) coefficient ρ of the exploration noise on continuous actions: each push lasts about 1/(1−ρ) steps (0: independent noise)", 0, 1)
+    action_noise: float = setting(0.0, "std of seeded Gaussian noise added to action nodes' initial parameters at the start of search", 0)
+    condition_noise: float = setting(0.0, "std of seeded Gaussian noise added to condition nodes' initial parameters at the start of search", 0)
+    default_scale: float = setting(1.0, "magnitude of the default action's logit in the soft model (discrete; the argmax, hence the hard tree, is unchanged)", 0.01)
+    # fine-tuning
+    finetune_lr: float = setting(0.01, "learning rate of the node parameters θ during fine-tuning", 0)
+    finetune_temperature: float = setting(1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", above=0)
+    finetune_entropy: float = setting(0.0, "entropy bonus of the action distribution during fine-tuning", 0)
+    finetune_evals: int = setting(4, "times the hard tree is scored (10 episodes, counted in the budget) over fine-tuning; the best one is kept", 1)
+    # polishing
+    polish_population: int = setting(16, "candidate trees per polishing generation", 2)
+    polish_episodes: int = setting(3, "episodes that score each candidate (the same episodes for the whole generation)", 1)
+    polish_sigma: float = setting(0.5, "initial spread of polishing, in units of each parameter's effect on its node's output", 0)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, check_setting(f.name, getattr(self, f.name)))
+
+    def replace(self, **changes: Any) -> "SynthConfig":
+        """A copy with ``changes``, each checked; an unknown name raises :class:`SettingError`."""
+        for name in changes:
+            spec(name)
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def overrides(self) -> dict:
+        """The settings that differ from the defaults, by name."""
+        base = SynthConfig()
+        return {k: v for k, v in self.as_dict().items() if getattr(base, k) != v}
+
+    @property
+    def total_steps(self) -> int:
+        """The training budget: search + fine-tuning + polishing."""
+        return self.search + self.finetune + self.polish
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One setting as the checks and the docs see it."""
+
+    name: str
+    type: type
+    default: Any
+    doc: str
+    low: float | None
+    high: float | None
+    above: float | None
+
+    @property
+    def range_text(self) -> str:
+        if self.above is not None:
+            return f"> {self.above:g}"
+        if self.low is not None and self.high is not None:
+            return f"{self.low:g} – {self.high:g}"
+        if self.low is not None:
+            return f"≥ {self.low:g}"
+        if self.high is not None:
+            return f"≤ {self.high:g}"
+        return ""
+
+    @property
+    def type_name(self) -> str:
+        return {int: "int", float: "float", Extract: "extract"}[self.type]
+
+
+_TYPES = {"int": int, "float": float, "Extract": Extract}
+
+
+def specs() -> dict[str, Spec]:
+    """Every setting, in SynthConfig's order."""
+    out = {}
+    for f in dataclasses.fields(SynthConfig):
+        m = f.metadata
+        out[f.name] = Spec(f.name, _TYPES[str(f.type)], f.default, m["doc"], m["low"], m["high"], m["above"])
+    return out
+
+
+def spec(name: str) -> Spec:
+    table = specs()
+    if name not in table:
+        close = difflib.get_close_matches(name, table, n=1)
+        hint = f"; did you mean '{close[0]}'?" if close else "; the settings are " + ", ".join(table)
+        raise SettingError(name, f"unknown synth setting '{name}'{hint}")
+    return table[name]
+
+
+def check_setting(name: str, value: Any) -> Any:
+    """``value`` as setting ``name`` takes it (an int for a whole-number setting), or a
+    :class:`SettingError` with the message the synth block would get."""
+    s = spec(name)
+    if s.type is Extract:
+        if isinstance(value, str):
+            return Extract.parse(value)
+        if not isinstance(value, Extract):
+            raise SettingError(name, "extract takes fallback(threshold = 0.1) or greedy()")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SettingError(name, f"synth setting '{name}' takes a number")
+    v: int | float = float(value)
+    if s.type is int:
+        if v != int(v):
+            raise SettingError(name, f"synth setting '{name}' takes a whole number")
+        v = int(v)
+    if s.above is not None and not v > s.above:
+        raise SettingError(name, f"synth setting '{name}' must be > {s.above:g}")
+    too_low = s.low is not None and v < s.low
+    too_high = s.high is not None and v > s.high
+    if too_low or too_high:
+        if s.low is not None and s.high is not None:
+            bound = f"between {s.low:g} and {s.high:g}"
+        else:
+            bound = f">= {s.low:g}" if too_low else f"<= {s.high:g}"
+        raise SettingError(name, f"synth setting '{name}' must be {bound}")
+    return v
+
+
+def settings_table() -> str:
+    """The Markdown table of every setting (docs/language.md carries it; a test compares)."""
+    rows = ["| setting | type | default | range | meaning |", "|---|---|---|---|---|"]
+    for s in specs().values():
+        default = str(s.default) if s.type is Extract else f"{s.default:,}" if s.type is int else f"{s.default:g}"
+        rows.append(f"| `{s.name}` | {s.type_name} | `{default}` | {s.range_text} | {s.doc} |")
+    return "\n".join(rows) + "\n"
