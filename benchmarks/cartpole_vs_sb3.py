@@ -2,9 +2,10 @@
 stable-baselines3 PPO with rl-baselines3-zoo's CartPole hyperparameters, on the same
 machine in the same run.
 
-For each method and seed: the wall time until the mean return of the last 100 training
+For each method and seed: the wall time until the mean return of the last 16 training
 episodes first reaches 475 (both measured the same way, from the episodes each trainer
-finished), the wall time of the whole 100k-step run, and the final policy's score over 100
+finished, after every update; 16 is the window of the mean return btc's search reports),
+the wall time of the whole 100k-step run, and the final policy's score over 100
 evaluation episodes (episode i from ``reset(seed=i)``, as ``btc eval`` scores): the greedy
 tree ticked by the interpreter for btc, the deterministic (argmax) MLP policy for SB3.
 
@@ -22,11 +23,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
 from _machine import cpu  # benchmarks/_machine.py
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET = 475.0
+# Both are measured over their last 100 finished training episodes: btc's progress rows
+# list the returns of the episodes that ended in each update (row["finished"]).
 WINDOW = 100
 
 
@@ -35,26 +37,37 @@ def window_mean(returns: list) -> float:
 
 
 def run_btc(seed: int, steps: int) -> dict:
-    from btc.compiler import load, lower
-    from btc.compiler._synth import SearchResult, greedy_tree, settings_for
-    from btc.runtime.evaluate import run_episodes
-    from btc.runtime.train.ppo import PPOConfig, PPOTrainer
-    from btc.runtime.tick import TreePolicy
+    """Architecture search alone (``finetune=0, polish=0``), then the greedy tree, scored
+    over 100 episodes.  The search's progress rows give the returns of the episodes that
+    ended in each update and the seconds since it started."""
+    import btc
 
-    program = load(str(ROOT / "examples" / "cartpole.bt"))
-    settings = settings_for(program, seed=seed, steps=steps)
-    graph = lower(program.grammar, settings["depth"])
-    trainer = PPOTrainer(graph, program.task, PPOConfig.from_settings(settings))
-    start, hit, hit_steps = time.perf_counter(), None, None
-    for update in trainer.run():
-        if hit is None and len(trainer.returns) >= 1 and window_mean(trainer.returns) >= TARGET:
-            hit, hit_steps = time.perf_counter() - start, update.step
-    wall = time.perf_counter() - start
-    if trainer.best is not None:
-        trainer.model.load_state_dict(trainer.best)
-    tree = greedy_tree(program, SearchResult(graph, trainer.model))
-    score = run_episodes(TreePolicy(program.task, tree.root), program.task, episodes=100, seed=0)
-    return {"hit_s": hit, "hit_steps": hit_steps, "wall_s": wall, "steps": update.step, "score": score.mean}
+    program = btc.load(ROOT / "examples" / "cartpole.bt")
+    hit: list = []
+    returns: list = []
+    last: dict = {}
+
+    def progress(stage: str, row: dict) -> None:
+        if stage != "search":
+            return
+        last.update(row)
+        returns.extend(row["finished"])
+        if not hit and returns and window_mean(returns) >= TARGET:
+            hit.append((row["seconds"], row["step"]))
+
+    result = btc.synthesize(
+        program,
+        seed=seed,
+        search=steps,
+        finetune=0,
+        polish=0,
+        extract=btc.Extract("greedy"),
+        eval_episodes=100,
+        progress=progress,
+    )
+    hit_s, hit_steps = hit[0] if hit else (None, None)
+    wall = last.get("seconds", result.run.search.seconds)
+    return {"hit_s": hit_s, "hit_steps": hit_steps, "wall_s": wall, "steps": result.run.search.env_steps, "score": result.score.mean}
 
 
 def run_sb3(seed: int, steps: int) -> dict:
@@ -82,8 +95,19 @@ def run_sb3(seed: int, steps: int) -> dict:
     torch.set_num_threads(1)
     env = make_vec_env("CartPole-v1", n_envs=8, seed=seed)
     model = PPO(
-        "MlpPolicy", env, n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98, n_epochs=20, ent_coef=0.0,
-        learning_rate=linear(0.001), clip_range=linear(0.2), seed=seed, device="cpu", verbose=0,
+        "MlpPolicy",
+        env,
+        n_steps=32,
+        batch_size=256,
+        gae_lambda=0.8,
+        gamma=0.98,
+        n_epochs=20,
+        ent_coef=0.0,
+        learning_rate=linear(0.001),
+        clip_range=linear(0.2),
+        seed=seed,
+        device="cpu",
+        verbose=0,
     )
     watch = Watch()
     model.learn(total_timesteps=steps, callback=watch)
@@ -101,7 +125,13 @@ def run_sb3(seed: int, steps: int) -> dict:
             done = term or trunc
         returns.append(total)
     eval_env.close()
-    return {"hit_s": watch.hit, "hit_steps": watch.hit_steps, "wall_s": wall, "steps": model.num_timesteps, "score": float(np.mean(returns))}
+    return {
+        "hit_s": watch.hit,
+        "hit_steps": watch.hit_steps,
+        "wall_s": wall,
+        "steps": model.num_timesteps,
+        "score": float(np.mean(returns)),
+    }
 
 
 def fmt(v, spec):
@@ -125,9 +155,10 @@ def main() -> None:
             r = runners[method](seed, args.steps)
             rows.append((method, seed, r))
             print(f"# {method} seed {seed}: {r}", flush=True)
-    print(f"\nCartPole-v1, {args.steps:,} steps; {machine()}, "
-          f"{torch.get_num_threads()} torch thread(s), {datetime.date.today()}\n")
-    print(f"| method | seed | time to mean return ≥ {TARGET:g} (last {WINDOW} episodes) | steps then | wall, whole run | final score (100 episodes) |")
+    print(f"\nCartPole-v1, {args.steps:,} steps; {machine()}, {torch.get_num_threads()} torch thread(s), {datetime.date.today()}\n")
+    print(
+        f"| method | seed | time to mean return ≥ {TARGET:g} (last {WINDOW} episodes) | steps then | wall, whole run | final score (100 episodes) |"
+    )
     print("|---|---|---|---|---|---|")
     for method, seed, r in rows:
         name = "btc synth (greedy tree)" if method == "btc" else "SB3 PPO (rl-zoo)"
@@ -136,8 +167,10 @@ def main() -> None:
         hits = [r["hit_s"] for m, _, r in rows if m == method and r["hit_s"] is not None]
         walls = [r["wall_s"] for m, _, r in rows if m == method]
         if walls:
-            print(f"\n{method}: mean time to {TARGET:g}: {fmt(np.mean(hits) if hits else None, '.1f')} s "
-                  f"({len(hits)}/{len(walls)} seeds reached it), mean wall {np.mean(walls):.1f} s")
+            print(
+                f"\n{method}: mean time to {TARGET:g}: {fmt(np.mean(hits) if hits else None, '.1f')} s "
+                f"({len(hits)}/{len(walls)} seeds reached it), mean wall {np.mean(walls):.1f} s"
+            )
     btc_w = [r["wall_s"] for m, _, r in rows if m == "btc"]
     sb3_w = [r["wall_s"] for m, _, r in rows if m == "sb3"]
     if btc_w and sb3_w:

@@ -5,7 +5,7 @@ run with rl-baselines3-zoo's hyperparameters on the same step budget, 3 seeds ea
 
 Every agent is scored deterministically (greedy action; the tree's hard semantics) over
 the same N evaluation episodes: episode i starts from ``reset(seed=EVAL_SEED + i)``, as
-:func:`btc.runtime.evaluate.run_episodes` does.  The table shows mean ± std pooled over
+:func:`btc.evaluate` does.  The table shows mean ± std pooled over
 all seeds' episodes, the spread of the per-seed means, environment steps and wall time of
 training (evaluation excluded), and the time as a ratio of PPO's on the same task in the
 same run.
@@ -23,9 +23,8 @@ merged files without training anything:
     python benchmarks/classic_control.py --methods ours,ablation --out benchmarks/results/ours.json
     python benchmarks/classic_control.py --render benchmarks/results/*.json
 
-Our column calls ``synthesize(path, seed=, extract=, episodes=)`` from the synthesis
-pipeline (``btc.compiler._synth``) with the example file's own search, fine-tune and
-polish budgets (``--steps`` rescales them, keeping their ratios); ``nopolish`` runs the
+Our column calls ``btc.synthesize(path, seed=, extract=, eval_episodes=)`` with the
+example file's own search, fine-tune and polish budgets (``--steps`` rescales them, keeping their ratios); ``nopolish`` runs the
 same pipeline with the polishing steps given to fine-tuning; it reports the pipeline's
 training env steps, its hard-tree score and the pruned tree's size.  stable-baselines3 is an optional extra
 (``baselines``), never a dependency of btc itself.
@@ -44,8 +43,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 from _machine import cpu  # benchmarks/_machine.py
+
+import btc
 
 ROOT = Path(__file__).resolve().parent.parent
 EVAL_SEED = 0
@@ -74,16 +74,19 @@ BENCHES = [
 ]
 ABLATION_TASKS = ("MountainCarContinuous-v0", "Pendulum-v1")
 ABLATION_METHODS = {
-    "fallback, ascending": Extract("fallback", 0.1, "ascending"),
-    "fallback, descending": Extract("fallback", 0.1, "descending"),
-    "greedy": Extract("greedy"),
+    "fallback, ascending": btc.Extract("fallback", 0.1, "ascending"),
+    "fallback, descending": btc.Extract("fallback", 0.1, "descending"),
+    "greedy": btc.Extract("greedy"),
 }
 NO_POLISH = "ours, no polish"
 # Table 2's baselines (DDQN in the paper; DQN here), for the discrete tasks.
 PAPER_BASELINES = {
-    ("CartPole-v1", "ppo"): 500.00, ("CartPole-v1", "dqn"): 500.00,
-    ("Acrobot-v1", "ppo"): -89.75, ("Acrobot-v1", "dqn"): -92.94,
-    ("MountainCar-v0", "ppo"): -167.09, ("MountainCar-v0", "dqn"): -150.90,
+    ("CartPole-v1", "ppo"): 500.00,
+    ("CartPole-v1", "dqn"): 500.00,
+    ("Acrobot-v1", "ppo"): -89.75,
+    ("Acrobot-v1", "dqn"): -92.94,
+    ("MountainCar-v0", "ppo"): -167.09,
+    ("MountainCar-v0", "dqn"): -150.90,
 }
 PAPER_GREEDY = {"MountainCarContinuous-v0": 83.89, "Pendulum-v1": -1020.70}
 
@@ -97,38 +100,97 @@ def lin(value: float):
 # rl-zoo's VecNormalize of observations and rewards; policy_kwargs as the zoo gives them.
 ZOO = {
     ("ppo", "CartPole-v1"): dict(
-        n_envs=8, n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98, n_epochs=20, ent_coef=0.0,
-        learning_rate=lin(0.001), clip_range=lin(0.2),
+        n_envs=8,
+        n_steps=32,
+        batch_size=256,
+        gae_lambda=0.8,
+        gamma=0.98,
+        n_epochs=20,
+        ent_coef=0.0,
+        learning_rate=lin(0.001),
+        clip_range=lin(0.2),
     ),
     ("ppo", "Acrobot-v1"): dict(normalize=True, n_envs=16, n_steps=256, gae_lambda=0.94, gamma=0.99, n_epochs=4, ent_coef=0.0),
     ("ppo", "MountainCar-v0"): dict(normalize=True, n_envs=16, n_steps=16, gae_lambda=0.98, gamma=0.99, n_epochs=4, ent_coef=0.0),
     ("ppo", "MountainCarContinuous-v0"): dict(
-        normalize=True, n_envs=1, batch_size=256, n_steps=8, gamma=0.9999, learning_rate=7.77e-05, ent_coef=0.00429,
-        clip_range=0.1, n_epochs=10, gae_lambda=0.9, max_grad_norm=5, vf_coef=0.19, use_sde=True,
+        normalize=True,
+        n_envs=1,
+        batch_size=256,
+        n_steps=8,
+        gamma=0.9999,
+        learning_rate=7.77e-05,
+        ent_coef=0.00429,
+        clip_range=0.1,
+        n_epochs=10,
+        gae_lambda=0.9,
+        max_grad_norm=5,
+        vf_coef=0.19,
+        use_sde=True,
         policy_kwargs=dict(log_std_init=-3.29, ortho_init=False),
     ),
     ("ppo", "Pendulum-v1"): dict(
-        n_envs=4, n_steps=1024, gae_lambda=0.95, gamma=0.9, n_epochs=10, ent_coef=0.0, learning_rate=1e-3,
-        clip_range=0.2, use_sde=True, sde_sample_freq=4,
+        n_envs=4,
+        n_steps=1024,
+        gae_lambda=0.95,
+        gamma=0.9,
+        n_epochs=10,
+        ent_coef=0.0,
+        learning_rate=1e-3,
+        clip_range=0.2,
+        use_sde=True,
+        sde_sample_freq=4,
     ),
     ("dqn", "CartPole-v1"): dict(
-        learning_rate=2.3e-3, batch_size=64, buffer_size=100_000, learning_starts=1000, gamma=0.99,
-        target_update_interval=10, train_freq=256, gradient_steps=128, exploration_fraction=0.16,
-        exploration_final_eps=0.04, policy_kwargs=dict(net_arch=[256, 256]),
+        learning_rate=2.3e-3,
+        batch_size=64,
+        buffer_size=100_000,
+        learning_starts=1000,
+        gamma=0.99,
+        target_update_interval=10,
+        train_freq=256,
+        gradient_steps=128,
+        exploration_fraction=0.16,
+        exploration_final_eps=0.04,
+        policy_kwargs=dict(net_arch=[256, 256]),
     ),
     ("dqn", "Acrobot-v1"): dict(
-        learning_rate=6.3e-4, batch_size=128, buffer_size=50_000, learning_starts=0, gamma=0.99,
-        target_update_interval=250, train_freq=4, gradient_steps=-1, exploration_fraction=0.12,
-        exploration_final_eps=0.1, policy_kwargs=dict(net_arch=[256, 256]),
+        learning_rate=6.3e-4,
+        batch_size=128,
+        buffer_size=50_000,
+        learning_starts=0,
+        gamma=0.99,
+        target_update_interval=250,
+        train_freq=4,
+        gradient_steps=-1,
+        exploration_fraction=0.12,
+        exploration_final_eps=0.1,
+        policy_kwargs=dict(net_arch=[256, 256]),
     ),
     ("dqn", "MountainCar-v0"): dict(
-        learning_rate=4e-3, batch_size=128, buffer_size=10_000, learning_starts=1000, gamma=0.98,
-        target_update_interval=600, train_freq=16, gradient_steps=8, exploration_fraction=0.2,
-        exploration_final_eps=0.07, policy_kwargs=dict(net_arch=[256, 256]),
+        learning_rate=4e-3,
+        batch_size=128,
+        buffer_size=10_000,
+        learning_starts=1000,
+        gamma=0.98,
+        target_update_interval=600,
+        train_freq=16,
+        gradient_steps=8,
+        exploration_fraction=0.2,
+        exploration_final_eps=0.07,
+        policy_kwargs=dict(net_arch=[256, 256]),
     ),
     ("sac", "MountainCarContinuous-v0"): dict(
-        learning_rate=3e-4, buffer_size=50_000, batch_size=512, ent_coef=0.1, train_freq=32, gradient_steps=32,
-        gamma=0.9999, tau=0.01, learning_starts=0, use_sde=True, policy_kwargs=dict(log_std_init=-3.67, net_arch=[64, 64]),
+        learning_rate=3e-4,
+        buffer_size=50_000,
+        batch_size=512,
+        ent_coef=0.1,
+        train_freq=32,
+        gradient_steps=32,
+        gamma=0.9999,
+        tau=0.01,
+        learning_starts=0,
+        use_sde=True,
+        policy_kwargs=dict(log_std_init=-3.67, net_arch=[64, 64]),
     ),
     ("sac", "Pendulum-v1"): dict(learning_rate=1e-3),
 }
@@ -145,9 +207,18 @@ class Run:
     def record(self, task: str, method: str, seed: int, budget: int, **extra) -> dict:
         """One row of a result file: everything the tables need, and the raw returns."""
         return dict(
-            task=task, method=method, seed=seed, budget=budget, env_steps=int(self.env_steps),
-            mean=float(np.mean(self.returns)), std=float(np.std(self.returns)), episodes=len(self.returns),
-            train_s=round(self.wall_s, 2), nodes=self.nodes, params=self.params, **extra,
+            task=task,
+            method=method,
+            seed=seed,
+            budget=budget,
+            env_steps=int(self.env_steps),
+            mean=float(np.mean(self.returns)),
+            std=float(np.std(self.returns)),
+            episodes=len(self.returns),
+            train_s=round(self.wall_s, 2),
+            nodes=self.nodes,
+            params=self.params,
+            **extra,
             returns=[round(float(r), 4) for r in self.returns],
         )
 
@@ -227,12 +298,9 @@ def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=
     + fine-tune + polish).  Training time ends at the last training update (the final
     scoring excluded).  ``polished=False``: the polishing ablation, the polishing steps
     given to fine-tuning instead."""
-    from btc.compiler._synth import synthesize
-    from btc.runtime.tree import count_nodes, count_params
-
     path = str(ROOT / bench.example)
     synth = load_program(path).synth
-    search, finetune, polish = synth["search"], synth["finetune"], synth["polish"]
+    search, finetune, polish = synth.search, synth.finetune, synth.polish
     if steps is not None:  # rescale the file's budgets to ``steps``, keeping their ratio
         total = search + finetune + polish
         search, polish = max(1, round(steps * search / total)), round(steps * polish / total)
@@ -245,13 +313,13 @@ def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=
         last_update[0] = time.perf_counter()
 
     start = time.perf_counter()
-    result = synthesize(
-        path, seed=seed, steps=search, finetune=finetune, polish=polish, extract=extract, episodes=episodes, progress=progress
+    settings = {} if extract is None else {"extract": extract}  # None: the file's own extraction
+    result = btc.synthesize(
+        path, seed=seed, search=search, finetune=finetune, polish=polish, eval_episodes=episodes, progress=progress, **settings
     )
     wall = (last_update[0] or time.perf_counter()) - start
-    root = result.tree.root
-    budget = result.settings["search"] + result.settings["finetune"] + result.settings["polish"]
-    return Run(result.score.returns, result.env_steps, wall, count_nodes(root), count_params(root)), budget
+    budget = result.config.total_steps
+    return Run(result.score.returns, result.env_steps, wall, result.tree.n_nodes, result.tree.n_params), budget
 
 
 # ---- tables --------------------------------------------------------------------------
@@ -339,9 +407,7 @@ def ablation_table(groups: dict) -> list:
 
 
 def load_program(path):
-    from btc.compiler import load
-
-    return load(str(path))
+    return btc.load(path)
 
 
 def polish_table(groups: dict) -> list:
@@ -374,7 +440,10 @@ def render(rows: list) -> str:
     machines = sorted({r["machine"] for r in rows})
     dates = sorted({r["date"][:10] for r in rows})
     out = ["# Classic control: btc beside stable-baselines3 (rl-zoo hyperparameters)", ""]
-    out += [f"Machine: {'; '.join(machines)}. Dates: {', '.join(dates)}. Evaluation episodes per seed: {', '.join(map(str, episodes))}.", ""]
+    out += [
+        f"Machine: {'; '.join(machines)}. Dates: {', '.join(dates)}. Evaluation episodes per seed: {', '.join(map(str, episodes))}.",
+        "",
+    ]
     commands = sorted({r["command"] for r in rows})
     out += ["Commands:", "", *[f"    {c}" for c in commands], ""]
     out += main_table(groups, BENCHES)
@@ -409,11 +478,13 @@ def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--tasks", default=",".join(b.env_id for b in BENCHES), help="comma-separated env ids")
     ap.add_argument(
-        "--methods", default="ours,ppo,dqn,sac,ablation,nopolish",
+        "--methods",
+        default="ours,ppo,dqn,sac,ablation,nopolish",
         help="comma-separated: ours, ppo, dqn, sac, ablation (extraction), nopolish (ours without polishing)",
     )
     ap.add_argument(
-        "--extractions", default="ascending,descending,greedy",
+        "--extractions",
+        default="ascending,descending,greedy",
         help="the extraction ablation's variants, comma-separated: ascending, descending (fallback extraction's orders), greedy",
     )
     ap.add_argument("--seeds", type=int, default=3, help="how many seeds, from --first-seed on")
@@ -459,7 +530,10 @@ def main(argv=None) -> str:
         rows.append(row)
         if args.out:
             save_row(args.out, row)
-        print(f"{bench.env_id} {method} seed {seed}: {row['mean']:.2f} ± {row['std']:.2f} after {row['env_steps']} steps in {run.wall_s:.1f}s", file=sys.stderr)
+        print(
+            f"{bench.env_id} {method} seed {seed}: {row['mean']:.2f} ± {row['std']:.2f} after {row['env_steps']} steps in {run.wall_s:.1f}s",
+            file=sys.stderr,
+        )
 
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     for bench in benches:
@@ -477,7 +551,7 @@ def main(argv=None) -> str:
                 extract = ABLATION_METHODS[name]
                 for seed in seeds:
                     done(bench, name, seed, *run_ours(bench, seed, args.steps, args.episodes, extract=extract))
-        if "nopolish" in methods and load_program(ROOT / bench.example).synth["polish"] > 0:
+        if "nopolish" in methods and load_program(ROOT / bench.example).synth.polish > 0:
             for seed in seeds:
                 done(bench, NO_POLISH, seed, *run_ours(bench, seed, args.steps, args.episodes, polished=False))
     text = render(rows) if rows else ""

@@ -1,8 +1,8 @@
 """Time per tick of a discrete tree, run five ways on the same states: btc's tick
-interpreter (``TreePolicy.act``), the Python export (``Policy.act``), the C export in a
+interpreter (``btc.Policy.act``), the Python export (``Policy.act``), the C export in a
 compiled driver loop and called through ctypes, and the soft torch model of the same tree
-(``SoftGraph`` of a one-path derivation graph; a batch of one state per tick, and a batch
-of all the states at once, per state).  Prints a markdown table with the machine and date.
+(``btc.soft_model(program, tree=...)``; a batch of one state per tick, and a batch of all
+the states at once, per state).  Prints a markdown table with the machine and date.
 
     python benchmarks/export.py                  # under a minute on one core
     python benchmarks/export.py --states 2000    # quicker
@@ -32,11 +32,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
 import export_support as es  # noqa: E402  (the tests' hand trees and state sampler)
+from _machine import cpu  # noqa: E402  (benchmarks/_machine.py)
 
-from btc.compiler.backends import export  # noqa: E402
-from btc.runtime.tick import TreePolicy  # noqa: E402
-
-from _machine import cpu  # benchmarks/_machine.py
+import btc  # noqa: E402
 
 TREES = ["cartpole_hand", "pendulum_pid", "acrobot_linear"]
 RESET_EVERY = 200
@@ -53,8 +51,8 @@ def per_tick(fn, n: int, repeats: int) -> float:
     return statistics.median(times)
 
 
-def interpreter(task, tree, states, repeats):
-    policy = TreePolicy(task, tree.root)
+def interpreter(prog, tree, states, repeats):
+    policy = btc.Policy(prog, tree.name)
 
     def step(i):
         if i % RESET_EVERY == 0:
@@ -66,7 +64,7 @@ def interpreter(task, tree, states, repeats):
 
 def python_export(prog, tree, name, states, directory, repeats):
     path = directory / f"{name}.py"
-    path.write_text(export(prog, tree, "python", name)[path.name])
+    path.write_text(btc.export(prog, "python", name=name, tree=tree.name)[path.name])
     policy = es.import_module(path).Policy()
 
     def step(i):
@@ -112,7 +110,7 @@ int main(int argc, char **argv)
 
 
 def c_export(prog, tree, name, states, directory, repeats):
-    files = export(prog, tree, "c", name)
+    files = btc.export(prog, "c", name=name, tree=tree.name)
     for fname, text in files.items():
         (directory / fname).write_text(text)
     discrete = prog.task.action.discrete
@@ -124,7 +122,19 @@ def c_export(prog, tree, name, states, directory, repeats):
     (directory / f"{name}_bench.c").write_text(BENCH_MAIN.format(name=name, every=RESET_EVERY, act=act))
     exe = directory / f"{name}_bench"
     flags = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
-    subprocess.run(["gcc", *flags, "-D_POSIX_C_SOURCE=199309L", "-o", str(exe), str(directory / f"{name}_bench.c"), str(directory / f"{name}.c"), "-lm"], check=True)
+    subprocess.run(
+        [
+            "gcc",
+            *flags,
+            "-D_POSIX_C_SOURCE=199309L",
+            "-o",
+            str(exe),
+            str(directory / f"{name}_bench.c"),
+            str(directory / f"{name}.c"),
+            "-lm",
+        ],
+        check=True,
+    )
     inp = directory / f"{name}.states"
     np.ascontiguousarray(states, dtype=np.float32).tofile(inp)
     reps = max(repeats, 2_000_000 // len(states))
@@ -161,30 +171,25 @@ def c_export(prog, tree, name, states, directory, repeats):
     return driver, per_tick(step, len(states), repeats)
 
 
-def soft_model(task, tree, states, repeats):
+def soft_model(prog, tree, states, repeats):
     """(seconds per tick at batch 1, seconds per state at batch len(states)), or None
-    where runtime/soft.py is not there."""
+    where torch is not installed."""
     try:
         import torch
-
-        from btc.runtime.train.torch_ops import torch_ops
-        from btc.runtime.features import HistoryFeatures
-        from btc.runtime.train.soft import SoftGraph, graph_from_tree
-        from btc.runtime.tree import leaves
     except ImportError:
         return None
+    task = prog.task
     torch.set_num_threads(1)
-    model = SoftGraph(graph_from_tree(tree.root), task)
-    dtype = model.default.dtype
-    ops = torch_ops()
-    features = HistoryFeatures([(leaf.node, leaf.args) for leaf in leaves(tree.root)])
+    model = btc.soft_model(prog, tree=tree)
+    dtype = next(model.parameters()).dtype
+    features = btc.history_features(model)
 
     def step(i):
         if i % RESET_EVERY == 0:
             features.reset()
         obs = states[i : i + 1]
         history = {k: torch.as_tensor(v, dtype=dtype) for k, v in features.step(task.input_values(obs)).items()}
-        model(task.input_values(obs, ops), history)
+        model(btc.soft_inputs(prog, obs), history)
 
     with torch.no_grad():
         single = per_tick(step, len(states), repeats)
@@ -195,7 +200,7 @@ def soft_model(task, tree, states, repeats):
                 features.reset()
             values.append(features.step(task.input_values(states[i])))
         history = {k: torch.as_tensor(np.stack([v[k] for v in values]), dtype=dtype) for k in (values[0] if values else {})}
-        inputs = task.input_values(states, ops)
+        inputs = btc.soft_inputs(prog, states)
         batched = per_tick(lambda _: model(inputs, history), 1, repeats) / len(states)
     return single, batched
 
@@ -218,20 +223,39 @@ def main(argv=None) -> None:
             prog, tree = es.hand_trees()[name]
             states = es.random_states(prog.task, args.states, seed=0)
             with np.errstate(all="ignore"):
-                t_interp = interpreter(prog.task, tree, states, args.repeats)
+                t_interp = interpreter(prog, tree, states, args.repeats)
                 t_py = python_export(prog, tree, name, states, directory, args.repeats)
                 t_c, t_ctypes = c_export(prog, tree, name, states, directory, args.repeats)
-                soft = soft_model(prog.task, tree, states, args.repeats)
+                soft = soft_model(prog, tree, states, args.repeats)
             if soft is None:
-                soft_note = "runtime/soft.py is not there: the soft columns are skipped"
+                soft_note = "torch is not installed: the soft columns are skipped"
                 soft_cols = ["–", "–"]
             else:
                 soft_cols = [f"{soft[0] * us:.1f}", f"{soft[1] * us:.3f}"]
             rows.append(
-                [f"{name} ({prog.task.env_id})", f"{t_interp * us:.1f}", f"{t_py * us:.1f}", f"{t_c * 1e9:.1f} ns", f"{t_ctypes * us:.2f}", *soft_cols, f"{t_interp / t_c:,.0f}×"]
+                [
+                    f"{name} ({prog.task.env_id})",
+                    f"{t_interp * us:.1f}",
+                    f"{t_py * us:.1f}",
+                    f"{t_c * 1e9:.1f} ns",
+                    f"{t_ctypes * us:.2f}",
+                    *soft_cols,
+                    f"{t_interp / t_c:,.0f}×",
+                ]
             )
-    print(f"Export benchmark, {datetime.date.today().isoformat()}, {machine()}; {args.states} random states per tree, reset every {RESET_EVERY}.\n")
-    head = ["tree", "interpreter µs/tick", "python export µs/tick", "C driver /tick", "C ctypes µs/tick", "soft torch µs/tick (batch 1)", f"soft torch µs/state (batch {args.states})", "C vs interpreter"]
+    print(
+        f"Export benchmark, {datetime.date.today().isoformat()}, {machine()}; {args.states} random states per tree, reset every {RESET_EVERY}.\n"
+    )
+    head = [
+        "tree",
+        "interpreter µs/tick",
+        "python export µs/tick",
+        "C driver /tick",
+        "C ctypes µs/tick",
+        "soft torch µs/tick (batch 1)",
+        f"soft torch µs/state (batch {args.states})",
+        "C vs interpreter",
+    ]
     print("| " + " | ".join(head) + " |")
     print("|" + "|".join(["---"] + ["---:"] * (len(head) - 1)) + "|")
     for row in rows:

@@ -1,4 +1,4 @@
-"""Cost of the derivation graph's soft semantics (runtime/soft.py) for the paper's grammar
+"""Cost of the derivation graph's soft semantics (``btc.soft_model``) for the paper's grammar
 (CartPole: ``BT := seq(Cond, BT) | fallback(Cond, BT, BT) | Act``, affine conditions,
 constant actions), against the cost of stepping the environments for the same batch.
 
@@ -23,12 +23,9 @@ import time
 
 import numpy as np
 import torch
-
-from btc.compiler import load_text, lower
-from btc.runtime.train.torch_ops import torch_ops
-from btc.runtime.train.soft import SoftGraph
-
 from _machine import cpu  # benchmarks/_machine.py
+
+import btc
 
 PAPER = """task cartpole {
     env     = gym("CartPole-v1")
@@ -93,16 +90,16 @@ def main() -> None:
     if args.quick:
         args.depths, args.batches, args.repeats = [3, 6], [1000], 3
     torch.set_num_threads(1)
-    program = load_text(PAPER, "paper.bt")
+    program = btc.loads(PAPER, "paper.bt")
     task = program.task
     env_cost = {b: env_step_seconds(b, args.repeats) for b in args.batches}
     rows = []
     for d in args.depths:
-        graph = lower(program.grammar, d)
-        model = SoftGraph(graph, task)
+        model = btc.soft_model(program, d)
+        graph = model.graph
         for b in args.batches:
             obs = torch.randn(b, *task.obs_shape)
-            inputs = task.input_values(obs, torch_ops())
+            inputs = btc.soft_inputs(program, obs)
 
             def step():
                 model.zero_grad(set_to_none=True)
@@ -114,13 +111,18 @@ def main() -> None:
 
             fb, fw = timed(step, args.repeats), timed(forward, args.repeats)
             rows.append((d, b, len(graph.positions), graph.n_params(), fb, fw, peak_bytes(step), env_cost[b]))
-    print(f"Derivation graph of the paper's grammar (CartPole), torch {torch.__version__}, 1 thread; "
-          f"{machine()}; {datetime.date.today()}\n")
-    print("| depth | batch | positions | (m·n)^d | ω+θ params | fwd+bwd ms | fwd ms | µs per position (fwd+bwd) | peak MiB | env step ms | fwd+bwd / env step |")
+    print(
+        f"Derivation graph of the paper's grammar (CartPole), torch {torch.__version__}, 1 thread; {machine()}; {datetime.date.today()}\n"
+    )
+    print(
+        "| depth | batch | positions | (m·n)^d | ω+θ params | fwd+bwd ms | fwd ms | µs per position (fwd+bwd) | peak MiB | env step ms | fwd+bwd / env step |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for d, b, npos, npar, fb, fw, peak, env in rows:
-        print(f"| {d} | {b:,} | {npos} | {(M * N) ** d:,} | {npar} | {1e3 * fb:.2f} | {1e3 * fw:.2f} | "
-              f"{1e6 * fb / npos:.0f} | {peak / 2**20:.1f} | {1e3 * env:.2f} | {fb / env:.2f} |")
+        print(
+            f"| {d} | {b:,} | {npos} | {(M * N) ** d:,} | {npar} | {1e3 * fb:.2f} | {1e3 * fw:.2f} | "
+            f"{1e6 * fb / npos:.0f} | {peak / 2**20:.1f} | {1e3 * env:.2f} | {fb / env:.2f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -23,7 +23,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from _machine import cpu  # benchmarks/_machine.py
 
 KEYS = {"population": int, "episodes": int, "sigma": float}
@@ -40,10 +39,7 @@ def parse_setting(text: str) -> dict:
 
 
 def main(argv=None) -> None:
-    from btc.compiler import CompileError, load
-    from btc.runtime.evaluate import run_episodes
-    from btc.runtime.train.polish import polish
-    from btc.runtime.tick import TreePolicy
+    import btc
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("trees", nargs="+", help=".bt files with a task and a tree")
@@ -56,18 +52,17 @@ def main(argv=None) -> None:
 
     settings = [parse_setting(text) for text in args.setting]
     try:
-        programs = [load(path) for path in args.trees]
-    except CompileError as e:
+        programs = [btc.load(path) for path in args.trees]
+    except btc.CompileError as e:
         raise SystemExit(e.report()) from None
     rows = []
     for text, setting in zip(args.setting, settings):
         per_tree = []
         for path, program in zip(args.trees, programs):
-            root = program.trees[0].root
             scores = []
             for seed in range(args.seeds):
-                result = polish(program.task, root, args.steps, seed=seed, **setting)
-                score = run_episodes(TreePolicy(program.task, result.root), program.task, episodes=args.episodes, seed=0)
+                result = btc.polish(program, args.steps, seed=seed, **setting)
+                score = btc.evaluate(result.program, episodes=args.episodes, seed=0)
                 scores.append(score.mean)
             per_tree.append(scores)
             print(f"{text:<40} {path}: mean {np.mean(scores):8.2f}  ({' '.join(f'{s:.1f}' for s in scores)})", flush=True)

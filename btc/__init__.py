@@ -17,7 +17,23 @@ documents it.
 
 __version__ = "0.2.0"
 
-from btc._api import Policy, Synthesis, configure, evaluate, export, load, loads, show, synthesize
+from btc._api import (
+    Policy,
+    Polished,
+    Synthesis,
+    configure,
+    derivation_graph,
+    evaluate,
+    export,
+    history_features,
+    load,
+    loads,
+    polish,
+    show,
+    soft_inputs,
+    soft_model,
+    synthesize,
+)
 from btc.compiler import CompileError, Program
 from btc.compiler.backends import TARGETS
 from btc.runtime.evaluate import Score
@@ -29,6 +45,7 @@ __all__ = [
     "CompileError",
     "Extract",
     "Policy",
+    "Polished",
     "Program",
     "Score",
     "SynthConfig",
@@ -36,11 +53,16 @@ __all__ = [
     "Tree",
     "__version__",
     "configure",
+    "derivation_graph",
     "evaluate",
     "export",
+    "history_features",
     "load",
     "loads",
+    "polish",
     "settings_table",
     "show",
+    "soft_inputs",
+    "soft_model",
     "synthesize",
 ]

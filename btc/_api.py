@@ -6,8 +6,9 @@ Everything the CLI does goes through these functions; the benchmarks use nothing
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Union
+from typing import Any, Union
 
 from btc.compiler import CompileError, Program, load_text
 from btc.compiler import load as _load
@@ -114,9 +115,9 @@ class Synthesis:
         return " ".join(parts)
 
 
-def refuse_nonempty(directory: str, force: bool) -> None:
+def refuse_nonempty(directory: str, force: bool, flag: str = "force=True") -> None:
     if not force and os.path.isdir(directory) and os.listdir(directory):
-        raise CompileError(None, f"{directory} is not empty: choose another directory, or pass --force (force=True) to overwrite it")
+        raise CompileError(None, f"{directory} is not empty: choose another directory, or pass {flag} to replace btc's files there")
 
 
 def synthesize(
@@ -171,8 +172,15 @@ def evaluate(obj: Treelike, *, episodes: int = 100, seed: int = 0, env: str | No
     return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, env)
 
 
-def export(obj: Treelike, target: str, out: str | os.PathLike | None = None, *, name: str | None = None,
-           tree: str | None = None, force: bool = False) -> "Files":
+def export(
+    obj: Treelike,
+    target: str,
+    out: str | os.PathLike | None = None,
+    *,
+    name: str | None = None,
+    tree: str | None = None,
+    force: bool = False,
+) -> Files:
     """The generated files ``{file name: text}`` for ``target`` (one of
     :data:`btc.TARGETS`); with ``out`` they are also written there (a directory, or for
     a one-file target a file path).  An existing file is refused unless ``force``."""
@@ -226,3 +234,127 @@ def show(obj: Treelike, tree: str | None = None) -> str:
 
     program, t = resolve(obj, tree)
     return show_text(t, program.task)
+
+
+# ---- the soft model and polishing, for benchmarks and experiments ------------------------
+#
+# What the pipeline does inside ``synthesize``, opened up one piece at a time: the derivation
+# graph a grammar lowers to, its differentiable (soft) semantics as a torch module, and
+# polishing alone on a tree you already have.
+
+
+def derivation_graph(program: Program | str | os.PathLike, depth: int | None = None) -> Any:
+    """The derivation graph that architecture search trains: ``program``'s grammar lowered
+    at ``depth`` (default: the synth block's).  Its ``positions`` (one per derivation slot,
+    shared between the productions that reach it), ``sites`` (node calls) and
+    ``n_params()`` (ω + θ) say how large a search a grammar and depth make, before
+    training anything.  A depth too small for the start symbol raises :class:`CompileError`."""
+    from btc.compiler import lower
+
+    if not isinstance(program, Program):
+        program = load(program)
+    config = configure(program) if depth is None else configure(program, depth=depth)
+    assert program.grammar is not None  # configure refuses a program without one
+    return lower(program.grammar, config.depth)
+
+
+def soft_model(
+    program: Program | str | os.PathLike,
+    depth: int | None = None,
+    *,
+    tree: Tree | str | None = None,
+    temperature: float = 1.0,
+    seed: int = 0,
+) -> Any:
+    """The soft semantics as a ``torch.nn.Module``: of ``program``'s derivation graph at
+    ``depth`` (every tree the grammar derives, mixed by the architecture weights ω, node
+    parameters θ initialised from ``seed``), or with ``tree`` (a :class:`Tree`, or the name
+    of one of the program's trees) of that one tree, its leaves' parameters as θ.  Gates
+    are sigmoids at ``temperature``.
+
+    ``model(btc.soft_inputs(program, obs), history)`` maps a batch of observations to the
+    policy value ``[batch, actions]`` (logits of discrete actions, the mean of continuous
+    ones) and is differentiable in ``model.parameters()``: for timing the search's
+    forward and backward passes, or for training or probing a tree by gradient yourself.
+    ``history`` (needed only where nodes use ``integral``/``prev``) comes from
+    :func:`history_features`.  ``model.graph`` is the derivation graph it runs."""
+    from btc.runtime.train.soft import SoftGraph, graph_from_tree
+
+    if not isinstance(program, Program):
+        program = load(program)
+    if program.task is None:
+        raise CompileError(None, "no task block: the soft model reads the task's inputs and actions", path=program.path)
+    if tree is None:
+        graph = derivation_graph(program, depth)
+    else:
+        if isinstance(tree, str):
+            tree = resolve(program, tree)[1]
+        graph = graph_from_tree(tree.root)
+    return SoftGraph(graph, program.task, temperature, seed=seed)
+
+
+def soft_inputs(program: Program, obs: Any) -> dict:
+    """The task's inputs for a batch of observations ``[batch, *obs_shape]``, as torch
+    tensors: the first argument of a :func:`soft_model`.  Computing them once outside a
+    loop is what training does (a rollout's inputs are computed when it is stored)."""
+    from btc.runtime.train.torch_ops import torch_ops
+
+    if program.task is None:
+        raise CompileError(None, "no task block: a soft model's inputs are the task's", path=program.path)
+    return program.task.input_values(obs, torch_ops())
+
+
+def history_features(model: Any) -> Any:
+    """The history features (``integral(e)``, ``prev(e)``) of a :func:`soft_model`'s node
+    calls, as a stateful object: ``reset()`` at an episode's start, then each tick
+    ``step(program.task.input_values(obs))`` returns ``{(site, slot): array}`` — numpy,
+    for ``obs`` one observation or a batch; convert to tensors for the model's second
+    argument.  Empty (``len() == 0``) when no node reads history."""
+    from btc.runtime.features import HistoryFeatures
+
+    return HistoryFeatures([(site.node, site.args) for site in model.graph.sites])
+
+
+@dataclass
+class Polished:
+    """What :func:`polish` returns.  ``program`` is the input program with the polished
+    tree as its only tree, so ``btc.evaluate(result.program)``, ``btc.show`` and
+    ``btc.export`` take it as they take any program."""
+
+    program: Program
+    tree: Tree  # the chosen tree: the input tree if no candidate beat it
+    score: Score | None  # its score on polishing's validation episodes (None: no generation ran)
+    initial: Score | None  # the input tree's score on the same episodes
+    env_steps: int  # environment steps polishing used, every episode counted
+    history: list  # one row (a dict) per generation
+    interrupted: bool = False  # Ctrl-C ended it early; the result is the best so far
+
+
+def polish(
+    obj: Treelike,
+    steps: int,
+    *,
+    seed: int = 0,
+    population: int = 16,
+    episodes: int = 3,
+    sigma: float = 0.5,
+    tree: str | None = None,
+    progress: Callable[[dict], None] | None = None,
+) -> Polished:
+    """Polishing alone — the pipeline's last training stage, on a tree you already have
+    (a program's first tree or the one named ``tree``, a synthesis's final tree, a path):
+    the cross-entropy method on the tree's parameters within ``steps`` environment steps,
+    ``population`` candidates a generation each scored by the hard tree on ``episodes``
+    episodes, starting ``sigma`` wide (the ``polish_population``, ``polish_episodes`` and
+    ``polish_sigma`` settings).  It never returns a tree that did worse than its input on
+    its validation episodes.  ``progress(row)`` is called after every generation.  For
+    comparing polishing's settings over many seeds without rerunning search."""
+    import dataclasses
+
+    from btc.runtime.train.polish import polish as run_polish
+
+    program, t = resolve(obj, tree)
+    result = run_polish(program.task, t.root, steps, population=population, episodes=episodes, sigma=sigma, seed=seed, progress=progress)
+    polished = Tree(t.name, result.root)
+    copy = dataclasses.replace(program, trees=[polished])
+    return Polished(copy, polished, result.score, result.initial, result.env_steps, result.history, result.interrupted)

@@ -17,7 +17,9 @@ def describe_program(program, graph) -> str:
             names = f" ({', '.join(act.names)})" if act.names else ""
             action = f"{act.n} discrete actions{names}"
         else:
-            action = f"continuous action vec[{act.n}] in [{', '.join(f'{l:g}' for l in act.low)}] .. [{', '.join(f'{h:g}' for h in act.high)}]"
+            action = (
+                f"continuous action vec[{act.n}] in [{', '.join(f'{l:g}' for l in act.low)}] .. [{', '.join(f'{h:g}' for h in act.high)}]"
+            )
         lines.append(f"task {task.name}: {task.env_id}, observation {describe(task.obs_shape)}, {action}")
         lines.append("inputs:")
         width = max(len(i.name) for i in task.inputs)

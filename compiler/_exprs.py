@@ -70,9 +70,7 @@ class ExprChecker:
     def _Name(self, node: ast.Name):
         value = self.scope.values.get(node.id)
         if value is None:
-            raise CompileError(
-                node.span, f"unknown name '{node.id}' in {self.scope.what}" + suggest(node.id, self.scope.values)
-            )
+            raise CompileError(node.span, f"unknown name '{node.id}' in {self.scope.what}" + suggest(node.id, self.scope.values))
         return value
 
     # ---- composite

@@ -9,7 +9,6 @@ import csv
 import hashlib
 import io
 import os
-from importlib.metadata import PackageNotFoundError, version
 
 from ._print import program_text
 
@@ -17,12 +16,11 @@ FILES = ("graph.pt", "metrics.csv", "learning_curve.png", "architectures.txt", "
 
 
 def btc_version() -> str:
-    try:
-        return version("btc")
-    except PackageNotFoundError:  # running from a source tree that is not installed
-        from btc import __version__
+    """The running code's version: btc.__version__ (pyproject.toml reads it), not the
+    installed metadata, which an editable install leaves stale after a version bump."""
+    from btc import __version__
 
-        return __version__
+    return __version__
 
 
 def output_names(task_name: str) -> list:
@@ -58,9 +56,7 @@ def write_outputs(out_dir: str, synthesis, command: str | None = None) -> list:
     put("learning_curve.png", learning_curve_png(synthesis, rows))
     put("architectures.txt", architectures_text(run.search).encode())
     header = run_header(synthesis, command)
-    extracted = header + [
-        f"# The tree extracted by {run.config.extract} after {run.search.env_steps} steps of search, before fine-tuning."
-    ]
+    extracted = header + [f"# The tree extracted by {run.config.extract} after {run.search.env_steps} steps of search, before fine-tuning."]
     put("extracted.bt", program_text(program.task_text, program.user_node_texts(), run.extracted, header="\n".join(extracted)).encode())
     final = program_text(program.task_text, program.user_node_texts(), run.tree, header="\n".join(header + summary_lines(run)))
     put(f"{program.task.name}.bt", final.encode())
@@ -121,13 +117,18 @@ def architectures_text(result, top: int = 3) -> str:
 def metrics_rows(run) -> list:
     """One row per PPO update of both training stages and per polishing generation, with
     a ``stage`` column and the environment steps counted across stages."""
-    rows = [{"stage": "search", **row} for row in run.search.history]
+    rows = [{"stage": "search", **scalars(row)} for row in run.search.history]
     offset = run.search.env_steps
     for name, stage in (("finetune", run.finetuned), ("polish", run.polished)):
         if stage is not None:
-            rows += [{"stage": name, **row, "step": row["step"] + offset} for row in stage.history]
+            rows += [{"stage": name, **scalars(row), "step": row["step"] + offset} for row in stage.history]
             offset += stage.env_steps
     return rows
+
+
+def scalars(row: dict) -> dict:
+    """A progress row without its per-episode lists (``finished``): one CSV cell a column."""
+    return {k: v for k, v in row.items() if not isinstance(v, (tuple, list))}
 
 
 STAGE_COLOURS = {"search": "tab:blue", "finetune": "tab:green", "polish": "tab:purple"}
@@ -158,12 +159,17 @@ def learning_curve_png(synthesis, rows: list) -> bytes:
         ax.plot([r["step"] for r in hard], [r["hard_mean"] for r in hard], "o", ms=3, color="black", label="fine-tune (hard tree)")
     if polish:
         ax.plot([r["step"] for r in polish], [r["mean_return"] for r in polish], color="tab:purple", label="polish (hard trees, mean)")
-        ax.plot([r["step"] for r in polish], [r["best_return"] for r in polish], "^", ms=3, color="tab:purple", label="polish (best hard tree)")
+        ax.plot(
+            [r["step"] for r in polish], [r["best_return"] for r in polish], "^", ms=3, color="tab:purple", label="polish (best hard tree)"
+        )
     if run.score is not None:
         ax.axhline(run.score.mean, color="black", lw=0.8, ls=":")
         ax.annotate(
             f"final hard tree {run.score.mean:.2f} ± {run.score.std:.2f} (kept from {kept_from(run)})",
-            xy=(0.01, run.score.mean), xycoords=("axes fraction", "data"), fontsize=7, va="bottom",
+            xy=(0.01, run.score.mean),
+            xycoords=("axes fraction", "data"),
+            fontsize=7,
+            va="bottom",
         )
     ax.set_xlabel("environment steps")
     ax.set_ylabel("mean return")
@@ -197,4 +203,3 @@ def kept_from(run) -> str:
     if run.finetuned is not None and run.finetuned.root is not run.extracted.root:
         return "fine-tuning"
     return "extraction"
-

@@ -72,7 +72,9 @@ def summary_text(synthesis, paths: list) -> str:
         lines += run.pruned.lines()
     if run.score is not None:
         s = run.score
-        lines.append(f"hard tree: {s.mean:.2f} ± {s.std:.2f} over {s.episodes} episodes; {count_nodes(root)} nodes, {count_params(root)} parameters")
+        lines.append(
+            f"hard tree: {s.mean:.2f} ± {s.std:.2f} over {s.episodes} episodes; {count_nodes(root)} nodes, {count_params(root)} parameters"
+        )
     else:
         lines.append("hard tree: not scored (interrupted before the final evaluation)")
     lines.append("wrote " + ", ".join(paths))

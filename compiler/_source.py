@@ -35,7 +35,7 @@ class Span:
     end_col: int  # exclusive
 
     @staticmethod
-    def at(source: Source, offset: int, length: int = 1) -> "Span":
+    def at(source: Source, offset: int, length: int = 1) -> Span:
         line, col = source.position(offset)
         return Span(source, line, col, line, col + max(length, 1))
 

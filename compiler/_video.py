@@ -17,6 +17,11 @@ def record(program, tree, directory: str, episodes: int, seed: int, env_id: str 
         import moviepy  # noqa: F401  (RecordVideo's encoder)
     except ImportError:
         raise CompileError(None, "--video needs moviepy: pip install 'btc[video]'") from None
+    import os
+
+    # frames are rendered off screen: without this, pygame's SDL reports a missing
+    # display (XDG_RUNTIME_DIR) on stderr where there is none
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     task = program.task
 
     def make_env(other: str | None = None):

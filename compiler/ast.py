@@ -34,7 +34,7 @@ class Name(Node):
 @dataclass
 class Keyword(Node):
     name: Name
-    value: "Node"
+    value: Node
 
 
 @dataclass

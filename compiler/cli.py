@@ -15,6 +15,8 @@ import traceback
 
 import click
 
+from btc import __version__
+
 from ._source import CompileError
 
 EXIT_USER = 1
@@ -51,7 +53,7 @@ def reports_errors(fn):
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="btc", prog_name="btc")
+@click.version_option(version=__version__, prog_name="btc")
 def main():
     """btc, a behavior tree compiler.
 
@@ -82,7 +84,9 @@ def _tree(program, name: str | None):
 
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("--settings", "list_settings", is_flag=True, help="Also list every synth setting: its value here, default, range and meaning.")
+@click.option(
+    "--settings", "list_settings", is_flag=True, help="Also list every synth setting: its value here, default, range and meaning."
+)
 @reports_errors
 def check(file, list_settings):
     """Check FILE and describe it: the task, its inputs, the grammar, and the size of
@@ -148,19 +152,20 @@ def _setting_values(texts: dict) -> dict:
         try:
             s = spec(key)
         except SettingError as e:
-            raise click.BadParameter(e.message, param_hint="--set") from None
+            raise click.BadParameter(e.message, param_hint="'--set'") from None
         if s.type is Extract:
             values[key] = text
             continue
         try:
             values[key] = float(text.replace("_", ""))
         except ValueError:
-            raise click.BadParameter(f"synth setting '{key}' takes a number, not '{text}'", param_hint="--set") from None
+            raise click.BadParameter(f"synth setting '{key}' takes a number, not '{text}'", param_hint="'--set'") from None
     return values
 
 
 def _reproducible_command(argv: list) -> str:
-    """The command line without its output options: what reproduces the run."""
+    """The command line with ``-o OUT`` for its output options: what reproduces the run
+    (the same bytes whatever the output directory was called)."""
     out, skip = ["btc"], False
     for arg in argv:
         if skip:
@@ -171,12 +176,14 @@ def _reproducible_command(argv: list) -> str:
             continue
         else:
             out.append(arg)
-    return shlex.join(out)
+    return shlex.join([*out, "-o", "OUT"])
 
 
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force).")
+@click.option(
+    "-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force)."
+)
 @click.option("--force", is_flag=True, help="Write into a non-empty output directory, replacing btc's files there.")
 @click.option("--seed", default=None, type=click.IntRange(min=0), help="Random seed (default: the synth block's).")
 @click.option("--search", default=None, type=click.IntRange(min=0), help="Budget of the search stage, in environment steps.")
@@ -184,12 +191,21 @@ def _reproducible_command(argv: list) -> str:
 @click.option("--polish", default=None, type=click.IntRange(min=0), help="Budget of polishing, in environment steps; 0 skips it.")
 @click.option("--depth", default=None, type=click.IntRange(min=1), help="Derivation-graph depth bound (default: the synth block's).")
 @click.option(
-    "--extract", default=None, callback=_extract_option, metavar="METHOD",
+    "--extract",
+    default=None,
+    callback=_extract_option,
+    metavar="METHOD",
     help="greedy, fallback, or fallback:THRESHOLD[:ascending|descending] (default: the synth block's).",
 )
 @click.option("--episodes", default=None, type=click.IntRange(min=1), help="Episodes of the final hard-tree evaluation (default 1000).")
-@click.option("--set", "sets", multiple=True, callback=_set_option, metavar="KEY=VALUE",
-              help="Any synth setting (repeatable), e.g. --set lr=0.003; `btc settings` lists them.")
+@click.option(
+    "--set",
+    "sets",
+    multiple=True,
+    callback=_set_option,
+    metavar="KEY=VALUE",
+    help="Any synth setting (repeatable), e.g. --set lr=0.003; `btc settings` lists them.",
+)
 @reports_errors
 def synth(file, out, force, seed, search, finetune, polish, depth, extract, episodes, sets):
     """Synthesize a behavior tree for FILE's task from its grammar: search the derivation
@@ -221,7 +237,7 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
 
     from ._report import ProgressLine, summary_text
 
-    btc._api.refuse_nonempty(out, force)
+    btc._api.refuse_nonempty(out, force, "--force")
     program = btc.load(file)
     overrides = _setting_values(sets)
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
@@ -247,10 +263,14 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--episodes", "-n", default=100, show_default=True, type=click.IntRange(min=1), help="Episodes to run.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Episode i starts from reset(seed = SEED + i).")
-@click.option("--env", "env_id", default=None, help="Another gymnasium id to run the tree in (generalisation); module:EnvId imports the module first.")
+@click.option(
+    "--env", "env_id", default=None, help="Another gymnasium id to run the tree in (generalisation); module:EnvId imports the module first."
+)
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object: the score, env id, seed and every episode's return.")
-@click.option("--video", "video_dir", default=None, type=click.Path(file_okay=False), help="Record the episodes as MP4 videos in this directory.")
+@click.option(
+    "--video", "video_dir", default=None, type=click.Path(file_okay=False), help="Record the episodes as MP4 videos in this directory."
+)
 @reports_errors
 def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
     """Run FILE's tree in its environment and score it: mean ± std of the return over
@@ -287,8 +307,14 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
-@click.option("--format", "fmt", type=click.Choice(["text", "dot", "svg"]), default="text", show_default=True,
-              help="text, Graphviz source, or SVG (needs graphviz's dot).")
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["text", "dot", "svg"]),
+    default="text",
+    show_default=True,
+    help="text, Graphviz source, or SVG (needs graphviz's dot).",
+)
 @reports_errors
 def show(file, tree_name, fmt):
     """Print FILE's tree for people: conditions and actions as formulas over the
@@ -320,8 +346,12 @@ def _targets():
 @main.command("export")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--target", "-t", required=True, type=click.Choice(_targets()), help="What to generate (see docs/export.md).")
-@click.option("-o", "out", default=None,
-              help="Output directory (or file, for the one-file targets python and dot); default: stdout for one file, else the current directory.")
+@click.option(
+    "-o",
+    "out",
+    default=None,
+    help="Output directory (or file, for the one-file targets python and dot); default: stdout for one file, else the current directory.",
+)
 @click.option("--force", is_flag=True, help="Overwrite files that exist.")
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
 @click.option("--name", default=None, help="Name of the generated files and identifiers (default: the tree's name).")

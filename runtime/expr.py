@@ -13,8 +13,9 @@ parameter-free features that the runtime computes once per tick and passes in.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 

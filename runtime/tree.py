@@ -47,6 +47,16 @@ class Tree:
     name: str
     root: object  # Sequence | Fallback | Leaf
 
+    @property
+    def n_nodes(self) -> int:
+        """How many nodes the tree has: control nodes and leaves."""
+        return count_nodes(self.root)
+
+    @property
+    def n_params(self) -> int:
+        """How many parameter values its leaves hold, in all (array elements counted)."""
+        return count_params(self.root)
+
 
 CONTROL = (Sequence, Fallback)
 
@@ -94,9 +104,5 @@ def structure(node):
 def _expr_key(e: Expr):
     from .expr import children
 
-    fields = tuple(
-        (k, v.tobytes() if isinstance(v, np.ndarray) else v)
-        for k, v in vars(e).items()
-        if not isinstance(v, (Expr, tuple))
-    )
+    fields = tuple((k, v.tobytes() if isinstance(v, np.ndarray) else v) for k, v in vars(e).items() if not isinstance(v, (Expr, tuple)))
     return (type(e).__name__, fields, tuple(_expr_key(c) for c in children(e)))

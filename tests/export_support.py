@@ -10,7 +10,8 @@ import types
 from pathlib import Path
 
 import numpy as np
-from hypothesis import HealthCheck, given, seed as hypothesis_seed, settings
+from hypothesis import HealthCheck, given, settings
+from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
 
 from btc.compiler import load_text
@@ -83,7 +84,7 @@ def task_text(name: str) -> str:
     return f"task {name} {{\n    env = {env}\n    {body}\n}}\n"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def program(name: str):
     return load_text(task_text(name) + NODES, f"{name}.bt")
 
@@ -298,7 +299,7 @@ class CDriver:
         self.directory = directory
         self.tasks = {name: task for name, (task, _) in exports.items()}
         sources = []
-        for name, (task, files) in exports.items():
+        for name, (_, files) in exports.items():
             for fname, text in files.items():
                 (directory / fname).write_text(text)
             sources.append(str(directory / f"{name}.c"))
@@ -330,11 +331,11 @@ def have_gcc() -> bool:
         return False
 
 
-
 # ---- hand-written trees: every kind of task, history included ---------------------------
 
 HAND = {
-    "pendulum_pid": task_text("pendulum") + """
+    "pendulum_pid": task_text("pendulum")
+    + """
 tree pendulum_pid {
     fallback {
         seq {
@@ -349,7 +350,8 @@ tree pendulum_pid {
     }
 }
 """,
-    "mountaincar_pump": task_text("mountaincar_continuous") + """
+    "mountaincar_pump": task_text("mountaincar_continuous")
+    + """
 tree mountaincar_pump {
     fallback {
         seq {
@@ -360,7 +362,8 @@ tree mountaincar_pump {
     }
 }
 """,
-    "acrobot_linear": task_text("acrobot") + """
+    "acrobot_linear": task_text("acrobot")
+    + """
 tree acrobot_linear {
     fallback {
         seq {
@@ -374,7 +377,9 @@ tree acrobot_linear {
 }
 """,
     # every expression form in reachable nodes, discrete and continuous
-    "cartpole_every": task_text("cartpole") + NODES + """
+    "cartpole_every": task_text("cartpole")
+    + NODES
+    + """
 tree cartpole_every {
     fallback {
         seq {
@@ -390,7 +395,9 @@ tree cartpole_every {
     }
 }
 """,
-    "pendulum_every": task_text("pendulum") + NODES + """
+    "pendulum_every": task_text("pendulum")
+    + NODES
+    + """
 tree pendulum_every {
     fallback {
         seq {
@@ -405,7 +412,8 @@ tree pendulum_every {
 }
 """,
     # no tick runs an action: always the default
-    "condition_only": task_text("mountaincar_continuous") + """
+    "condition_only": task_text("mountaincar_continuous")
+    + """
 tree condition_only {
     affine(x, w = [1, 0], b = 0)
 }
@@ -413,7 +421,7 @@ tree condition_only {
 }
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def hand_trees() -> dict:
     """name -> (program, tree): the example hand tree and the ones above."""
     root = Path(__file__).resolve().parent.parent

@@ -25,7 +25,7 @@ def test_the_readmes_classic_control_tables_are_the_result_files_rendered():
     bench = load_script("classic_control")
     files = [RESULTS / name for name in ("ablation.json", "baselines.json", "ours.json")]
     rendered = bench.render(bench.load_rows(files))
-    tables = rendered[rendered.index("Machine: "):]
+    tables = rendered[rendered.index("Machine: ") :]
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert tables in readme, "re-render the README's tables: python benchmarks/classic_control.py --render " + " ".join(
         f"benchmarks/results/{f.name}" for f in files

@@ -3,10 +3,9 @@
 import json
 
 from click.testing import CliRunner
+from conftest import EXAMPLES
 
 from btc.compiler.cli import main
-
-from conftest import EXAMPLES
 
 HAND = str(EXAMPLES / "cartpole_hand.bt")
 
@@ -108,9 +107,10 @@ tree pendulum {
 """
 
 
-def test_show_prints_node_calls_with_readable_numbers(tmp_path):
-    """What is not an affine score or a constant action is shown as its call, the
-    parameters rounded for people (the file keeps them exact)."""
+def test_show_prints_pid_and_linear_actions_as_formulas(tmp_path):
+    """A pid action as kp·e + ki·Σe + kd·Δe over the error's components (e = goal - s),
+    an affine action (linear) as a formula over the inputs, one per action component;
+    the numbers rounded for people (the file keeps them exact)."""
     path = tmp_path / "pid.bt"
     path.write_text(PID_TREE)
     result = invoke("show", str(path))
@@ -120,9 +120,21 @@ def test_show_prints_node_calls_with_readable_numbers(tmp_path):
         "? fallback\n"
         "├── → seq\n"
         "│   ├── 0.30·cos_theta - 0.29 ≥ 0\n"
-        "│   └── pid(s, [1, 0, 0], kp = [[-2.00, -12.12, -1.50]], ki = [[0.00, 1.2e-03, 0.00]], kd = [[0.00, 0.50, 0.25]])\n"
+        "│   └── PID(e = [1, 0, 0] - s): torque = -2.00·e.cos_theta - 12.12·e.sin_theta - 1.50·e.theta_dot"
+        " + 1.2e-03·Σe.sin_theta + 0.50·Δe.sin_theta + 0.25·Δe.theta_dot\n"
         "└── torque = 1.73\n"
     )
+
+
+def test_show_prints_a_node_that_is_not_affine_as_its_call(tmp_path):
+    path = tmp_path / "tanh.bt"
+    path.write_text(
+        PID_TREE.replace("constant(a = [1.7320508075688772])", "squash(s, k = [0.5, 0.123456, 2])")
+        + "\naction squash(x: vec) {\n    param k: vec[len(x)] = 0\n    return tanh(dot(k, x))\n}\n"
+    )
+    result = invoke("show", str(path))
+    assert result.exit_code == 0, result.output
+    assert result.output.endswith("└── squash(s, k = [0.50, 0.12, 2.00])\n")
 
 
 def test_missing_file_is_a_user_error():

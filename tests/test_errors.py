@@ -7,11 +7,10 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from conftest import GOLDEN, golden
 
 from btc.compiler import CompileError, load
 from btc.compiler.cli import main
-
-from conftest import GOLDEN, golden
 
 CASES = sorted(p.stem for p in (GOLDEN / "errors").glob("*.bt"))
 

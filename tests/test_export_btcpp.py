@@ -9,14 +9,13 @@ import subprocess
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import export_support as es
 import numpy as np
 import pytest
+from conftest import GOLDEN, golden
 
-import export_support as es
 from btc.compiler.backends import export
 from btc.compiler.backends.btcpp import BUILTIN_IDS, RESERVED_PORTS, port_name, type_id
-
-from conftest import GOLDEN, golden
 
 CONTROLS = {"ReactiveSequence", "ReactiveFallback"}
 FORBIDDEN = set(" \t\n\r<>&\"'/\\:*?|.")
@@ -110,7 +109,13 @@ TICKED = sorted(es.hand_trees())
 
 
 def _driver(names: list, discrete: dict) -> str:
-    lines = ["#include <behaviortree_cpp/bt_factory.h>", "#include <cstdio>", "#include <cstdlib>", "#include <cstring>", "#include <vector>"]
+    lines = [
+        "#include <behaviortree_cpp/bt_factory.h>",
+        "#include <cstdio>",
+        "#include <cstdlib>",
+        "#include <cstring>",
+        "#include <vector>",
+    ]
     lines += [f'#include "{n}_nodes.hpp"' for n in names]
     body = []
     for n in names:
@@ -162,8 +167,19 @@ def btcpp_driver(tmp_path_factory):
     (d / "driver.cpp").write_text(_driver(TICKED, discrete))
     exe = d / "driver"
     cmd = [
-        "g++", "-std=c++17", "-Wall", "-Wextra", "-Werror", "-O1", f"-I{PREFIX / 'include'}", str(d / "driver.cpp"),
-        f"-L{PREFIX / 'lib'}", "-lbehaviortree_cpp", f"-Wl,-rpath,{PREFIX / 'lib'}", "-o", str(exe),
+        "g++",
+        "-std=c++17",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-O1",
+        f"-I{PREFIX / 'include'}",
+        str(d / "driver.cpp"),
+        f"-L{PREFIX / 'lib'}",
+        "-lbehaviortree_cpp",
+        f"-Wl,-rpath,{PREFIX / 'lib'}",
+        "-o",
+        str(exe),
     ]
     done = subprocess.run(cmd, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-4000:]
@@ -175,10 +191,15 @@ def btcpp_driver(tmp_path_factory):
 def test_btcpp_ticks_the_tree_as_the_interpreter_does(btcpp_driver, name):
     d, exe = btcpp_driver
     prog, tree = es.hand_trees()[name]
-    for states, every in [(es.random_states(prog.task, 2000, seed=4), 100), *[(e, len(e)) for e in es.episode_states(prog.task, tree, 1, max_steps=200)]]:
+    for states, every in [
+        (es.random_states(prog.task, 2000, seed=4), 100),
+        *[(e, len(e)) for e in es.episode_states(prog.task, tree, 1, max_steps=200)],
+    ]:
         inp, out = d / f"{name}.in", d / f"{name}.out"
         np.ascontiguousarray(states, dtype=np.float32).tofile(inp)
-        done = subprocess.run([str(exe), name, str(d / f"{name}.xml"), str(inp), str(out), str(len(states)), str(every)], capture_output=True, text=True)
+        done = subprocess.run(
+            [str(exe), name, str(d / f"{name}.xml"), str(inp), str(out), str(len(states)), str(every)], capture_output=True, text=True
+        )
         assert done.returncode == 0, done.stderr[-4000:]
         raw = np.fromfile(out, dtype=np.int32 if prog.task.action.discrete else np.float32)
         got = raw if prog.task.action.discrete else raw.reshape(len(states), -1)

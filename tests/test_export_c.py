@@ -5,18 +5,18 @@ is compiled into one driver program, once per session."""
 import math
 import re
 
+import export_support as es
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from click.testing import CliRunner
+from conftest import EXAMPLES, GOLDEN, golden
+from hypothesis import given
+from hypothesis import strategies as st
 
-import export_support as es
 from btc.compiler import CompileError
 from btc.compiler._format import c_double
 from btc.compiler.backends import export
 from btc.compiler.cli import main
-from click.testing import CliRunner
-
-from conftest import EXAMPLES, GOLDEN, golden
 
 pytestmark = pytest.mark.skipif(not es.have_gcc(), reason="needs gcc")
 

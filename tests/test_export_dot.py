@@ -2,16 +2,15 @@
 
 import shutil
 
+import export_support as es
 import pytest
 from click.testing import CliRunner
+from conftest import EXAMPLES, GOLDEN, golden
 
-import export_support as es
 from btc.compiler import CompileError
 from btc.compiler.backends import export
 from btc.compiler.backends.dot import svg
 from btc.compiler.cli import main
-
-from conftest import EXAMPLES, GOLDEN, golden
 
 HAND = str(EXAMPLES / "cartpole_hand.bt")
 
@@ -26,12 +25,15 @@ def test_bt_conventions():
     text = export(prog, tree, "dot")["pendulum_pid.dot"]
     assert text.count('label="?", shape=box') == 1 and text.count('label="→", shape=box') == 2
     assert 'label="1.00·cos_theta - 0.60 ≥ 0", shape=ellipse' in text
-    assert 'label="act [2.00]", shape=box' in text and 'label="pid(s, [1, 0, 0], kp = ' in text
+    assert 'label="act [2.00]", shape=box' in text and 'label="PID(e = [1, 0, 0] - s): act = -2.00·e.cos_theta - 12.00·e.sin_theta' in text
     assert text.count(" -> ") == 7
 
 
 def test_show_formats():
-    assert CliRunner().invoke(main, ["show", HAND, "--format", "dot"]).output == export(*es.hand_trees()["cartpole_hand"], "dot")["cartpole.dot"]
+    assert (
+        CliRunner().invoke(main, ["show", HAND, "--format", "dot"]).output
+        == export(*es.hand_trees()["cartpole_hand"], "dot")["cartpole.dot"]
+    )
     assert CliRunner().invoke(main, ["show", HAND]).output.startswith("cartpole (a tick that runs no action: push_left)\n? fallback")
 
 

@@ -5,16 +5,15 @@ import re
 import subprocess
 import sys
 
+import export_support as es
 import numpy as np
 import pytest
+from click.testing import CliRunner
+from conftest import EXAMPLES, GOLDEN, golden
 from hypothesis import HealthCheck, given, settings
 
-import export_support as es
 from btc.compiler.backends import export
 from btc.compiler.cli import main
-from click.testing import CliRunner
-
-from conftest import EXAMPLES, GOLDEN, golden
 
 
 def write_module(tmp_path, prog, tree, name):

@@ -3,15 +3,14 @@ the simplification it applies, and the print → parse → tick round trip."""
 
 import numpy as np
 import pytest
+from conftest import EXAMPLES
 
 from btc import compiler
-from btc.runtime.train.config import Extract
-from btc.runtime.train.extract import catch_all, choices, extract, never_fails
 from btc.runtime.simplify import simplify
 from btc.runtime.tick import TreePolicy
+from btc.runtime.train.config import Extract
+from btc.runtime.train.extract import catch_all, choices, extract, never_fails
 from btc.runtime.tree import Fallback, Leaf, Sequence, Tree, leaves, structure
-
-from conftest import EXAMPLES
 
 CARTPOLE = compiler.load(str(EXAMPLES / "cartpole.bt"))
 
@@ -203,8 +202,8 @@ def test_greedy_extraction_acts_as_the_soft_graph_does_at_low_temperature(depth)
     import torch
 
     from btc.runtime.train.extract import weights_of
-    from btc.runtime.train.torch_ops import torch_ops
     from btc.runtime.train.soft import SoftGraph
+    from btc.runtime.train.torch_ops import torch_ops
 
     graph = compiler.lower(CARTPOLE.grammar, depth)
     model = SoftGraph(graph, CARTPOLE.task, temperature=1e-7, seed=depth, dtype=torch.float64)

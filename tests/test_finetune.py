@@ -3,16 +3,16 @@ temperature, keeps the tree's structure, never returns a tree worse than its inp
 selection episodes, and is deterministic."""
 
 import numpy as np
+from conftest import EXAMPLES
+
 from btc import compiler
 from btc.runtime.evaluate import run_episodes
-from btc.runtime.train.finetune import finetune, temperature_at
+from btc.runtime.tick import TreePolicy
 from btc.runtime.train.config import SynthConfig
+from btc.runtime.train.finetune import finetune, temperature_at
 from btc.runtime.train.ppo import PPOConfig
 from btc.runtime.train.soft import SoftGraph, graph_from_tree
-from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import leaves, structure
-
-from conftest import EXAMPLES
 
 HAND = compiler.load(str(EXAMPLES / "cartpole_hand.bt"))
 

@@ -1,15 +1,42 @@
 """Any text at all gives a program or a CompileError — never another exception."""
 
+from conftest import EXAMPLES
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from btc.compiler import CompileError, load_text
 
-from conftest import EXAMPLES
-
 SOURCES = [p.read_text(encoding="utf-8") for p in sorted(EXAMPLES.glob("*.bt"))]
-TOKENS = ["(", ")", "{", "}", "[", "]", ",", "=", ":=", "|", "@", "-", "1e999", "0", "x", "BT", "seq", "fallback",
-          "integral(", "prev(", "param w: vec[len(x)]", "tree t {", "affine(x)", "constant()", '"', "#", "\n", ":"]
+TOKENS = [
+    "(",
+    ")",
+    "{",
+    "}",
+    "[",
+    "]",
+    ",",
+    "=",
+    ":=",
+    "|",
+    "@",
+    "-",
+    "1e999",
+    "0",
+    "x",
+    "BT",
+    "seq",
+    "fallback",
+    "integral(",
+    "prev(",
+    "param w: vec[len(x)]",
+    "tree t {",
+    "affine(x)",
+    "constant()",
+    '"',
+    "#",
+    "\n",
+    ":",
+]
 
 
 @st.composite

@@ -1,11 +1,10 @@
 """Lowering: grammar → derivation graph, with node sharing and depth pruning."""
 
 import pytest
+from conftest import EXAMPLES
 
 from btc.compiler import load, load_text, lower
 from btc.runtime.graph import GControl, GRef, GSite
-
-from conftest import EXAMPLES
 
 TASK = """task t {
     env     = gym("CartPole-v1")
@@ -46,13 +45,16 @@ def test_productions_that_cannot_finish_are_pruned():
 
 
 def test_nested_control_patterns_and_direct_calls():
-    program = load_text(TASK + """
+    program = load_text(
+        TASK
+        + """
     grammar {
         BT  := seq(affine(x), fallback(Act, BT)) | Act
         Act := constant()
     }
     synth { depth = 3 }
-    """)
+    """
+    )
     graph = lower(program.grammar, 3)
     top = graph.root.productions[0].body
     assert isinstance(top, GControl) and isinstance(top.children[0], GSite)

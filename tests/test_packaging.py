@@ -5,11 +5,12 @@ mistake (a missing grammar or stdlib file, a bare top-level module)."""
 import subprocess
 import sys
 import venv
-from pathlib import Path
 
+import pytest
 from conftest import EXAMPLES, ROOT
 
 
+@pytest.mark.slow
 def test_wheel_installs_and_runs_in_a_clean_environment(tmp_path):
     dist = tmp_path / "dist"
     subprocess.run(
@@ -24,10 +25,25 @@ def test_wheel_installs_and_runs_in_a_clean_environment(tmp_path):
     subprocess.run([str(py), "-m", "pip", "install", "-q", str(wheel)], check=True, cwd=tmp_path)
     out = subprocess.run(
         [str(env / "bin" / "btc"), "check", str(EXAMPLES / "cartpole.bt")],
-        capture_output=True, text=True, cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
     )
     assert out.returncode == 0, out.stderr
     assert "derivation graph at depth 3: 17 nodes" in out.stdout
     probe = "import importlib.util as u; print([m for m in ('compiler', 'runtime', 'stdlib', 'grammar') if u.find_spec(m)])"
     bare = subprocess.run([str(py), "-c", probe], capture_output=True, text=True, cwd=tmp_path)
     assert bare.stdout.strip() == "[]"
+    version = subprocess.run(
+        [
+            str(py),
+            "-c",
+            "import btc, btc.runtime.train.pipeline; from importlib.metadata import version; print(btc.__version__, version('btc'))",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    import btc
+
+    assert version.stdout.split() == [btc.__version__, btc.__version__], version.stderr

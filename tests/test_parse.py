@@ -1,13 +1,11 @@
 """The front end on well-formed input: parsing, spans, line endings, imports, checks."""
 
 import numpy as np
-
-from btc.compiler import load, load_text
-from btc.compiler._parse import parse_text
-from btc.compiler import ast
-from btc.runtime.tick import TreePolicy
-
 from conftest import EXAMPLES
+
+from btc.compiler import ast, load, load_text
+from btc.compiler._parse import parse_text
+from btc.runtime.tick import TreePolicy
 
 TASK = """task t {
     env     = gym("CartPole-v1")

@@ -4,13 +4,13 @@ never worse than the input on the validation episodes, deterministic, and able t
 MountainCar's goal from a tree that never reaches it."""
 
 import numpy as np
+from conftest import EXAMPLES
+
 from btc import compiler
 from btc.runtime.evaluate import run_episodes
-from btc.runtime.train.polish import parameter_scales, parameter_slots, polish, visited_samples, with_parameters
 from btc.runtime.tick import TreePolicy
+from btc.runtime.train.polish import parameter_scales, parameter_slots, polish, visited_samples, with_parameters
 from btc.runtime.tree import leaves, structure
-
-from conftest import EXAMPLES
 
 MOUNTAINCAR = """
 task mountaincar {

@@ -5,25 +5,30 @@ determinism under a seed.  Budget: about 15 s."""
 import gymnasium as gym
 import numpy as np
 import torch
+from strategies import TASKS
 
 from btc.compiler import load_text, lower
 from btc.runtime.train.ppo import PPOConfig, PPOTrainer, gae, make_envs
 
-from strategies import TASKS
-
-CARTPOLE = TASKS["cartpole"] + """grammar {
+CARTPOLE = (
+    TASKS["cartpole"]
+    + """grammar {
     BT   := seq(Cond, BT) | fallback(Cond, BT, BT) | Act
     Cond := affine(x)
     Act  := constant()
 }
 """
-PENDULUM = TASKS["pendulum"] + """grammar {
+)
+PENDULUM = (
+    TASKS["pendulum"]
+    + """grammar {
     BT   := seq(Cond, BT) | Act
     Cond := affine(s)
     Act  := pid(s, goal = [1, 0, 0])
 }
 synth { depth = 2 }
 """
+)
 
 
 def test_gae_by_hand():
@@ -203,8 +208,9 @@ def test_independent_noise_is_the_default():
 
 def critic_error(critic_minibatches: int, seed: int) -> float:
     """The critic's mean squared error on a fresh rollout after six PPO updates."""
-    prog, tr = trainer(PENDULUM, envs=4, rollout=200, steps=6 * 800, epochs=5, seed=seed, gamma=0.9, anneal=0,
-                       critic_minibatches=critic_minibatches)
+    prog, tr = trainer(
+        PENDULUM, envs=4, rollout=200, steps=6 * 800, epochs=5, seed=seed, gamma=0.9, anneal=0, critic_minibatches=critic_minibatches
+    )
     list(tr.run())
     envs = make_envs(prog.task, 4)
     state = tr.start(envs)

@@ -2,14 +2,13 @@
 on the states that were counted."""
 
 import numpy as np
-
-from btc import compiler
-from btc.runtime.train.prune import CountingPolicy, PruneReport, drop_unrun, prune
-from btc.runtime.tick import TreePolicy
-from btc.runtime.tree import Fallback, Leaf, Sequence, leaves, structure
-
 from conftest import EXAMPLES
 from test_extract import PID_PROGRAM, graph_and_theta, random_tree
+
+from btc import compiler
+from btc.runtime.tick import TreePolicy
+from btc.runtime.train.prune import CountingPolicy, PruneReport, drop_unrun, prune
+from btc.runtime.tree import Fallback, Leaf, Sequence, leaves, structure
 
 HAND = compiler.load(str(EXAMPLES / "cartpole_hand.bt"))
 
@@ -32,8 +31,9 @@ def test_a_catch_all_that_never_runs_is_dropped_and_the_score_is_the_same():
 
 def test_a_branch_behind_a_condition_that_never_holds_is_dropped():
     task, hand = HAND.task, HAND.trees[0].root
-    never = Leaf(hand.children[0].children[0].node, dict(hand.children[0].children[0].args),
-                 {"w": np.zeros(4), "b": np.array(-1.0)})  # score −1: always fails
+    never = Leaf(
+        hand.children[0].children[0].node, dict(hand.children[0].children[0].args), {"w": np.zeros(4), "b": np.array(-1.0)}
+    )  # score −1: always fails
     tree = Fallback([Sequence([never, constant(task, [0.0, 1.0])]), hand])
     pruned, report, _ = prune(task, tree, episodes=1, seed=3)
     assert [(d.path, d.what) for d in report.dropped] == [((0, 1), "constant")]

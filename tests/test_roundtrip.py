@@ -1,11 +1,10 @@
 """Printing a tree and parsing it again gives the same tree, parameters bit for bit."""
 
 from hypothesis import HealthCheck, given, settings
+from strategies import TASKS, trees
 
 from btc.compiler import load_text, program_text, tree_text
 from btc.runtime.tree import structure
-
-from strategies import TASKS, trees
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -8,16 +8,15 @@ import pytest
 import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from strategies import TASKS, program, trees
 
 from btc.compiler import load_text, lower
 from btc.runtime.expr import evaluate
-from btc.runtime.train.torch_ops import torch_ops
 from btc.runtime.features import HistoryFeatures
-from btc.runtime.train.soft import SoftGraph, graph_from_tree, tree_of
 from btc.runtime.tick import TreePolicy
+from btc.runtime.train.soft import SoftGraph, graph_from_tree, tree_of
+from btc.runtime.train.torch_ops import torch_ops
 from btc.runtime.tree import Leaf, leaves
-
-from strategies import TASKS, program, trees
 
 T_HARD = 1e-9
 MARGIN = 50 * T_HARD  # condition scores closer to 0 than this are not decided by σ(c/T)
@@ -123,13 +122,16 @@ def test_the_graph_at_one_hot_omega_is_its_greedy_tree(name, depth, seed):
 
 
 def test_a_hand_written_tree_from_text():
-    text = TASKS["cartpole"] + """tree t {
+    text = (
+        TASKS["cartpole"]
+        + """tree t {
     fallback {
         seq { affine(x, w = [0.1, 0.5, 10, 2], b = 0)  constant(a = [0, 1]) }
         seq { affine(x, w = [1, 0, 0, 0], b = -0.5) }
     }
 }
 """
+    )
     prog = load_text(text, "t.bt")
     root = prog.trees[0].root
     graph = graph_from_tree(root)
@@ -164,12 +166,15 @@ def test_gradients_reach_omega_theta_and_log_std():
             assert model.log_std.grad is not None and model.log_std.grad.abs().sum() > 0
 
 
-PAPER = TASKS["cartpole"] + """grammar {
+PAPER = (
+    TASKS["cartpole"]
+    + """grammar {
     BT   := seq(Cond, BT) | fallback(Cond, BT, BT) | Act
     Cond := affine(x)
     Act  := constant()
 }
 """
+)
 
 
 @pytest.mark.parametrize("d", range(1, 7))

@@ -5,18 +5,19 @@ gives the same file; Ctrl-C keeps the best tree so far.  Budget: about 45 s."""
 import csv
 import re
 
+import pytest
 import torch
 from click.testing import CliRunner
+from conftest import EXAMPLES
+from strategies import TASKS
 
 from btc.compiler import load
 from btc.compiler.cli import main
 from btc.runtime.evaluate import run_episodes
 from btc.runtime.tick import TreePolicy
 
-from conftest import EXAMPLES
-from strategies import TASKS
 
-
+@pytest.mark.slow
 def test_a_short_cartpole_search_writes_a_tree_that_balances(tmp_path):
     out = tmp_path / "out"
     runner = CliRunner()
@@ -60,8 +61,22 @@ def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
     runner = CliRunner()
     texts = []
     for run in ("a", "b"):
-        args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / run), "--search", "3000",
-                "--finetune", "1000", "--polish", "3000", "--episodes", "5", "--seed", "4"]
+        args = [
+            "synth",
+            str(EXAMPLES / "cartpole.bt"),
+            "-o",
+            str(tmp_path / run),
+            "--search",
+            "3000",
+            "--finetune",
+            "1000",
+            "--polish",
+            "3000",
+            "--episodes",
+            "5",
+            "--seed",
+            "4",
+        ]
         result = runner.invoke(main, args)
         assert result.exit_code == 0, result.output
         texts.append((tmp_path / run / "cartpole.bt").read_text())

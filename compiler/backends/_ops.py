@@ -27,7 +27,7 @@ history feature's value this tick, kept in state slot ``h<site>_<slot>``), ``k<k
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -104,7 +104,7 @@ class _Block:
     Subexpressions are shared twice over: the same IR object is one variable, and so is
     the same operation on the same operand variables (``x[0]`` written twice)."""
 
-    def __init__(self, lowering: "_Lowering", parent: "_Block | None" = None):
+    def __init__(self, lowering: _Lowering, parent: _Block | None = None):
         self.lowering = lowering
         self.parent = parent
         self.ops: list = []

@@ -8,7 +8,7 @@ from importlib.resources import files
 import jinja2
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _environment() -> jinja2.Environment:
     root = files("btc.compiler") / "templates"
     return jinja2.Environment(

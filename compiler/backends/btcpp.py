@@ -36,7 +36,9 @@ BUILTIN_IDS = frozenset(
     "SequenceWithMemory SetBlackboard SkipUnlessUpdated Sleep SubTree Switch2 Switch3 Switch4 Switch5 Switch6 "
     "Timeout TryCatch UnsetBlackboard WaitValueUpdate WasEntryUpdated WhileDoElse Context HistoryNode".split()
 )
-RESERVED_PORTS = frozenset(["name", "ID", "_autoremap", "_failureIf", "_successIf", "_skipIf", "_while", "_onSuccess", "_onFailure", "_onHalted", "_post"])
+RESERVED_PORTS = frozenset(
+    ["name", "ID", "_autoremap", "_failureIf", "_successIf", "_skipIf", "_while", "_onSuccess", "_onFailure", "_onHalted", "_post"]
+)
 
 
 def port_name(param: str, taken: set) -> str:
@@ -101,7 +103,10 @@ def _xml(tree, name: str, sites: list, site_type: list, types: list) -> str:
     models = []
     for t in types:
         tag = "Condition" if t.kind == "condition" else "Action"
-        ports = [f"            <input_port name={quoteattr(p)}>{escape(_describe(shape))}, learned parameter {escape(param)} of {escape(t.label)}</input_port>" for p, param, shape in t.ports]
+        ports = [
+            f"            <input_port name={quoteattr(p)}>{escape(_describe(shape))}, learned parameter {escape(param)} of {escape(t.label)}</input_port>"
+            for p, param, shape in t.ports
+        ]
         if ports:
             models.append(f"        <{tag} ID={quoteattr(t.id)}>\n" + "\n".join(ports) + f"\n        </{tag}>")
         else:
@@ -224,7 +229,10 @@ def _node_class(task, t: NodeType) -> dict:
         "id": t.id,
         "base": "BT::ConditionNode" if t.kind == "condition" else "BT::SyncActionNode",
         "label": t.label,
-        "ports": [(p, "std::vector<double>" if shape else "double", _describe(shape) + f", learned parameter {param}") for p, param, shape in t.ports],
+        "ports": [
+            (p, "std::vector<double>" if shape else "double", _describe(shape) + f", learned parameter {param}")
+            for p, param, shape in t.ports
+        ],
         "history": bool(low.features),
         "states": [(f.state, size(f.shape)) for f in low.features],
         "features": features,

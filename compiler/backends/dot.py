@@ -29,7 +29,7 @@ def _walk(node, task, nodes: list, edges: list) -> str:
     me = f"n{len(nodes)}"
     if isinstance(node, CONTROL):
         text = "?" if isinstance(node, Fallback) else "→"
-        nodes.append((me, f'label={_quote(text)}, shape=box, width=0.4, height=0.4, fixedsize=true, fontsize=16'))
+        nodes.append((me, f"label={_quote(text)}, shape=box, width=0.4, height=0.4, fixedsize=true, fontsize=16"))
         for child in node.children:
             edges.append((me, _walk(child, task, nodes, edges)))
         return me

@@ -13,7 +13,7 @@ from btc.runtime import expr as ir
 
 from .._format import py_float
 from .._source import CompileError
-from ._ops import Act, Cond, Control, Lowered, lower_tree, size
+from ._ops import Act, Cond, Lowered, lower_tree, size
 from ._templates import indent, render
 
 
@@ -129,10 +129,14 @@ class _Writer:
                 return [f"{v} = np.sum({a[0]} * {a[1]}, -1)"]
             return [f"{v} = np.matmul({a[0]}, {a[1]})"]
         if isinstance(e, ir.Call):
-            return [f"{v} = {_call(e, a)}"] if e.fn != "softmax" else [
-                f"{v} = np.exp({a[0]} - np.max({a[0]}, axis=-1, keepdims=True))",
-                f"{v} = {v} / np.sum({v}, axis=-1, keepdims=True)",
-            ]
+            return (
+                [f"{v} = {_call(e, a)}"]
+                if e.fn != "softmax"
+                else [
+                    f"{v} = np.exp({a[0]} - np.max({a[0]}, axis=-1, keepdims=True))",
+                    f"{v} = {v} / np.sum({v}, axis=-1, keepdims=True)",
+                ]
+            )
         raise TypeError(f"no Python for {type(e).__name__}")
 
 

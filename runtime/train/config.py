@@ -52,7 +52,7 @@ class Extract:
         return "greedy" if self.method == "greedy" else f"fallback:{self.threshold:g}:{self.order}"
 
     @classmethod
-    def parse(cls, text: str) -> "Extract":
+    def parse(cls, text: str) -> Extract:
         """The command line's form: ``greedy``, ``fallback`` or ``fallback:0.2[:descending]``."""
         if text == "greedy":
             return cls("greedy")
@@ -82,7 +82,9 @@ class SynthConfig:
     depth: int = setting(3, "derivation-graph depth bound d (levels of nodes, root = 1)", 1)
     search: int = setting(100_000, "environment steps of architecture search", 0)
     finetune: int = setting(50_000, "environment steps of fine-tuning the extracted tree", 0)
-    polish: int = setting(0, "environment steps of polishing: the cross-entropy method on the tree's parameters, scored by the hard tree (0 skips it)", 0)
+    polish: int = setting(
+        0, "environment steps of polishing: the cross-entropy method on the tree's parameters, scored by the hard tree (0 skips it)", 0
+    )
     extract: Extract = setting(Extract(), "fallback(threshold = λ, order = ascending) or greedy()")
     seed: int = setting(0, "random seed: the same file and seed give the same tree", 0)
     eval_episodes: int = setting(1000, "episodes of the final hard-tree evaluation", 1)
@@ -99,22 +101,39 @@ class SynthConfig:
     minibatches: int = setting(1, "PPO minibatches per epoch", 1)
     clip: float = setting(0.2, "PPO clip range", 0)
     entropy: float = setting(0.0, "entropy bonus of the action distribution", 0)
-    arch_entropy: float = setting(0.0, "entropy bonus on the architecture weights' choice of production: keeps ω from collapsing where the reward says nothing yet", 0)
+    arch_entropy: float = setting(
+        0.0, "entropy bonus on the architecture weights' choice of production: keeps ω from collapsing where the reward says nothing yet", 0
+    )
     alternate: int = setting(1, "minibatch steps per phase of the ω / θ alternation (0: step both together)", 0)
     anneal: int = setting(1, "1: learning rates decay linearly to 0 over the run; 0: constant", 0, 1)
     grad_clip: float = setting(0.5, "gradient-norm clip, per parameter group", 0)
     log_std: float = setting(0.0, "initial log-std of the Gaussian policy (continuous actions)")
     critic_hidden: int = setting(64, "width of the critic MLP's two hidden layers", 1)
-    critic_minibatches: int = setting(0, "0: the critic steps with each policy minibatch; N: the critic is fitted on its own after the policy's epochs, N minibatches an epoch", 0)
-    noise_correlation: float = setting(0.0, "AR(1) coefficient ρ of the exploration noise on continuous actions: each push lasts about 1/(1−ρ) steps (0: independent noise)", 0, 1)
+    critic_minibatches: int = setting(
+        0,
+        "0: the critic steps with each policy minibatch; N: the critic is fitted on its own after the policy's epochs, N minibatches an epoch",
+        0,
+    )
+    noise_correlation: float = setting(
+        0.0,
+        "AR(1) coefficient ρ of the exploration noise on continuous actions: each push lasts about 1/(1−ρ) steps (0: independent noise)",
+        0,
+        1,
+    )
     action_noise: float = setting(0.0, "std of seeded Gaussian noise added to action nodes' initial parameters at the start of search", 0)
-    condition_noise: float = setting(0.0, "std of seeded Gaussian noise added to condition nodes' initial parameters at the start of search", 0)
-    default_scale: float = setting(1.0, "magnitude of the default action's logit in the soft model (discrete; the argmax, hence the hard tree, is unchanged)", 0.01)
+    condition_noise: float = setting(
+        0.0, "std of seeded Gaussian noise added to condition nodes' initial parameters at the start of search", 0
+    )
+    default_scale: float = setting(
+        1.0, "magnitude of the default action's logit in the soft model (discrete; the argmax, hence the hard tree, is unchanged)", 0.01
+    )
     # fine-tuning
     finetune_lr: float = setting(0.01, "learning rate of the node parameters θ during fine-tuning", 0)
     finetune_temperature: float = setting(1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", above=0)
     finetune_entropy: float = setting(0.0, "entropy bonus of the action distribution during fine-tuning", 0)
-    finetune_evals: int = setting(4, "times the hard tree is scored (10 episodes, counted in the budget) over fine-tuning; the best one is kept", 1)
+    finetune_evals: int = setting(
+        4, "times the hard tree is scored (10 episodes, counted in the budget) over fine-tuning; the best one is kept", 1
+    )
     # polishing
     polish_population: int = setting(16, "candidate trees per polishing generation", 2)
     polish_episodes: int = setting(3, "episodes that score each candidate (the same episodes for the whole generation)", 1)
@@ -124,7 +143,7 @@ class SynthConfig:
         for f in dataclasses.fields(self):
             object.__setattr__(self, f.name, check_setting(f.name, getattr(self, f.name)))
 
-    def replace(self, **changes: Any) -> "SynthConfig":
+    def replace(self, **changes: Any) -> SynthConfig:
         """A copy with ``changes``, each checked; an unknown name raises :class:`SettingError`."""
         for name in changes:
             spec(name)

@@ -43,6 +43,7 @@ from ..simplify import simplify
 from ..tree import Fallback, Leaf, Sequence
 from .config import Extract
 
+
 @dataclass(frozen=True)
 class Choice:
     """What extraction kept at one position: production indices in tree order, and the
@@ -144,10 +145,7 @@ def weights_of(model) -> tuple:
 
 def site_params(site: GSite, theta: dict) -> dict:
     values = theta[site.index]
-    return {
-        spec.name: np.array(values[spec.name], dtype=np.float64).reshape(spec.shape)
-        for spec in site.node.params
-    }
+    return {spec.name: np.array(values[spec.name], dtype=np.float64).reshape(spec.shape) for spec in site.node.params}
 
 
 def catch_all(graph: DerivationGraph, task) -> Leaf:

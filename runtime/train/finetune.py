@@ -27,9 +27,9 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from ..evaluate import Score, run_episodes
+from ..tick import TreePolicy
 from .ppo import PPOConfig, PPOTrainer
 from .soft import SoftGraph, graph_from_tree, tree_of
-from ..tick import TreePolicy
 
 
 @dataclass

@@ -16,8 +16,8 @@ it, and the pipeline goes straight to the end with the best tree so far.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 import torch
@@ -138,8 +138,14 @@ def finetune_tree(task: Task, config: SynthConfig, tree: Tree, progress=None) ->
 def polish_tree(task: Task, config: SynthConfig, tree: Tree, progress=None) -> PolishResult:
     """The cross-entropy method on the tree's parameters for ``config.polish`` steps."""
     return polish(
-        task, tree.root, config.polish, population=config.polish_population, episodes=config.polish_episodes,
-        sigma=config.polish_sigma, seed=config.seed, progress=progress,
+        task,
+        tree.root,
+        config.polish,
+        population=config.polish_population,
+        episodes=config.polish_episodes,
+        sigma=config.polish_sigma,
+        seed=config.seed,
+        progress=progress,
     )
 
 

@@ -190,8 +190,13 @@ def pooled(runs: list) -> Score:
     lengths = [n for run in runs for n in run.lengths]
     successes = [run.success_rate for run in runs if run.success_rate is not None]
     return Score(
-        mean=float(np.mean(returns)), std=float(np.std(returns)), episodes=len(returns), mean_length=float(np.mean(lengths)),
-        success_rate=float(np.mean(successes)) if successes else None, returns=returns, lengths=lengths,
+        mean=float(np.mean(returns)),
+        std=float(np.std(returns)),
+        episodes=len(returns),
+        mean_length=float(np.mean(lengths)),
+        success_rate=float(np.mean(successes)) if successes else None,
+        returns=returns,
+        lengths=lengths,
     )
 
 
@@ -264,8 +269,12 @@ def polish(
             else:  # all equal (a sparse reward not reached): search wider around the same mean
                 spread = np.minimum(WIDEN * spread, MAX_SPREAD * sigma)
             row = {
-                "generation": generation, "step": used, "mean_return": float(means.mean()), "best_return": float(means[top]),
-                "spread": float(spread.mean()), "seconds": time.perf_counter() - start,
+                "generation": generation,
+                "step": used,
+                "mean_return": float(means.mean()),
+                "best_return": float(means[top]),
+                "spread": float(spread.mean()),
+                "seconds": time.perf_counter() - start,
             }
             history.append(row)
             if progress is not None:

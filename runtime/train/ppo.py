@@ -33,10 +33,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from .torch_ops import torch_ops
 from ..features import HistoryFeatures
 from .config import SynthConfig
 from .soft import SoftGraph
+from .torch_ops import torch_ops
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ class PPOConfig:
     noise_correlation: float
 
     @classmethod
-    def of(cls, config: SynthConfig, steps: int | None = None, **overrides) -> "PPOConfig":
+    def of(cls, config: SynthConfig, steps: int | None = None, **overrides) -> PPOConfig:
         """The search's PPO run (``steps`` defaults to ``config.search``); ``overrides``
         replace settings by name (fine-tuning's learning rate, temperature, …)."""
         values = {f.name: getattr(config, f.name) for f in fields(cls) if f.name != "steps"}
@@ -91,6 +91,7 @@ class Update:
     entropy: float
     approx_kl: float
     seconds: float
+    finished: tuple = ()  # the returns of the episodes that ended in this update, in order
 
     def as_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -109,9 +110,7 @@ def make_critic(obs_dim: int, hidden: int) -> nn.Module:
 def make_envs(task, n: int):
     import gymnasium as gym
 
-    return gym.vector.SyncVectorEnv(
-        [lambda: task.make_env() for _ in range(n)], autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP
-    )
+    return gym.vector.SyncVectorEnv([lambda: task.make_env() for _ in range(n)], autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP)
 
 
 def gae(rewards, values, next_value, terminated, dones, valid, gamma: float, lam: float):
@@ -170,6 +169,7 @@ class PPOTrainer:
     def run(self):
         cfg = self.cfg
         n_updates = cfg.steps // (cfg.envs * cfg.rollout)  # whole updates within the step budget
+        reported = 0  # episodes already reported in an Update
         envs = make_envs(self.task, cfg.envs)
         dtype = torch.get_default_dtype()
         try:
@@ -185,6 +185,8 @@ class PPOTrainer:
                     next_value = self.critic(torch.as_tensor(state.obs, dtype=dtype)).squeeze(-1).numpy()
                 adv, ret = gae(buf.rewards, buf.values, next_value, buf.terminated, buf.dones, buf.valid, cfg.gamma, cfg.gae_lambda)
                 stats = self._learn(buf, adv, ret, update)
+                finished = tuple(self.returns[reported:])
+                reported = len(self.returns)
                 recent = self.returns[-max(10, 2 * cfg.envs) :]
                 mean_return = float(np.mean(recent)) if recent else float("nan")
                 if recent and mean_return >= self.best_return:
@@ -197,17 +199,18 @@ class PPOTrainer:
                     episodes=len(self.returns),
                     arch_entropy=float(self.model.arch_entropy().detach()),
                     seconds=time.time() - start,
+                    finished=finished,
                     **stats,
                 )
         finally:
             envs.close()
 
-    def start(self, envs) -> "_EnvState":
+    def start(self, envs) -> _EnvState:
         obs, _ = envs.reset(seed=self.cfg.seed)
         self.features.reset()
         return _EnvState(obs, envs.num_envs)
 
-    def collect(self, envs, state: "_EnvState") -> "_Buffer":
+    def collect(self, envs, state: _EnvState) -> _Buffer:
         """``cfg.rollout`` steps of every env with the current policy.  A row is *valid*
         unless it is a NEXT_STEP reset step; history features restart where an
         observation is an episode's first."""
@@ -236,7 +239,7 @@ class PPOTrainer:
             state.steps += int(valid.sum())
         return buf
 
-    def _sample(self, dist, state: "_EnvState") -> torch.Tensor:
+    def _sample(self, dist, state: _EnvState) -> torch.Tensor:
         rho = self.cfg.noise_correlation
         if self.task.action.discrete or rho == 0:
             return dist.sample()
@@ -247,11 +250,14 @@ class PPOTrainer:
         state.noise = torch.where(going, rho * state.noise + (1 - rho**2) ** 0.5 * fresh, fresh)
         return dist.mean + dist.stddev * state.noise
 
-    def _learn(self, buf: "_Buffer", adv, ret, update: int) -> dict:
+    def _learn(self, buf: _Buffer, adv, ret, update: int) -> dict:
         cfg, task = self.cfg, self.task
         dtype = torch.get_default_dtype()
         idx = np.flatnonzero(buf.valid.reshape(-1))
-        flat = lambda x: torch.as_tensor(x.reshape(-1, *x.shape[2:])[idx], dtype=dtype)
+
+        def flat(x):
+            return torch.as_tensor(x.reshape(-1, *x.shape[2:])[idx], dtype=dtype)
+
         obs, b_adv, b_ret = flat(buf.obs), flat(adv), flat(ret)
         b_logp = flat(buf.logp)
         actions = torch.as_tensor(buf.actions.reshape(-1, *buf.actions.shape[2:])[idx])

@@ -24,9 +24,9 @@ import torch
 from torch import nn
 
 from ..expr import evaluate
-from .torch_ops import torch_ops
 from ..graph import DerivationGraph, GControl, GRef, GSite, Position, Production
 from ..tree import CONTROL, Fallback, Leaf, Sequence, control_name
+from .torch_ops import torch_ops
 
 
 class SoftGraph(nn.Module):
@@ -40,7 +40,14 @@ class SoftGraph(nn.Module):
     """
 
     def __init__(
-        self, graph: DerivationGraph, task, temperature: float = 1.0, seed: int = 0, dtype=None, log_std: float = 0.0, default_scale: float = 1.0
+        self,
+        graph: DerivationGraph,
+        task,
+        temperature: float = 1.0,
+        seed: int = 0,
+        dtype=None,
+        log_std: float = 0.0,
+        default_scale: float = 1.0,
     ):
         super().__init__()
         dtype = dtype or torch.get_default_dtype()
@@ -132,7 +139,9 @@ class SoftGraph(nn.Module):
                 operands = [[resolve(k) for p in pos.productions for k in _operands(p.body)] for pos in members]
                 omega_idx = None
                 if len(sig) > 1:
-                    omega_idx = torch.tensor([list(range(self.omega_slice[p.index].start, self.omega_slice[p.index].stop)) for p in members])
+                    omega_idx = torch.tensor(
+                        [list(range(self.omega_slice[p.index].start, self.omega_slice[p.index].stop)) for p in members]
+                    )
                 # operand-major, so that each operand's gathered [G, B, K] block is contiguous
                 wave.append((sig, torch.tensor(operands, dtype=torch.long).T.contiguous(), omega_idx))
             for pos in [p for members in by_wave[h].values() for p in members]:

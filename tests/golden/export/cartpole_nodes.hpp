@@ -4,7 +4,7 @@
 //     BT::BehaviorTreeFactory factory;
 //     cartpole::Context ctx;
 //     cartpole::registerNodes(factory, ctx);
-//     auto tree = factory.createTreeFromFile("cartpole.xml");
+//     auto tree = factory.createTreeFromFile("./cartpole.xml");  // BT.CPP 4.10 rejects a bare file name
 //     ctx.reset();                        // at each episode's start
 //     ctx.observe(obs);                   // each step: obs holds Context::OBS_DIM floats,
 //     tree.tickOnce();                    // then one tick from the root

@@ -1,0 +1,199 @@
+"""The task block bound to its environment: settings, action space, inputs, success rule."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from btc.runtime import expr as ir
+from btc.runtime.task import ActionSpace, Input, SuccessRule, Task
+
+from . import ast
+from ._exprs import ExprChecker, Scope, constant, describe, suggest
+from ._source import CompileError
+
+
+def check_task(block: ast.TaskBlock, templates: dict) -> Task:
+    settings: dict = {}
+    for s in block.settings:
+        if s.name.id in settings:
+            raise CompileError(s.name.span, f"task setting '{s.name.id}' is set twice")
+        settings[s.name.id] = s
+    known = ("env", "actions", "default", "success")
+    for name, s in settings.items():
+        if name not in known:
+            raise CompileError(
+                s.name.span, f"unknown task setting '{name}'" + (suggest(name, known) or "; the settings are " + ", ".join(known))
+            )
+    if "env" not in settings:
+        raise CompileError(block.name.span, f"task '{block.name.id}' has no environment: add env = gym(\"CartPole-v1\")")
+    adapter, env_id, kwargs, env = _env(settings["env"].value)
+    try:
+        obs_space, act_space = env.observation_space, env.action_space
+    finally:
+        env.close()
+    from gymnasium import spaces
+
+    if not isinstance(obs_space, spaces.Box):
+        raise CompileError(settings["env"].value.span, f"{env_id}'s observation space is {obs_space}; btc needs a Box")
+    obs_shape = tuple(int(d) for d in obs_space.shape)
+    action = _action_space(act_space, env_id, settings)
+    inputs = _inputs(block, obs_shape)
+    success = _success(settings.get("success"))
+    fallback = templates["constant"].instantiate((), action)
+    return Task(block.name.id, env_id, kwargs, obs_shape, inputs, action, success, adapter, constant=fallback)
+
+
+def _env(node):
+    if not isinstance(node, ast.Call) or node.func.id != "gym":
+        raise CompileError(node.span, 'env takes gym("ID", keyword = value, …)')
+    if len(node.args) != 1 or not isinstance(node.args[0], ast.String):
+        raise CompileError(node.span, 'gym() takes the environment id as a string: gym("CartPole-v1")')
+    env_id = node.args[0].value
+    import gymnasium as gym
+
+    problem = unknown_env(env_id)
+    if problem:
+        raise CompileError(node.args[0].span, problem)
+    kwargs = {kw.name.id: _literal(kw.value) for kw in node.keywords}
+    try:
+        env = gym.make(env_id, **kwargs)
+    except Exception as e:  # gymnasium raises many kinds for bad keyword arguments
+        span = node.keywords[0].span if node.keywords else node.span
+        raise CompileError(span, f"gym.make('{env_id}') failed: {e}") from None
+    return "gym", env_id, kwargs, env
+
+
+def _literal(node):
+    if isinstance(node, ast.String):
+        return node.value
+    if isinstance(node, ast.Name) and node.id in ("true", "false"):
+        return node.id == "true"
+    value = constant(node, "an environment's keyword argument")
+    if value.shape == ():
+        v = float(value)
+        return int(v) if isinstance(node, ast.Number) and v == int(v) and "." not in node.text and "e" not in node.text.lower() else v
+    return value.tolist()
+
+
+def _action_space(space, env_id: str, settings: dict) -> ActionSpace:
+    from gymnasium import spaces
+
+    names: tuple = ()
+    if "actions" in settings:
+        node = settings["actions"].value
+        if not isinstance(node, ast.Vector) or not all(isinstance(i, ast.Name) for i in node.items):
+            raise CompileError(node.span, "actions takes a list of names: actions = [left, right]")
+        names = tuple(i.id for i in node.items)
+        for i, item in enumerate(node.items):
+            if item.id in names[:i]:
+                raise CompileError(item.span, f"action name '{item.id}' is given twice")
+    if isinstance(space, spaces.Discrete):
+        n = int(space.n)
+        if names and len(names) != n:
+            raise CompileError(settings["actions"].value.span, f"{env_id} has {n} actions, but {len(names)} names are given")
+        default = 0
+        if "default" in settings:
+            node = settings["default"].value
+            if isinstance(node, ast.Name):
+                if node.id not in names:
+                    raise CompileError(node.span, f"unknown action '{node.id}'" + suggest(node.id, names))
+                default = names.index(node.id)
+            else:
+                v = float(constant(node, "default"))
+                if v != int(v) or not 0 <= v < n:
+                    raise CompileError(node.span, f"default must name an action or be an index from 0 to {n - 1}")
+                default = int(v)
+        return ActionSpace(True, n, names=names, default=default)
+    if isinstance(space, spaces.Box) and len(space.shape) == 1:
+        n = int(space.shape[0])
+        if names and len(names) != n:
+            raise CompileError(settings["actions"].value.span, f"{env_id}'s action has {n} components, but {len(names)} names are given")
+        if "default" in settings:
+            raise CompileError(
+                settings["default"].name.span,
+                "default applies to a discrete action space; a continuous tick that runs no action yields zeros",
+            )
+        low = np.asarray(space.low, dtype=np.float64)
+        high = np.asarray(space.high, dtype=np.float64)
+        return ActionSpace(False, n, low=low, high=high, names=names)
+    raise CompileError(settings["env"].value.span, f"{env_id}'s action space {space} is not supported (Discrete or a 1-D Box)")
+
+
+def _inputs(block: ast.TaskBlock, obs_shape: tuple) -> list:
+    values: dict = {"obs": ir.Ref(obs_shape, "obs", "obs")}
+    inputs = []
+    for decl in block.inputs:
+        name = decl.name.id
+        if name in values:
+            raise CompileError(decl.name.span, f"duplicate definition of input '{name}'")
+        expr = ExprChecker(Scope(dict(values), f"input '{name}'")).check(decl.expr)
+        if len(expr.shape) > 1:
+            raise CompileError(decl.expr.span, f"an input is a real or a vector; this is {describe(expr.shape)}")
+        components = ()
+        if decl.components is not None:
+            components = tuple(c.id for c in decl.components)
+            width = expr.shape[0] if expr.shape else 1
+            if len(components) != width:
+                raise CompileError(
+                    decl.span, f"input '{name}' has {width} component{'s' if width != 1 else ''}, but {len(components)} names are given"
+                )
+            for i, c in enumerate(decl.components):
+                if c.id in components[:i]:
+                    raise CompileError(c.span, f"component name '{c.id}' is given twice")
+        values[name] = expr
+        inputs.append(Input(name, expr, components))
+    if not inputs:
+        inputs.append(Input("obs", values["obs"]))
+    return inputs
+
+
+def _success(setting):
+    if setting is None:
+        return None
+    node = setting.value
+    if isinstance(node, ast.Name) and node.id == "terminated":
+        return SuccessRule("terminated")
+    if isinstance(node, ast.BinOp) and node.op == ">=" and isinstance(node.lhs, ast.Name) and node.lhs.id == "episode_return":
+        return SuccessRule("return", float(constant(node.rhs, "the success threshold")))
+    raise CompileError(node.span, "success takes terminated or episode_return >= NUMBER")
+
+
+def unknown_env(env_id: str) -> str | None:
+    """Why ``env_id`` names no gymnasium environment (None: it does).  An id of the form
+    ``module:EnvId`` imports the module first, as ``gymnasium.make`` does, so a
+    third-party package registers its environments."""
+    import importlib
+
+    import gymnasium as gym
+
+    module, _, name = env_id.rpartition(":")
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            return f"cannot import module '{module}' for environment '{env_id}': {e}"
+    if name in gym.registry:
+        return None
+    return f"unknown gymnasium environment '{env_id}'" + (suggest(name, gym.registry.keys()) or "; see gymnasium.registry for the ids")
+
+
+def check_env_override(task: Task, env_id: str) -> None:
+    """``btc eval --env ID``: the other environment must exist and fit the task's
+    observation and action spaces."""
+    from gymnasium import spaces
+
+    problem = unknown_env(env_id)
+    if problem:
+        raise CompileError(None, problem)
+    env = task.make_env(env_id)
+    try:
+        obs, act = env.observation_space, env.action_space
+    finally:
+        env.close()
+    if not isinstance(obs, spaces.Box) or tuple(obs.shape) != task.obs_shape:
+        raise CompileError(None, f"{env_id}'s observations are {obs}, but task '{task.name}' reads {describe(task.obs_shape)}")
+    fits = (isinstance(act, spaces.Discrete) and task.action.discrete and int(act.n) == task.action.n) or (
+        isinstance(act, spaces.Box) and not task.action.discrete and tuple(act.shape) == task.action.shape
+    )
+    if not fits:
+        raise CompileError(None, f"{env_id}'s action space {act} does not fit task '{task.name}'")

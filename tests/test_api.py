@@ -1,0 +1,128 @@
+"""The public Python API end to end: the README's session, settings by keyword checked as
+the synth block checks them, errors with their place, Policy in a plain gymnasium loop."""
+
+import re
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from conftest import EXAMPLES, ROOT
+
+import btc
+
+HAND = EXAMPLES / "cartpole_hand.bt"
+
+
+def readme_example() -> str:
+    text = (ROOT / "README.md").read_text()
+    match = re.search(r"<!-- api-example -->\n```python\n(.*?)```", text, re.S)
+    assert match, "README.md has no api-example block"
+    return match.group(1)
+
+
+@pytest.mark.slow
+def test_the_readme_session_runs_as_written(tmp_path, monkeypatch, capsys):
+    (tmp_path / "examples").symlink_to(EXAMPLES)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(readme_example(), "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "['cartpole.c', 'cartpole.h']" in out
+    assert (tmp_path / "build" / "cartpole.c").exists() and (tmp_path / "build" / "cartpole.h").exists()
+
+
+def program_with_synth(setting: str) -> str:
+    text = (EXAMPLES / "cartpole.bt").read_text()
+    return text.replace("    seed     = 0\n", f"    seed     = 0\n    {setting}\n")
+
+
+@pytest.mark.parametrize(
+    "keyword, value, line",
+    [
+        ("serch", 100, "serch = 100"),
+        ("gamma", 1.5, "gamma = 1.5"),
+        ("epochs", 2.5, "epochs = 2.5"),
+        ("temperature", 0, "temperature = 0"),
+    ],
+)
+def test_a_keyword_gets_the_message_the_synth_block_would(keyword, value, line):
+    program = btc.load(EXAMPLES / "cartpole.bt")
+    with pytest.raises(btc.CompileError) as api:
+        btc.synthesize(program, **{keyword: value})
+    with pytest.raises(btc.CompileError) as block:
+        btc.loads(program_with_synth(line), "cartpole.bt")
+    assert api.value.message == block.value.message
+    number = program_with_synth(line).split("\n").index(f"    {line}") + 1
+    column = 5 if keyword == "serch" else 5 + line.index("=") + 2  # the name, or the value
+    assert (block.value.file, block.value.line, block.value.col) == ("cartpole.bt", number, column)
+
+
+def test_messages_of_the_config_itself():
+    with pytest.raises(ValueError, match=r"^unknown synth setting 'serch'; did you mean 'search'\?$"):
+        btc.SynthConfig().replace(serch=1)
+    with pytest.raises(ValueError, match=r"^synth setting 'gamma' must be between 0 and 1$"):
+        btc.SynthConfig(gamma=1.5)
+    config = btc.SynthConfig(search=20000.0, extract="fallback:0.2:descending")
+    assert config.search == 20000 and isinstance(config.search, int)
+    assert config.extract == btc.Extract("fallback", 0.2, "descending")
+    assert config.overrides() == {"search": 20000, "extract": btc.Extract("fallback", 0.2, "descending")}
+    assert config.total_steps == 20000 + 50000 + 0
+
+
+def test_compile_errors_carry_their_place_and_the_cli_report():
+    with pytest.raises(btc.CompileError) as e:
+        btc.loads('task t {\n    env = gym("CartPole-v9")\n}\n', name="mine.bt")
+    err = e.value
+    assert (err.file, err.line, err.col) == ("mine.bt", 2, 15)
+    assert str(err) == (
+        "mine.bt:2:15: error: unknown gymnasium environment 'CartPole-v9'; did you mean 'CartPole-v1'?\n"
+        '        env = gym("CartPole-v9")\n'
+        "                  ^~~~~~~~~~~~~"
+    )
+
+
+def test_policy_in_a_plain_gymnasium_loop_scores_what_evaluate_scores():
+    program = btc.load(HAND)
+    policy = btc.Policy(program)
+    env = gym.make("CartPole-v1")
+    returns = []
+    for i in range(3):
+        obs, _ = env.reset(seed=10 + i)
+        policy.reset()
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(policy.act(obs))
+            total += reward
+            done = terminated or truncated
+        returns.append(total)
+    score = btc.evaluate(program, episodes=3, seed=10)
+    assert score.returns == returns and score.env_id == "CartPole-v1" and score.seed == 10
+
+
+def test_export_returns_the_files_and_writes_them_when_asked(tmp_path):
+    program = btc.load(HAND)
+    files = btc.export(program, "python")
+    assert list(files) == ["cartpole.py"] and files.paths == []
+    written = btc.export(program, "c", tmp_path)
+    assert sorted(written) == ["cartpole.c", "cartpole.h"]
+    assert [p.split("/")[-1] for p in written.paths] == list(written)
+    assert (tmp_path / "cartpole.c").read_text() == written["cartpole.c"]
+    with pytest.raises(btc.CompileError, match="exists: pass --force"):
+        btc.export(program, "c", tmp_path)
+    btc.export(program, "c", tmp_path, force=True)
+    assert set(btc.TARGETS) == {"python", "c", "btcpp", "dot"}
+
+
+def test_a_synthesis_saves_what_btc_synth_writes_and_its_tree_reloads(tmp_path):
+    result = btc.synthesize(EXAMPLES / "cartpole.bt", search=2000, finetune=3000, eval_episodes=5, seed=1)
+    assert result.score.episodes == 5 and result.config.seed == 1
+    assert [row["stage"] for row in result.metrics][0] == "search" and result.metrics[-1]["stage"] == "finetune"
+    paths = result.save(tmp_path / "out")
+    assert sorted(p.split("/")[-1] for p in paths) == sorted(
+        ["graph.pt", "metrics.csv", "learning_curve.png", "architectures.txt", "extracted.bt", "cartpole.bt"]
+    )
+    again = btc.load(tmp_path / "out" / "cartpole.bt")
+    assert btc.evaluate(again, episodes=5).returns == result.score.returns
+    assert btc.show(again) == btc.show(result)
+    with pytest.raises(btc.CompileError, match="is not empty: choose another directory, or pass force=True to replace btc's files there"):
+        result.save(tmp_path / "out")
+    assert np.isfinite(result.seconds) and result.env_steps <= 5000
