@@ -93,8 +93,9 @@ class ExprChecker:
         if len(first) >= 2:
             raise CompileError(node.span, "only vectors and matrices are supported (this literal has rank 3)")
         shape = (len(items),) + first
-        if all(isinstance(i, ir.Const) for i in items):
-            return ir.Const(shape, np.stack([np.asarray(i.value, dtype=np.float64) for i in items]))
+        consts = [i for i in items if isinstance(i, ir.Const)]
+        if len(consts) == len(items):
+            return ir.Const(shape, np.stack([np.asarray(i.value, dtype=np.float64) for i in consts]))
         return ir.Stack(shape, tuple(items))
 
     def _BinOp(self, node: ast.BinOp):

@@ -6,6 +6,7 @@ printed trees round-trip bit for bit; ``readable`` is for people."""
 from __future__ import annotations
 
 import math
+from typing import SupportsFloat
 
 import numpy as np
 
@@ -46,7 +47,7 @@ def readable_array(value) -> str:
     return array_text(value, readable)
 
 
-def c_double(x: float) -> str:
+def c_double(x: SupportsFloat) -> str:
     """A C (and C++) double literal that reads back as exactly ``x``: ``exact``'s shortest
     round-trip decimal (compilers round decimal literals correctly), always spelt as a
     floating literal so integer division can never creep in; infinities (unbounded action
@@ -57,7 +58,7 @@ def c_double(x: float) -> str:
     return _floating(x)
 
 
-def py_float(x: float) -> str:
+def py_float(x: SupportsFloat) -> str:
     """A Python float literal that reads back as exactly ``x``; infinities as float("inf")."""
     x = float(x)
     if math.isinf(x):

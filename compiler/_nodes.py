@@ -74,7 +74,7 @@ class NodeTemplate:
         for p in d.params:
             shape = self.type_shape(p.type, shapes, action, what=f"parameter '{p.name.id}'")
             params.append(ParamSpec(p.name.id, shape, self._init(p, shape)))
-        values = {name: ir.Ref(shape, name, "arg") for name, shape in shapes.items()}
+        values: dict[str, ir.Expr] = {name: ir.Ref(shape, name, "arg") for name, shape in shapes.items()}
         values.update({p.name: ir.Ref(p.shape, p.name, "param") for p in params})
         scope = Scope(values, f"the body of '{self.name}'", history=True)
         checker = ExprChecker(scope)

@@ -146,20 +146,21 @@ def _expected(names) -> str:
     described = {_describe_terminal(n) for n in names}
     if len(described & OPERATORS) > 1:  # after a complete expression: say so, not all seven
         described = (described - OPERATORS - {"'='"}) | {"an operator"}
-    described = sorted(described, key=lambda d: (d.startswith("a"), d))
-    if not described:
+    ordered = sorted(described, key=lambda d: (d.startswith("a"), d))
+    if not ordered:
         return ""
-    if len(described) == 1:
-        return described[0]
-    return ", ".join(described[:-1]) + " or " + described[-1]
+    if len(ordered) == 1:
+        return ordered[0]
+    return ", ".join(ordered[:-1]) + " or " + ordered[-1]
 
 
 def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput) -> CompileError:
     if isinstance(e, lark.exceptions.UnexpectedCharacters):
-        offset = e.pos_in_stream
+        offset: int = e.pos_in_stream  # type: ignore[assignment]  # lark types it as None; the lexer sets the position
         char = source.text[offset]
         return CompileError(Span.at(source, offset), f"unexpected character {char!r}")
-    if isinstance(e, lark.exceptions.UnexpectedEOF) or getattr(e, "token", None) is None or e.token.type == "$END":
+    token: Token | None = getattr(e, "token", None)
+    if isinstance(e, lark.exceptions.UnexpectedEOF) or token is None or token.type == "$END":
         unclosed = _unclosed_bracket(source.text)
         if unclosed is not None:
             char = source.text[unclosed]
@@ -168,11 +169,22 @@ def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput) -> Compile
         expected = _expected(getattr(e, "expected", ()) or ())
         msg = "unexpected end of file" + (f": expected {expected}" if expected else "")
         return CompileError(Span.at(source, max(0, offset - 1)), msg)
-    token: Token = e.token
-    expected = _expected(e.expected)
+    expected = _expected(e.expected)  # type: ignore[attr-defined]  # UnexpectedToken has it; lark's base class does not declare it
     what = f"'{token.value}'" if token.type != "NAME" else f"name '{token.value}'"
+    assert token.line is not None and token.column is not None  # the lexer's tokens carry positions
     span = Span(source, token.line, token.column, token.line, token.column + len(token.value))
     return CompileError(span, f"unexpected {what}: expected {expected}")
+
+
+def _binop(op: str):
+    """A transformer method building ``ast.BinOp`` with operator ``op``."""
+
+    @v_args(meta=True)
+    def method(self, meta, children):
+        lhs, rhs = children
+        return ast.BinOp(self._span(meta), op, lhs, rhs)
+
+    return method
 
 
 class _ToAst(Transformer_NonRecursive):
@@ -184,7 +196,9 @@ class _ToAst(Transformer_NonRecursive):
         return Span(self.source, meta.line, meta.column, meta.end_line, meta.end_column)
 
     def _tok(self, token: Token) -> Span:
-        return Span(self.source, token.line, token.column, token.end_line, token.end_column)
+        line, column, end_line, end_column = token.line, token.column, token.end_line, token.end_column
+        assert line is not None and column is not None and end_line is not None and end_column is not None
+        return Span(self.source, line, column, end_line, end_column)
 
     def _name(self, token: Token) -> ast.Name:
         return ast.Name(self._tok(token), str(token))
@@ -308,14 +322,6 @@ class _ToAst(Transformer_NonRecursive):
     def keyword(self, meta, children):
         name, value = children
         return ast.Keyword(self._span(meta), self._name(name), value)
-
-    def _binop(op):
-        @v_args(meta=True)
-        def method(self, meta, children):
-            lhs, rhs = children
-            return ast.BinOp(self._span(meta), op, lhs, rhs)
-
-        return method
 
     add = _binop("+")
     sub = _binop("-")

@@ -50,7 +50,7 @@ def default_label(task) -> str:
 
 def _components(task) -> list:
     """(input name, index or None, display name) for every input component."""
-    out = []
+    out: list[tuple[str, int | None, str]] = []
     for inp in task.inputs:
         if not inp.expr.shape:
             out.append((inp.name, None, inp.name))

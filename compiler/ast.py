@@ -149,7 +149,7 @@ class Formal(Node):
 class ParamItem(Node):
     name: Name
     type: TypeExpr
-    init: Node | None  # RandomInit | ValueInit
+    init: RandomInit | ValueInit | None
 
 
 @dataclass

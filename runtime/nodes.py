@@ -32,7 +32,7 @@ class Value:
 class ParamSpec:
     name: str
     shape: tuple
-    init: object  # Normal | Uniform | Value
+    init: Normal | Uniform | Value
 
     def initial(self, rng: np.random.Generator) -> np.ndarray:
         if isinstance(self.init, Value):

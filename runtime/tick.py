@@ -23,7 +23,7 @@ class Tick:
         self.inputs = inputs
         self.history = history
         self.site_of = site_of  # id(leaf) -> call-site index
-        self.action = None
+        self.action: np.ndarray | None = None
         self.arg_cache: dict = {}
 
     def leaf_value(self, leaf: Leaf):

@@ -28,6 +28,7 @@ history feature's value this tick, kept in state slot ``h<site>_<slot>``), ``k<k
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +36,9 @@ from btc.runtime import expr as ir
 from btc.runtime.tree import Fallback, Leaf, Sequence
 
 from .._print import call_text
+
+if TYPE_CHECKING:
+    from btc.runtime.task import Task
 
 
 def size(shape: tuple) -> int:
@@ -83,7 +87,7 @@ class Control:
 
 @dataclass(eq=False)
 class Lowered:
-    task: object
+    task: Task
     tree_name: str
     consts: dict  # variable -> np.ndarray (constants and parameters)
     params: dict  # variable -> (site, parameter name), for the parameters among consts
@@ -92,7 +96,7 @@ class Lowered:
     prelude: list  # ops computing the history operands
     inputs: dict  # input name -> variable
     features: list
-    root: object  # Cond | Act | Control, or None where no tick runs an action or reads a status
+    root: Cond | Act | Control | None  # None where no tick runs an action or reads a status
 
     def is_scalar_const(self, var: str) -> bool:
         return var in self.consts and self.shapes[var] == () and var not in self.params
@@ -112,7 +116,7 @@ class _Block:
         self.structural: dict = {}  # (kind, fields, operand vars) -> var
 
     def _find(self, table: str, key):
-        block = self
+        block: _Block | None = self
         while block is not None:
             hit = getattr(block, table).get(key)
             if hit is not None:
@@ -224,7 +228,8 @@ class _Lowering:
         return inputs
 
     def lower(self, root, prune: bool = True) -> Lowered:
-        prelude, env = _Block(self), {}
+        prelude = _Block(self)
+        env: dict[tuple, str] = {}
         inputs = self.inputs(prelude, env)
         n_input_ops = len(prelude.ops)
         prelude.structural.clear()  # the rest reads inputs by name only (BT.CPP computes them apart)

@@ -24,7 +24,7 @@ from btc.runtime.tree import CONTROL, Fallback, leaves, structure
 
 from .._format import c_double, exact
 from .._print import expr_text
-from ._ops import Act, lower_inputs, lower_leaf, size
+from ._ops import Act, Cond, Lowered, lower_inputs, lower_leaf, size
 from ._templates import render
 from .c import CWriter, check_identifier
 
@@ -67,7 +67,7 @@ class NodeType:
     kind: str  # "condition" | "action"
     label: str  # the call signature without parameters, for comments
     ports: list  # (port name, param name, shape)
-    low: object  # the representative call site, lowered on its own
+    low: Lowered  # the representative call site, lowered on its own
 
 
 def generate(task, tree, name: str) -> dict:
@@ -212,6 +212,7 @@ def _node_class(task, t: NodeType) -> dict:
     for f in low.features:
         update += w.history(f)
     step = low.root
+    assert isinstance(step, (Cond, Act))  # a lone call site lowers to one step
     body = []
     for op in step.ops:
         body += w.op(op)

@@ -65,6 +65,11 @@ def c_context(low: Lowered, name: str) -> dict:
     for f in low.features:
         history += w.history(f)
     tree = w.tree(low.root, discrete=action.discrete)
+    low_bounds = high_bounds = ""
+    if not action.discrete:
+        assert action.low is not None and action.high is not None  # a box has bounds
+        low_bounds = ", ".join(c_double(v) for v in np.broadcast_to(action.low, (action.n,)))
+        high_bounds = ", ".join(c_double(v) for v in np.broadcast_to(action.high, (action.n,)))
     return {
         "name": name,
         "task": task,
@@ -72,8 +77,8 @@ def c_context(low: Lowered, name: str) -> dict:
         "obs_dim": size(task.obs_shape),
         "n": action.n,
         "default": action.default,
-        "low": ", ".join(c_double(v) for v in np.broadcast_to(action.low, (action.n,))) if not action.discrete else "",
-        "high": ", ".join(c_double(v) for v in np.broadcast_to(action.high, (action.n,))) if not action.discrete else "",
+        "low": low_bounds,
+        "high": high_bounds,
         # NAME_ACTION_<NAME> macros, unless two names differ only in case
         "action_names": list(action.names) if len({a.upper() for a in action.names}) == len(action.names) else [],
         "consts": [w.const_decl(var) for var in low.consts if not low.is_scalar_const(var) and var in w.used],

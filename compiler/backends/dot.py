@@ -19,7 +19,8 @@ def generate(task, tree, name: str) -> dict:
 
 
 def dot_text(task, tree, name: str | None = None) -> str:
-    nodes, edges = [], []
+    nodes: list[tuple[str, str]] = []  # (id, attributes)
+    edges: list[tuple[str, str]] = []  # (from id, to id)
     _walk(tree.root, task, nodes, edges)
     name = name or tree.name
     return render("tree.dot.j2", title=name, name=_quote(name), nodes=nodes, edges=edges)

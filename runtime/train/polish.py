@@ -111,7 +111,7 @@ def visited_samples(task, root, episodes: int, seed: int):
     probe = leaves(root)
     policy = TreePolicy(task, root)
     features = HistoryFeatures([(leaf.node, leaf.args) for leaf in probe])
-    samples = [[] for _ in probe]
+    samples: list[list[tuple[dict, dict]]] = [[] for _ in probe]  # (args, history) per tick
     env = task.make_env()
     steps = 0
     try:
@@ -290,7 +290,7 @@ def polish(
         if not any(np.array_equal(z, f) for f in finalists):
             finalists.append(z)
     trees = [with_parameters(root, slots, theta0 + scales * z) if i else root for i, z in enumerate(finalists)]
-    episodes_of = [[] for _ in trees]
+    episodes_of: list[list[Score]] = [[] for _ in trees]
     try:  # the reserve holds validation_episodes rounds; what the budget has left buys more
         for e in range(max(validation_episodes, MAX_VALIDATION)):
             if e >= validation_episodes and used + len(trees) * longest > steps:

@@ -354,7 +354,7 @@ class _EnvState:
         self.first = np.ones(n, dtype=bool)  # obs is an episode's first observation
         self.ep_return = np.zeros(n)
         self.steps = 0  # valid environment steps so far
-        self.noise = None  # the correlated exploration noise, per env
+        self.noise: torch.Tensor | None = None  # the correlated exploration noise, per env
 
 
 class _Buffer:

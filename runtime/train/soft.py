@@ -19,6 +19,8 @@ work per forward pass is therefore proportional to the number of groups, not pos
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import torch
 from torch import nn
@@ -38,6 +40,15 @@ class SoftGraph(nn.Module):
     actions).  :meth:`arch_parameters` and :meth:`node_parameters` are the two groups
     that synthesis alternates between.
     """
+
+    # buffers, set by register_buffer in __init__ (declared here for the type checker)
+    default: torch.Tensor
+    cond_base: torch.Tensor
+    cond_slope: torch.Tensor
+    act_status: torch.Tensor
+    fold_ran: torch.Tensor
+    fold_keep_seq: torch.Tensor
+    fold_keep_fallback: torch.Tensor
 
     def __init__(
         self,
@@ -170,10 +181,14 @@ class SoftGraph(nn.Module):
         ents = [_entropy(self.omega[s]) for s in self.omega_slice.values()]
         return torch.stack(ents).mean() if ents else torch.zeros((), dtype=self.omega.dtype)
 
+    def theta_group(self, g: int) -> nn.ParameterDict:
+        """Site group ``g``'s parameters: {parameter name: [sites in the group, ...]}."""
+        return cast(nn.ParameterDict, self.theta[f"g{g}"])
+
     def site_params(self, index: int) -> dict:
         """The trained parameters of one node call, as numpy arrays."""
         g, row = self.site_row[index]
-        return {name: p[row].detach().cpu().double().numpy().copy() for name, p in self.theta[f"g{g}"].items()}
+        return {name: p[row].detach().cpu().double().numpy().copy() for name, p in self.theta_group(g).items()}
 
     # ---- the forward pass -----------------------------------------------------------
     def forward(self, inputs: dict, history: dict | None = None) -> torch.Tensor:
@@ -204,7 +219,7 @@ class SoftGraph(nn.Module):
         xp = torch_ops()
         node = sites[0].node
         env = {name: evaluate(e, inputs, xp) for name, e in sites[0].args.items()}
-        for name, p in self.theta[f"g{g}"].items():
+        for name, p in self.theta_group(g).items():
             env[name] = p.reshape(p.shape[0], 1, *p.shape[1:])  # [S, 1, ...] broadcasts over B
         hist = {h.slot: torch.stack([history[s.index, h.slot] for s in sites]) for h in node.histories}
         value = evaluate(node.body, env, xp, hist)
