@@ -313,7 +313,8 @@ def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=
         last_update[0] = time.perf_counter()
 
     start = time.perf_counter()
-    settings = {} if extract is None else {"extract": extract}  # None: the file's own extraction
+    # None: the file's own extraction; a method of the ablation alone, with no selection among methods
+    settings = {} if extract is None else {"extract": extract, "select_extraction": 0}
     result = btc.synthesize(
         path, seed=seed, search=search, finetune=finetune, polish=polish, eval_episodes=episodes, progress=progress, **settings
     )

@@ -78,6 +78,11 @@ class Synthesis:
         return self.run.score
 
     @property
+    def stages(self) -> list:
+        """How each stage ended: its soft or hard score and what it kept (StageReport)."""
+        return self.run.stages
+
+    @property
     def metrics(self) -> list:
         """One row (a dict) per PPO update and per polishing generation, every stage."""
         from btc.compiler._outputs import metrics_rows
@@ -125,20 +130,24 @@ def synthesize(
     *,
     seed: int | None = None,
     progress: Callable[[str, dict], None] | None = None,
+    on_stage: Callable[[Any], None] | None = None,
     **settings: Any,
 ) -> Synthesis:
     """Search, extract, fine-tune, polish, prune and score a tree for ``program``'s task.
     Any synth setting may be given by keyword (``search=20000``, ``depth=4``); ``progress``
-    is called as ``progress(stage, row)`` after every update.  Ctrl-C ends the running
-    stage and the result holds the best tree so far (``.interrupted``)."""
+    is called as ``progress(stage, row)`` after every update, ``on_stage(report)`` as each
+    stage ends (``report.stage``, ``.soft``, ``.hard``, ``.note``, ``.line()``; the same
+    reports are ``result.stages``).  Ctrl-C ends the running stage and the result holds
+    the best tree so far (``.interrupted``)."""
     from btc.compiler import lower
     from btc.runtime.train.pipeline import run
 
     if not isinstance(program, Program):
         program = load(program)
     config = configure(program, seed=seed, **settings)
+    assert program.grammar is not None and program.task is not None  # configure checked both
     graph = lower(program.grammar, config.depth)
-    return Synthesis(program, config, run(graph, program.task, config, progress))
+    return Synthesis(program, config, run(graph, program.task, config, progress, on_stage))
 
 
 Treelike = Union[Program, Synthesis, str, "os.PathLike[str]"]
@@ -160,15 +169,29 @@ def resolve(obj: Treelike, tree: str | None = None) -> tuple[Program, Tree]:
     raise CompileError(None, f"{program.path} has no tree '{tree}'; it has " + ", ".join(t.name for t in program.trees))
 
 
-def evaluate(obj: Treelike, *, episodes: int = 100, seed: int = 0, env: str | None = None, tree: str | None = None) -> Score:
+def evaluate(
+    obj: Treelike,
+    *,
+    episodes: int = 100,
+    seed: int = 0,
+    env: str | None = None,
+    tree: str | None = None,
+    video: str | os.PathLike | None = None,
+) -> Score:
     """Score the hard tree: episode ``i`` starts from ``reset(seed=seed + i)``.  ``env``
     runs it in another gymnasium environment of the same spaces (an id, or
-    ``"module:EnvId"``).  The result is what ``btc eval --json`` prints."""
+    ``"module:EnvId"``); ``video`` records every episode as an MP4 in that directory
+    (needs the ``video`` extra).  The result is what ``btc eval --json`` prints."""
     from btc.compiler._check import check_env_override
 
     program, t = resolve(obj, tree)
+    assert program.task is not None  # a program with a tree has a task
     if env is not None:
         check_env_override(program.task, env)
+    if video is not None:
+        from btc.compiler._video import record
+
+        return record(program, t, os.fspath(video), episodes, seed, env)
     return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, env)
 
 
@@ -224,6 +247,7 @@ class Policy:
 
     def make_env(self, **kwargs: Any) -> Any:
         """The task's environment (gymnasium), e.g. ``make_env(render_mode="human")``."""
+        assert self.program.task is not None  # a program with a tree has a task
         return self.program.task.make_env(**kwargs)
 
 
@@ -335,9 +359,9 @@ def polish(
     steps: int,
     *,
     seed: int = 0,
-    population: int = 16,
-    episodes: int = 3,
-    sigma: float = 0.5,
+    population: int | None = None,
+    episodes: int | None = None,
+    sigma: float | None = None,
     tree: str | None = None,
     progress: Callable[[dict], None] | None = None,
 ) -> Polished:
@@ -346,7 +370,7 @@ def polish(
     the cross-entropy method on the tree's parameters within ``steps`` environment steps,
     ``population`` candidates a generation each scored by the hard tree on ``episodes``
     episodes, starting ``sigma`` wide (the ``polish_population``, ``polish_episodes`` and
-    ``polish_sigma`` settings).  It never returns a tree that did worse than its input on
+    ``polish_sigma`` settings, whose defaults they take).  It never returns a tree that did worse than its input on
     its validation episodes.  ``progress(row)`` is called after every generation.  For
     comparing polishing's settings over many seeds without rerunning search."""
     import dataclasses
@@ -354,7 +378,17 @@ def polish(
     from btc.runtime.train.polish import polish as run_polish
 
     program, t = resolve(obj, tree)
-    result = run_polish(program.task, t.root, steps, population=population, episodes=episodes, sigma=sigma, seed=seed, progress=progress)
+    defaults = SynthConfig()
+    result = run_polish(
+        program.task,
+        t.root,
+        steps,
+        population=defaults.polish_population if population is None else population,
+        episodes=defaults.polish_episodes if episodes is None else episodes,
+        sigma=defaults.polish_sigma if sigma is None else sigma,
+        seed=seed,
+        progress=progress,
+    )
     polished = Tree(t.name, result.root)
     copy = dataclasses.replace(program, trees=[polished])
     return Polished(copy, polished, result.score, result.initial, result.env_steps, result.history, result.interrupted)

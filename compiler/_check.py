@@ -45,6 +45,12 @@ class Program:
     def user_node_texts(self, names=None) -> list:
         return [t.source_text for t in self.templates.values() if not t.from_stdlib and (names is None or t.name in names)]
 
+    def make_env(self, **kwargs):
+        """The task's gymnasium environment, with its keyword arguments (and ``kwargs``)."""
+        if self.task is None:
+            raise CompileError(None, f"{self.path} has no task block: there is no environment to make", path=self.path)
+        return self.task.make_env(**kwargs)
+
 
 # ---- loading ------------------------------------------------------------------------
 

@@ -118,7 +118,7 @@ def metrics_rows(run) -> list:
     """One row per PPO update of both training stages and per polishing generation, with
     a ``stage`` column and the environment steps counted across stages."""
     rows = [{"stage": "search", **scalars(row)} for row in run.search.history]
-    offset = run.search.env_steps
+    offset = run.search.env_steps + (run.extraction.env_steps if run.extraction is not None else 0)
     for name, stage in (("finetune", run.finetuned), ("polish", run.polished)):
         if stage is not None:
             rows += [{"stage": name, **scalars(row), "step": row["step"] + offset} for row in stage.history]
@@ -131,8 +131,8 @@ def scalars(row: dict) -> dict:
     return {k: v for k, v in row.items() if not isinstance(v, (tuple, list))}
 
 
-STAGE_COLOURS = {"search": "tab:blue", "finetune": "tab:green", "polish": "tab:purple"}
-STAGE_LABELS = {"search": "search", "finetune": "fine-tune", "polish": "polish"}
+STAGE_COLOURS = {"search": "tab:blue", "extract": "tab:grey", "finetune": "tab:green", "polish": "tab:purple"}
+STAGE_LABELS = {"search": "search", "extract": "extract", "finetune": "fine-tune", "polish": "polish"}
 
 
 def learning_curve_png(synthesis, rows: list) -> bytes:
@@ -188,7 +188,7 @@ def learning_curve_png(synthesis, rows: list) -> bytes:
 def stage_bands(run) -> dict:
     """{stage: (first step, last step)} on the metrics' step axis."""
     bands, offset = {}, 0
-    for name, stage in (("search", run.search), ("finetune", run.finetuned), ("polish", run.polished)):
+    for name, stage in (("search", run.search), ("extract", run.extraction), ("finetune", run.finetuned), ("polish", run.polished)):
         if stage is not None and stage.env_steps > 0:
             bands[name] = (offset, offset + stage.env_steps)
             offset += stage.env_steps

@@ -49,6 +49,14 @@ class ProgressLine:
         self.stream.write("\r" + text if self.live else text + "\n")
         self.stream.flush()
 
+    def stage_ended(self, report) -> None:
+        """A stage's score as it ends, on a line of its own."""
+        if self.stage is not None and self.live:
+            self.stream.write("\n")
+        self.stage = None
+        self.stream.write(report.line() + "\n")
+        self.stream.flush()
+
     def close(self) -> None:
         if self.stage is not None and self.live:
             self.stream.write("\n")
@@ -65,7 +73,8 @@ def summary_text(synthesis, paths: list) -> str:
         lines.append("interrupted: kept the best tree found so far; run the same command again to start over")
     lines.append(
         f"trained {run.env_steps:,} environment steps in {run.seconds:.0f}s "
-        f"(search {run.search.env_steps:,}, fine-tuning {run.finetuned.env_steps if run.finetuned else 0:,}, "
+        f"(search {run.search.env_steps:,}, extraction {run.extraction.env_steps if run.extraction else 0:,}, "
+        f"fine-tuning {run.finetuned.env_steps if run.finetuned else 0:,}, "
         f"polishing {run.polished.env_steps if run.polished else 0:,})"
     )
     if run.pruned is not None:

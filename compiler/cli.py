@@ -250,7 +250,7 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
     )
     line = ProgressLine(config)
     try:
-        result = btc.synthesize(program, progress=line, **config.as_dict())
+        result = btc.synthesize(program, progress=line, on_stage=line.stage_ended, **config.as_dict())
     finally:
         line.close()
     paths = result.save(out, force=True, command=_reproducible_command(sys.argv[1:]))
@@ -288,12 +288,7 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
 
     program = _load(file)
     tree = _tree(program, tree_name)
-    if video_dir is not None:
-        from ._video import record
-
-        score = record(program, tree, video_dir, episodes, seed, env_id)
-    else:
-        score = btc.evaluate(program, episodes=episodes, seed=seed, env=env_id, tree=tree_name)
+    score = btc.evaluate(program, episodes=episodes, seed=seed, env=env_id, tree=tree_name, video=video_dir)
     if as_json:
         click.echo(json.dumps(score.as_dict()))
         return

@@ -113,7 +113,7 @@ def test_export_returns_the_files_and_writes_them_when_asked(tmp_path):
 
 
 def test_a_synthesis_saves_what_btc_synth_writes_and_its_tree_reloads(tmp_path):
-    result = btc.synthesize(EXAMPLES / "cartpole.bt", search=2000, finetune=3000, eval_episodes=5, seed=1)
+    result = btc.synthesize(EXAMPLES / "cartpole.bt", search=2000, finetune=6000, eval_episodes=5, seed=1)
     assert result.score.episodes == 5 and result.config.seed == 1
     assert [row["stage"] for row in result.metrics][0] == "search" and result.metrics[-1]["stage"] == "finetune"
     paths = result.save(tmp_path / "out")
@@ -125,4 +125,28 @@ def test_a_synthesis_saves_what_btc_synth_writes_and_its_tree_reloads(tmp_path):
     assert btc.show(again) == btc.show(result)
     with pytest.raises(btc.CompileError, match="is not empty: choose another directory, or pass force=True to replace btc's files there"):
         result.save(tmp_path / "out")
-    assert np.isfinite(result.seconds) and result.env_steps <= 5000
+    assert np.isfinite(result.seconds) and result.env_steps <= 8000
+
+
+def test_each_stage_reports_its_score_and_what_it_kept():
+    """With fine-tuning's learning rate 0 no candidate can beat the extracted tree, and the
+    run says so; every stage's score is there, the search's soft, the others' hard."""
+    seen = []
+    result = btc.synthesize(
+        EXAMPLES / "cartpole.bt", search=3000, finetune=3000, finetune_lr=0, polish=1500, eval_episodes=5, on_stage=seen.append
+    )
+    assert [s.stage for s in result.stages] == ["search", "extract", "finetune", "polish", "final"]
+    assert seen == result.stages
+    search, extract, finetune, polish, final = result.stages
+    soft = [r["mean_return"] for r in result.metrics if r["stage"] == "search"]
+    assert search.soft == soft[-1] and search.hard is None
+    assert extract.hard.episodes == 10 and finetune.hard.mean == extract.hard.mean
+    assert finetune.note == "kept the extracted tree: no evaluation beat it"
+    assert final.hard is result.score
+    assert finetune.line().startswith("finetune: hard tree ")
+    assert finetune.line().endswith(" over 10 episodes — kept the extracted tree: no evaluation beat it")
+    assert polish.note in (
+        "",
+        "kept its input tree: no candidate beat it on validation",
+        "kept its input tree: the budget held no generation",
+    )

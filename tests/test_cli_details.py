@@ -262,12 +262,12 @@ def _steps_within(rows, bands):
 def test_stage_bands_and_kept_from_on_a_short_synthesis():
     from btc.compiler._outputs import kept_from, learning_curve_png, stage_bands
 
-    synthesis = btc.synthesize(CARTPOLE, search=2000, finetune=500, polish=1500, eval_episodes=3)
+    synthesis = btc.synthesize(CARTPOLE, search=2000, finetune=3000, polish=1500, eval_episodes=3, select_extraction=1)
     run = synthesis.run
     bands = stage_bands(run)
-    s, f, p = run.search.env_steps, run.finetuned.env_steps, run.polished.env_steps
-    assert s > 0 and f > 0 and p > 0
-    assert bands == {"search": (0, s), "finetune": (s, s + f), "polish": (s + f, s + f + p)}
+    s, e, f, p = run.search.env_steps, run.extraction.env_steps, run.finetuned.env_steps, run.polished.env_steps
+    assert s > 0 and e > 0 and f > 0 and p > 0
+    assert bands == {"search": (0, s), "extract": (s, s + e), "finetune": (s + e, s + e + f), "polish": (s + e + f, s + e + f + p)}
     assert bands["polish"][1] == run.env_steps
     _steps_within(synthesis.metrics, bands)
     kept = kept_from(run)

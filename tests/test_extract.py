@@ -223,3 +223,32 @@ def test_greedy_extraction_acts_as_the_soft_graph_does_at_low_temperature(depth)
         soft = model(CARTPOLE.task.input_values(torch.as_tensor(obs), torch_ops())).numpy()
     hard = actions(CARTPOLE.task, root, obs)
     np.testing.assert_array_equal(soft.argmax(-1), hard.argmax(-1))
+
+
+def test_extraction_is_checked_by_hard_rollouts():
+    """select_extraction scores each distinct candidate (the extract method and greedy, on
+    the search's best and final parameters) on the selection episodes and keeps the best;
+    a budget too small for one candidate leaves the extract method's tree, unscored."""
+    import btc
+    from btc.runtime.evaluate import run_episodes
+    from btc.runtime.train.pipeline import SELECTION_EPISODES, SELECTION_SEED, extract_tree, search, select_extraction
+
+    program = btc.load(EXAMPLES / "cartpole.bt")
+    config = btc.configure(program, search=4000)
+    result = search(compiler.lower(program.grammar, config.depth), program.task, config)
+    unscored = select_extraction(program.task, config, result, budget=5, extra=0)
+    assert unscored.score is None and unscored.candidates == [] and unscored.env_steps <= 5
+    result.model.load_state_dict(result.states["best"], strict=False)
+    assert structure(unscored.tree.root) == structure(extract_tree(program.task, config, result).root)
+
+    one = select_extraction(program.task, config, result, budget=100_000, extra=0)
+    assert len(one.candidates) == 1 and one.env_steps == one.score.steps
+    chosen = select_extraction(program.task, config, result, budget=100_000, extra=100_000)
+    labels = [label for label, _ in chosen.candidates]
+    assert labels[0] == "fallback(threshold = 0.1, order = ascending) on the search's best parameters"
+    assert len(labels) == len(set(labels)) >= 2 and any("greedy()" in label for label in labels)
+    means = [score.mean for _, score in chosen.candidates]
+    assert chosen.score is chosen.candidates[means.index(max(means))][1]
+    assert chosen.env_steps == sum(score.steps for _, score in chosen.candidates)
+    again = run_episodes(TreePolicy(program.task, chosen.tree.root), program.task, SELECTION_EPISODES, SELECTION_SEED)
+    assert again.returns == chosen.score.returns

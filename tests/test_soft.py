@@ -212,3 +212,39 @@ def test_site_params_round_trip_into_leaves():
     root = tree_of(graph, model, choose=lambda pos: 0)  # seq(Cond, BT) wherever there is a choice
     for leaf in leaves(root):
         assert isinstance(leaf, Leaf) and set(leaf.params) == {p.name for p in leaf.node.params}
+
+
+def test_the_architecture_temperature_sharpens_the_choice_and_extraction_reads_it():
+    """softmax(ω / τ): τ → 0 makes the mixture the most likely production's outcome, and
+    position_logits / choice_probs (what extraction reads) are the tempered ones."""
+    prog = load_text(TASKS["cartpole"] + GRAMMARS["cartpole"], "t.bt")
+    graph = lower(prog.grammar, 3)
+    model = SoftGraph(graph, prog.task, temperature=1.0, seed=0)
+    with torch.no_grad():
+        model.omega.copy_(torch.linspace(-1.0, 1.0, model.omega.numel(), dtype=model.omega.dtype))
+    obs = torch.as_tensor(np.random.default_rng(0).normal(size=(64, 4)))
+    inputs = prog.task.input_values(obs, torch_ops())
+    soft = model(inputs)
+    model.arch_temperature.fill_(1e-4)
+    sharp = model(inputs)
+    probs = model.choice_probs()
+    assert all(np.isclose(p.max(), 1.0) for p in probs.values())
+    for i, p in probs.items():
+        np.testing.assert_allclose(torch.softmax(model.position_logits(i), -1).detach().numpy(), p)
+    assert not torch.allclose(soft, sharp)
+    assert "arch_temperature" in model.state_dict()
+
+
+def test_the_search_anneals_both_temperatures_in_its_second_half():
+    from btc.runtime.train.config import SynthConfig
+    from btc.runtime.train.pipeline import anneal_fraction, search
+
+    assert anneal_fraction(0.05, 0.0) == anneal_fraction(0.05, 0.5) == 1.0
+    assert anneal_fraction(0.05, 0.75) == pytest.approx(0.05**0.5) and anneal_fraction(0.05, 1.0) == pytest.approx(0.05)
+    assert anneal_fraction(1.0, 0.9) == 1.0
+    prog = load_text(TASKS["cartpole"] + GRAMMARS["cartpole"], "t.bt")
+    config = SynthConfig(search=2048, temperature=2.0, search_anneal=0.1, envs=2, rollout=64)
+    result = search(lower(prog.grammar, 3), prog.task, config)
+    assert len(result.history) == 16
+    assert result.model.temperature == pytest.approx(0.2)
+    assert float(result.states["final"]["arch_temperature"]) == pytest.approx(0.1)

@@ -86,10 +86,24 @@ class SynthConfig:
         0, "environment steps of polishing: the cross-entropy method on the tree's parameters, scored by the hard tree (0 skips it)", 0
     )
     extract: Extract = setting(Extract(), "fallback(threshold = λ, order = ascending) or greedy()")
+    select_extraction: int = setting(
+        0,
+        "1: the extract method and greedy extraction, on the search's best and final parameters, are each scored on 10 hard episodes"
+        " (counted in fine-tuning's budget) and the best tree kept; 0: the extract method on the best parameters",
+        0,
+        1,
+    )
     seed: int = setting(0, "random seed: the same file and seed give the same tree", 0)
     eval_episodes: int = setting(1000, "episodes of the final hard-tree evaluation", 1)
     # search: PPO over ω and θ
     temperature: float = setting(1.0, "gate temperature of the soft semantics during search", above=0)
+    search_anneal: float = setting(
+        1.0,
+        "the search anneals ω's softmax temperature and the gate temperature geometrically to this fraction of their start"
+        " (1: none): the policy being trained converges to one hard tree, the one extraction takes",
+        high=1,
+        above=0,
+    )
     envs: int = setting(8, "parallel environments", 1)
     rollout: int = setting(32, "steps per environment per PPO update", 1)
     lr: float = setting(0.01, "learning rate of the node parameters θ", 0)
@@ -178,7 +192,7 @@ class Spec:
     @property
     def range_text(self) -> str:
         if self.above is not None:
-            return f"> {self.above:g}"
+            return f"> {self.above:g}" + (f", ≤ {self.high:g}" if self.high is not None else "")
         if self.low is not None and self.high is not None:
             return f"{self.low:g} – {self.high:g}"
         if self.low is not None:

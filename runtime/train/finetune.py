@@ -58,9 +58,12 @@ def finetune(
     eval_seed: int = 1_000_000,
     default_scale: float = 1.0,
     progress=None,
+    initial: Score | None = None,
 ) -> FinetuneResult:
     """Fine-tune ``root``'s parameters for ``config.steps`` environment steps.
-    ``progress(row)`` is called after every update with that update's history row."""
+    ``progress(row)`` is called after every update with that update's history row.
+    ``initial``: the input tree's score on the selection episodes, where the caller has
+    it already (its steps are then not this stage's)."""
     graph = graph_from_tree(root)
     config = dataclasses.replace(config, alternate=0)
     model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
@@ -77,7 +80,10 @@ def finetune(
         selection += cost
         return score
 
-    initial = evaluate(root, 0)
+    if initial is None:
+        initial = evaluate(root, 0)
+    else:
+        cost = initial.steps  # what an evaluation costs, for the budget checks below
     best_root, best = root, initial
     history: list = []
     steps, interrupted = 0, False

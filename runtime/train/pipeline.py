@@ -22,11 +22,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ..evaluate import Score
+from ..evaluate import Score, run_episodes
 from ..graph import DerivationGraph
 from ..task import Task
-from ..tree import Tree
-from .config import SynthConfig
+from ..tick import TreePolicy
+from ..tree import Tree, structure
+from .config import Extract, SynthConfig
 from .extract import extract, weights_of
 from .finetune import FinetuneResult, finetune
 from .polish import PolishResult, polish
@@ -38,6 +39,28 @@ Progress = Callable[[str, dict], None]  # (stage, row) after every update or gen
 
 
 @dataclass
+class StageReport:
+    """How one stage ended: its policy's score, soft (the search's training return, from
+    a stochastic policy) or hard (the tree ticked by the interpreter), and what it did with
+    its input."""
+
+    stage: str  # "search", "extract", "finetune", "polish", "final"
+    soft: float | None = None  # the search's mean training return at its end
+    hard: Score | None = None  # the stage's tree, ticked by the interpreter
+    note: str = ""  # e.g. "kept the extracted tree: no evaluation beat it"
+
+    def line(self) -> str:
+        parts = [f"{self.stage:>8}:"]
+        if self.soft is not None:
+            parts.append(f"soft policy {self.soft:.2f} (training return)")
+        if self.hard is not None:
+            parts.append(f"hard tree {self.hard.mean:.2f} ± {self.hard.std:.2f} over {self.hard.episodes} episodes")
+        if self.note:
+            parts.append(f"— {self.note}")
+        return " ".join(parts)
+
+
+@dataclass
 class SearchResult:
     graph: DerivationGraph
     model: SoftGraph  # with the kept ω, θ
@@ -45,6 +68,19 @@ class SearchResult:
     env_steps: int = 0
     seconds: float = 0.0
     interrupted: bool = False
+    # the parameters the search ended with, and the best by recent training return
+    states: dict = field(default_factory=dict)
+
+
+@dataclass
+class Extraction:
+    """The tree extraction kept, its score on the selection episodes (None when it was
+    not scored), the steps those episodes took, and every candidate's score."""
+
+    tree: Tree
+    score: Score | None = None
+    env_steps: int = 0
+    candidates: list = field(default_factory=list)  # (label, Score) in the order tried
 
 
 @dataclass
@@ -56,17 +92,19 @@ class Run:
     search: SearchResult
     extracted: Tree
     tree: Tree
+    extraction: Extraction | None = None
     finetuned: FinetuneResult | None = None  # None when fine-tuning did not run
     polished: PolishResult | None = None  # None when polishing did not run
     pruned: PruneReport | None = None
     score: Score | None = None  # the final tree's; None when interrupted
+    stages: list[StageReport] = field(default_factory=list)
     seconds: float = 0.0
     stopped: bool = False  # Ctrl-C during the final evaluation
 
     @property
     def env_steps(self) -> int:
-        """Training environment steps: search, fine-tuning and polishing."""
-        return self.search.env_steps + sum(stage.env_steps for stage in (self.finetuned, self.polished) if stage)
+        """Training environment steps: search, extraction's selection, fine-tuning and polishing."""
+        return self.search.env_steps + sum(stage.env_steps for stage in (self.extraction, self.finetuned, self.polished) if stage)
 
     @property
     def interrupted(self) -> bool:
@@ -83,20 +121,35 @@ def search(graph: DerivationGraph, task: Task, config: SynthConfig, progress: Ca
     perturb_nodes(model, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
     trainer = PPOTrainer(graph, task, ppo, model=model)
     result = SearchResult(graph, trainer.model)
+    updates = max(1, config.search // (config.envs * config.rollout))  # PPO's whole updates
     start = time.time()
     try:
         for update in trainer.run():
             row = update.as_dict()
             result.history.append(row)
             result.env_steps = update.step
+            fraction = anneal_fraction(config.search_anneal, update.update / updates)
+            model.arch_temperature.fill_(fraction)
+            model.temperature = config.temperature * fraction
             if progress is not None:
                 progress(row)
     except KeyboardInterrupt:
         result.interrupted = True
+    result.states["final"] = {k: v.detach().clone() for k, v in trainer.model.state_dict().items()}
     if trainer.best is not None:
+        result.states["best"] = trainer.best
         trainer.model.load_state_dict(trainer.best, strict=False)
     result.seconds = time.time() - start
     return result
+
+
+ANNEAL_FROM = 0.5  # the search's first half learns at the starting temperatures
+
+
+def anneal_fraction(end: float, progress: float) -> float:
+    """The temperatures' fraction of their start: 1 through the search's first half, then
+    geometric to ``end`` at its end."""
+    return end ** min(max((progress - ANNEAL_FROM) / (1 - ANNEAL_FROM), 0.0), 1.0)
 
 
 def perturb_nodes(model: SoftGraph, std: dict, seed: int) -> None:
@@ -111,7 +164,7 @@ def perturb_nodes(model: SoftGraph, std: dict, seed: int) -> None:
             s = std.get(sites[0].node.kind, 0.0)
             if s <= 0:
                 continue
-            for p in model.theta[f"g{g}"].values():
+            for p in model.theta_group(g).values():
                 p.add_(torch.as_tensor(rng.normal(0.0, s, p.shape), dtype=p.dtype))
 
 
@@ -127,12 +180,72 @@ def extract_tree(task: Task, config: SynthConfig, result: SearchResult) -> Tree:
     return Tree(task.name, extract(result.graph, omega, theta, task, config.extract))
 
 
-def finetune_tree(task: Task, config: SynthConfig, tree: Tree, progress=None) -> FinetuneResult:
-    """PPO on the tree's parameters for ``config.finetune`` steps, gates annealed."""
+SELECTION_EPISODES, SELECTION_SEED = 10, 1_000_000  # fine-tuning's selection episodes
+SELECTION_SHARE = 5  # extraction's further candidates take at most 1/5 of fine-tuning's budget
+
+
+def select_extraction(task: Task, config: SynthConfig, result: SearchResult, budget: int, extra: int) -> Extraction:
+    """Extraction checked by hard rollouts: the ``extract`` method and greedy extraction,
+    on the search's best parameters by training return and on its final ones (where an
+    annealed search ends: one tree); each distinct tree is scored on the selection
+    episodes and the best kept (ties keep the first: the ``extract`` method on the best
+    parameters, what extraction takes without selection).  The soft policy's return says little about which discrete tree acts as
+    well — a blend of near-tied productions is a function no single tree computes — so the
+    hard tree decides.  The first candidate's score is fine-tuning's evaluation of its
+    input; the others may take ``extra`` steps more, and all of it no more than
+    ``budget``: a candidate the steps cannot pay for is not scored."""
+    methods = [config.extract] + ([Extract("greedy")] if config.extract.method != "greedy" else [])
+    final = result.states["final"]
+    states = ([("best", result.states["best"])] if "best" in result.states else []) + [("final", final)]
+    candidates, seen = [], set()
+    for label, state in states:
+        result.model.load_state_dict(state, strict=False)
+        omega, theta = weights_of(result.model)
+        for method in methods:
+            tree = Tree(task.name, extract(result.graph, omega, theta, task, method))
+            key = structure(tree.root)
+            if key not in seen:
+                seen.add(key)
+                candidates.append((f"{method} on the search's {label} parameters", tree, state))
+    result.model.load_state_dict(states[0][1], strict=False)
+    out = Extraction(candidates[0][1])
+    limit, best = budget, None
+    for label, tree, state in candidates:
+        score = run_episodes(TreePolicy(task, tree.root), task, SELECTION_EPISODES, SELECTION_SEED, max_steps=limit - out.env_steps)
+        out.env_steps += score.steps
+        if score.episodes < SELECTION_EPISODES:  # the steps ended inside it: unjudged
+            break
+        limit = min(budget, score.steps + extra) if best is None else limit
+        out.candidates.append((label, score))
+        if best is None or score.mean > best.mean:
+            best, out.tree, out.score = score, tree, score
+            result.model.load_state_dict(state, strict=False)
+    return out
+
+
+def finetune_tree(
+    task: Task, config: SynthConfig, tree: Tree, progress=None, steps: int | None = None, initial: Score | None = None
+) -> FinetuneResult:
+    """PPO on the tree's parameters for ``steps`` (default ``config.finetune``) steps, gates
+    annealed; ``initial`` is the tree's selection score where it is known."""
     ppo = PPOConfig.of(
-        config, steps=config.finetune, lr=config.finetune_lr, temperature=config.finetune_temperature, entropy=config.finetune_entropy
+        config,
+        steps=config.finetune if steps is None else steps,
+        lr=config.finetune_lr,
+        temperature=config.finetune_temperature,
+        entropy=config.finetune_entropy,
     )
-    return finetune(task, tree.root, ppo, evaluations=config.finetune_evals, default_scale=config.default_scale, progress=progress)
+    return finetune(
+        task,
+        tree.root,
+        ppo,
+        evaluations=config.finetune_evals,
+        eval_episodes=SELECTION_EPISODES,
+        eval_seed=SELECTION_SEED,
+        default_scale=config.default_scale,
+        progress=progress,
+        initial=initial,
+    )
 
 
 def polish_tree(task: Task, config: SynthConfig, tree: Tree, progress=None) -> PolishResult:
@@ -158,26 +271,63 @@ def prune_and_evaluate(task: Task, config: SynthConfig, tree: Tree) -> tuple[Tre
     return Tree(tree.name, root), report, score
 
 
-def run(graph: DerivationGraph, task: Task, config: SynthConfig, progress: Progress | None = None) -> Run:
+def run(
+    graph: DerivationGraph,
+    task: Task,
+    config: SynthConfig,
+    progress: Progress | None = None,
+    on_stage: Callable[[StageReport], None] | None = None,
+) -> Run:
     """Every stage in order.  ``progress(stage, row)`` is called after every PPO update
-    of the search and of fine-tuning, and after every polishing generation."""
+    of the search and of fine-tuning, and after every polishing generation;
+    ``on_stage(report)`` as each stage ends, with its score."""
     start = time.time()
 
     def report(stage: str):
         return None if progress is None else (lambda row: progress(stage, row))
 
     result = search(graph, task, config, report("search"))
-    extracted = extract_tree(task, config, result)
-    out = Run(task, config, result, extracted, extracted)
+    if config.select_extraction and config.finetune > 0 and not result.interrupted:
+        extraction = select_extraction(task, config, result, config.finetune, config.finetune // SELECTION_SHARE)
+    else:
+        extraction = Extraction(extract_tree(task, config, result))
+    extracted = extraction.tree
+    out = Run(task, config, result, extracted, extracted, extraction)
+
+    def ended(stage: StageReport) -> None:
+        out.stages.append(stage)
+        if on_stage is not None:
+            on_stage(stage)
+
+    finite = [r["mean_return"] for r in result.history if r["mean_return"] == r["mean_return"]]
+    ended(StageReport("search", soft=finite[-1] if finite else None, note="interrupted" if result.interrupted else ""))
     if not result.interrupted and config.finetune > 0:
-        out.finetuned = finetune_tree(task, config, extracted, report("finetune"))
-        out.tree = Tree(extracted.name, out.finetuned.root)
+        steps = config.finetune - extraction.env_steps
+        out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score)
+        out.tree = Tree(extracted.name, tuned.root)
+        label = next((c for c, s in extraction.candidates if s is extraction.score), str(config.extract))
+        note = f"{label}, the best of {len(extraction.candidates)} scored" if len(extraction.candidates) > 1 else label
+        ended(StageReport("extract", hard=tuned.initial, note=note))
+        kept = ""
+        if not tuned.history:
+            kept = "kept the extracted tree: the budget held no update and its evaluation"
+        elif tuned.root is extracted.root:
+            kept = "kept the extracted tree: no evaluation beat it"
+        ended(StageReport("finetune", hard=tuned.score, note=kept or ("interrupted" if tuned.interrupted else "")))
     if not out.interrupted and config.polish > 0:
-        out.polished = polish_tree(task, config, out.tree, report("polish"))
-        out.tree = Tree(extracted.name, out.polished.root)
+        before = out.tree.root
+        out.polished = polished = polish_tree(task, config, out.tree, report("polish"))
+        out.tree = Tree(extracted.name, polished.root)
+        kept = ""
+        if polished.score is None:
+            kept = "kept its input tree: the budget held no generation"
+        elif polished.root is before:
+            kept = "kept its input tree: no candidate beat it on validation"
+        ended(StageReport("polish", hard=polished.score, note=kept or ("interrupted" if polished.interrupted else "")))
     if not out.interrupted:
         try:
             out.tree, out.pruned, out.score = prune_and_evaluate(task, config, out.tree)
+            ended(StageReport("final", hard=out.score))
         except KeyboardInterrupt:
             out.stopped = True
     out.seconds = time.time() - start

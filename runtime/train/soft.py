@@ -49,6 +49,7 @@ class SoftGraph(nn.Module):
     fold_ran: torch.Tensor
     fold_keep_seq: torch.Tensor
     fold_keep_fallback: torch.Tensor
+    arch_temperature: torch.Tensor
 
     def __init__(
         self,
@@ -107,6 +108,8 @@ class SoftGraph(nn.Module):
                 self.omega_slice[pos.index] = slice(offset, offset + pos.n_choices)
                 offset += pos.n_choices
         self.omega = nn.Parameter(torch.zeros(offset, dtype=dtype))
+        # softmax(ω / τ): the search anneals τ so that the policy converges to one tree
+        self.register_buffer("arch_temperature", torch.ones((), dtype=dtype))
         self.log_std = nn.Parameter(torch.full((0 if task.action.discrete else self.n_act,), float(log_std), dtype=dtype))
         self._plan()
 
@@ -169,16 +172,17 @@ class SoftGraph(nn.Module):
         return [p for p in self.theta.parameters()] + ([self.log_std] if self.log_std.numel() else [])
 
     def position_logits(self, index: int):
-        return self.omega[self.omega_slice[index]] if index in self.omega_slice else None
+        """The production logits at a position (ω / τ), None where it has no choice."""
+        return self.omega[self.omega_slice[index]] / self.arch_temperature if index in self.omega_slice else None
 
     def choice_probs(self) -> dict:
         """{position index: production probabilities} for every position with a choice."""
         with torch.no_grad():
-            return {i: torch.softmax(self.omega[s], -1).cpu().numpy() for i, s in self.omega_slice.items()}
+            return {i: torch.softmax(self.omega[s] / self.arch_temperature, -1).cpu().numpy() for i, s in self.omega_slice.items()}
 
     def arch_entropy(self) -> torch.Tensor:
         """Mean entropy (nats) of the production choice over the positions that have one."""
-        ents = [_entropy(self.omega[s]) for s in self.omega_slice.values()]
+        ents = [_entropy(self.omega[s] / self.arch_temperature) for s in self.omega_slice.values()]
         return torch.stack(ents).mean() if ents else torch.zeros((), dtype=self.omega.dtype)
 
     def theta_group(self, g: int) -> nn.ParameterDict:
@@ -206,7 +210,7 @@ class SoftGraph(nn.Module):
                 if omega_idx is None:
                     mixed = outcomes[0]
                 else:
-                    weights = torch.softmax(self.omega[omega_idx], -1)  # [G, n_prod]
+                    weights = torch.softmax(self.omega[omega_idx] / self.arch_temperature, -1)  # [G, n_prod]
                     mixed = torch.einsum("gp,gpbk->gbk", weights, torch.stack(outcomes, 1))
                 chunks.append(mixed)
         store = torch.cat(chunks, 0) if len(chunks) > 1 else chunks[0]

@@ -1,0 +1,196 @@
+"""The generalisation suite: gymnasium tasks that no example covers, each written with only
+a task, the paper's grammar and a step budget (benchmarks/new_tasks/*.bt), synthesized with
+btc's default settings beside stable-baselines3 PPO with its default hyperparameters on the
+same budget.
+
+For each task and seed it records the hard tree's score (the final tree ticked by the
+interpreter, episodes 0 … N−1 from ``reset(seed=i)``), the soft policy's final training
+return (the search's last update: a stochastic policy on its own training episodes), each
+stage's hard-tree score, and PPO's deterministic score on the same episodes.  The gap
+between the soft return and the hard score is what extraction and fine-tuning lose.
+
+    python benchmarks/new_tasks.py --seeds 3 --out benchmarks/results/new_tasks.json
+    python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json
+
+Needs the ``baselines`` and ``mujoco`` extras (``pip install -e '.[baselines,mujoco]'``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from _machine import cpu  # benchmarks/_machine.py
+
+import btc
+
+ROOT = Path(__file__).resolve().parent.parent
+TASKS = ROOT / "benchmarks" / "new_tasks"
+EPISODES = 100
+
+
+def task_files(names: list | None) -> list:
+    files = sorted(TASKS.glob("*.bt"))
+    if names:
+        files = [f for f in files if f.stem in names]
+        missing = set(names) - {f.stem for f in files}
+        if missing:
+            sys.exit(
+                f"unknown task(s): {', '.join(sorted(missing))}; the suite has {', '.join(f.stem for f in sorted(TASKS.glob('*.bt')))}"
+            )
+    return files
+
+
+def kind_of(program) -> str:
+    return "discrete" if program.make_env().action_space.__class__.__name__ == "Discrete" else "continuous"
+
+
+def run_ours(path: Path, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    program = btc.load(path)
+    settings = settings or {}
+    result = btc.synthesize(program, seed=seed, eval_episodes=episodes, **settings)
+    stages = {s.stage: (s.soft if s.soft is not None else s.hard.mean if s.hard is not None else None) for s in result.stages}
+    return dict(
+        task=path.stem,
+        method="ours" + "".join(f", {k} = {v}" for k, v in sorted(settings.items())),
+        seed=seed,
+        budget=result.config.total_steps,
+        env_steps=result.env_steps,
+        mean=result.score.mean,
+        std=result.score.std,
+        episodes=result.score.episodes,
+        soft=stages.get("search"),
+        stages=stages,
+        notes=[s.line() for s in result.stages],
+        train_s=round(result.seconds, 2),  # the final evaluation included
+        nodes=result.tree.n_nodes,
+        params=result.tree.n_params,
+        returns=[round(float(r), 4) for r in result.score.returns],
+    )
+
+
+def run_ppo(path: Path, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    program = btc.load(path)
+    budget = program.synth.total_steps
+    env = make_vec_env(lambda: program.make_env(), n_envs=1, seed=seed)
+    start = time.perf_counter()
+    model = PPO("MlpPolicy", env, seed=seed, verbose=0, device="cpu")
+    model.learn(total_timesteps=budget)
+    wall = time.perf_counter() - start
+    returns = []
+    one = program.make_env()
+    for i in range(episodes):
+        obs, _ = one.reset(seed=i)
+        total, done = 0.0, False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, _ = one.step(action)
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+    return dict(
+        task=path.stem,
+        method="ppo",
+        seed=seed,
+        budget=budget,
+        env_steps=int(model.num_timesteps),
+        mean=float(np.mean(returns)),
+        std=float(np.std(returns)),
+        episodes=episodes,
+        train_s=round(wall, 2),
+        returns=[round(r, 4) for r in returns],
+    )
+
+
+def pooled(rows: list) -> tuple:
+    returns = [r for row in rows for r in row["returns"]]
+    return float(np.mean(returns)), float(np.std(returns))
+
+
+def render(data: dict) -> str:
+    rows = data["rows"]
+    tasks = sorted({r["task"] for r in rows}, key=lambda t: [r["task"] for r in rows].index(t))
+    lines = [
+        f"Generalisation suite, {data['machine']}; {data['date']}; {data['episodes']} hard-tree episodes per seed.",
+        "",
+        "| task | kind | budget | btc settings | seeds | ours: hard tree | ours: soft policy (training) | gap soft − hard | SB3 PPO (defaults) | ours train s | PPO train s |",
+        "|---|---|---:|---|---:|---|---:|---:|---|---:|---:|",
+    ]
+    variants = sorted({r["method"] for r in rows if r["method"].startswith("ours")}, key=len)
+    for task, variant in [(t, v) for t in tasks for v in variants]:
+        ours = [r for r in rows if r["task"] == task and r["method"] == variant]
+        ppo = [r for r in rows if r["task"] == task and r["method"] == "ppo"]
+        if not ours:
+            continue
+        kind = next((r.get("kind") for r in rows if r["task"] == task and r.get("kind")), "")
+        budget = (ours or ppo)[0]["budget"]
+        cells = [task, kind, f"{budget:,}", variant.removeprefix("ours").removeprefix(", ") or "defaults", str(len(ours))]
+        if ours:
+            m, s = pooled(ours)
+            soft = [r["soft"] for r in ours if r["soft"] is not None]
+            soft_mean = float(np.mean(soft)) if soft else float("nan")
+            cells += [f"{m:.2f} ± {s:.2f}", f"{soft_mean:.2f}", f"{soft_mean - m:.2f}"]
+        else:
+            cells += ["", "", ""]
+        if ppo:
+            m, s = pooled(ppo)
+            cells.append(f"{m:.2f} ± {s:.2f} ({len(ppo)} seeds)")
+        else:
+            cells.append("")
+        cells.append(f"{np.mean([r['train_s'] for r in ours]):.0f}" if ours else "")
+        cells.append(f"{np.mean([r['train_s'] for r in ppo]):.0f}" if ppo else "")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--tasks", type=lambda s: s.split(","), default=None, help="comma-separated task names (default: all)")
+    ap.add_argument("--methods", type=lambda s: s.split(","), default=["ours", "ppo"])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--episodes", type=int, default=EPISODES)
+    ap.add_argument(
+        "--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a synth setting for our runs (repeatable)"
+    )
+    ap.add_argument("--out", type=Path, default=None, help="result file; rows are added to it (same task, method and seed replaced)")
+    ap.add_argument("--render", type=Path, default=None, help="print the README table of a result file and exit")
+    args = ap.parse_args(argv)
+    if args.render:
+        print(render(json.loads(args.render.read_text())), end="")
+        return
+    data = {"rows": []}
+    if args.out and args.out.exists():
+        data = json.loads(args.out.read_text())
+    data.update(machine=f"{cpu()}, Python {platform.python_version()}", date=datetime.date.today().isoformat(), episodes=args.episodes)
+    runners = {"ours": run_ours, "ppo": run_ppo}
+    settings = {k: float(v) for k, v in (item.split("=", 1) for item in args.sets)}
+    for path in task_files(args.tasks):
+        kind = kind_of(btc.load(path))
+        for method in args.methods:
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                row = runners[method](path, seed, args.episodes, settings if method == "ours" else None)
+                row["kind"] = kind
+                row["command"] = "python benchmarks/new_tasks.py " + " ".join(argv if argv is not None else sys.argv[1:])
+                key = (row["task"], row["method"], row["seed"])
+                data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) != key] + [row]
+                extra = f", soft {row['soft']:.2f}" if row.get("soft") is not None else ""
+                print(
+                    f"{row['task']} {method} seed {seed}: {row['mean']:.2f} ± {row['std']:.2f}{extra} ({row['train_s']:.0f} s)", flush=True
+                )
+                if args.out:
+                    args.out.write_text(json.dumps(data, indent=1) + "\n")
+    print(render(data), end="")
+
+
+if __name__ == "__main__":
+    main()
