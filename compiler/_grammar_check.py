@@ -58,8 +58,35 @@ def check_grammar(block: ast.GrammarBlock, task: Task, synth: SynthConfig, synth
         rules[rule.name.id] = [_production(p, task, spans, templates) for p in rule.productions]
     start = block.rules[0].name.id
     grammar = Grammar(start, rules, spans)
+    _check_unit_cycles(grammar)
     _check_termination(grammar, synth.depth, synth_block)
     return grammar
+
+
+def _check_unit_cycles(grammar: Grammar) -> None:
+    """A bare nonterminal adds no depth, so a cycle of them (``BT := BT | Act``, or
+    ``BT := Sub | Act`` with ``Sub := BT``) would unfold into positions without end; it
+    also adds no tree that the cycle's other productions do not give.  Refused at the
+    production that closes the cycle."""
+    units = {name: [p for p in prods if isinstance(p, PSymbol)] for name, prods in grammar.rules.items()}
+    done: set = set()
+
+    def visit(name: str, path: list) -> None:
+        if name in done:
+            return
+        for p in units[name]:
+            if p.name in path:
+                cycle = " → ".join(path[path.index(p.name) :] + [p.name])
+                raise CompileError(
+                    p.span,
+                    f"'{p.name}' derives itself through bare nonterminals ({cycle}), which add no depth, "
+                    "so the derivation graph would never end: remove one production of the cycle",
+                )
+            visit(p.name, path + [p.name])
+        done.add(name)
+
+    for name in grammar.rules:
+        visit(name, [name])
 
 
 def _production(node, task: Task, spans: dict, templates: dict):
