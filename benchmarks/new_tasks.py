@@ -143,12 +143,14 @@ def render(data: dict) -> str:
             cells += ["", "", ""]
         if ppo:
             m, s = pooled(ppo)
-            cells.append(f"{m:.2f} ± {s:.2f} ({len(ppo)} seeds)")
+            cells.append(f"{m:.2f} ± {s:.2f} ({len(ppo)} seed{'s' if len(ppo) != 1 else ''})")
         else:
             cells.append("")
         cells.append(f"{np.mean([r['train_s'] for r in ours]):.0f}" if ours else "")
         cells.append(f"{np.mean([r['train_s'] for r in ppo]):.0f}" if ppo else "")
         lines.append("| " + " | ".join(cells) + " |")
+    commands = sorted({r["command"] for r in rows if r.get("command")})
+    lines += ["", "Commands (each row records its own; result files merged):", "", *[f"    {c}" for c in commands]]
     return "\n".join(lines) + "\n"
 
 

@@ -30,3 +30,21 @@ def test_the_readmes_classic_control_tables_are_the_result_files_rendered():
     assert tables in readme, "re-render the README's tables: python benchmarks/classic_control.py --render " + " ".join(
         f"benchmarks/results/{f.name}" for f in files
     )
+
+
+def test_the_readmes_generalisation_table_is_the_result_file_rendered():
+    import json
+
+    bench = load_script("new_tasks")
+    table = bench.render(json.loads((RESULTS / "new_tasks.json").read_text()))
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert table in readme, "re-render the table: python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json"
+
+
+def test_every_suite_task_is_task_grammar_and_budget_only():
+    """The suite's point: no setting tuned for its task — the synth block holds budgets alone."""
+    import btc
+
+    for path in sorted((ROOT / "benchmarks" / "new_tasks").glob("*.bt")):
+        overrides = btc.load(path).synth.overrides()
+        assert set(overrides) <= {"search", "finetune", "polish", "depth"}, (path.name, overrides)
