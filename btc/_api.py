@@ -31,7 +31,7 @@ def loads(text: str, name: str = "<string>") -> Program:
 def configure(program: Program, *, seed: int | None = None, **settings: Any) -> SynthConfig:
     """The program's synth block with ``settings`` (and ``seed``) replaced, checked as the
     block is: an unknown name or a value out of range raises :class:`CompileError`."""
-    from btc.compiler._check import min_heights
+    from btc.compiler._grammar_check import check_depth
 
     if program.grammar is None:
         raise CompileError(None, "no grammar block: synthesis searches the trees a grammar derives", path=program.path)
@@ -43,12 +43,7 @@ def configure(program: Program, *, seed: int | None = None, **settings: Any) -> 
         config = program.synth.replace(**settings)
     except SettingError as e:
         raise CompileError(None, e.message) from None
-    need = min_heights(program.grammar)[program.grammar.start]
-    if need > config.depth:
-        raise CompileError(
-            program.grammar.spans[program.grammar.start],
-            f"start symbol '{program.grammar.start}' needs depth {need} to derive a complete tree; depth {config.depth} is too small",
-        )
+    check_depth(program.grammar, config.depth, "raise depth (--depth, or depth = N)")
     return config
 
 
@@ -222,7 +217,9 @@ def export(
 class Files(dict):
     """``{file name: text}``; ``.paths`` lists where they were written (empty if not)."""
 
-    paths: list[str] = []
+    def __init__(self, files: dict[str, str]):
+        super().__init__(files)
+        self.paths: list[str] = []
 
 
 class Policy:

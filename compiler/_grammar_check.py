@@ -115,12 +115,18 @@ def _check_termination(grammar: Grammar, depth: int, synth_block) -> None:
     for name, height in h.items():
         if height is None:
             raise CompileError(grammar.spans[name], f"'{name}' can never derive a complete tree: every production refers back to it")
-    need = h[grammar.start]
-    if need > depth:
+    check_depth(grammar, depth, "raise depth in the synth block")
+
+
+def check_depth(grammar: Grammar, depth: int, hint: str) -> None:
+    """The start symbol must derive a complete tree within ``depth``; ``hint`` says where
+    the depth came from and how to raise it."""
+    need = min_heights(grammar)[grammar.start]
+    if need is not None and need > depth:
         raise CompileError(
             grammar.spans[grammar.start],
             f"start symbol '{grammar.start}' cannot derive a complete tree within depth {depth} "
-            f"(the smallest tree needs depth {need}); raise depth in the synth block",
+            f"(the smallest tree needs depth {need}); {hint}",
         )
 
 

@@ -12,8 +12,6 @@ import os
 
 from ._print import program_text
 
-FILES = ("graph.pt", "metrics.csv", "learning_curve.png", "architectures.txt", "extracted.bt")
-
 
 def btc_version() -> str:
     """The running code's version: btc.__version__ (pyproject.toml reads it), not the
@@ -21,10 +19,6 @@ def btc_version() -> str:
     from btc import __version__
 
     return __version__
-
-
-def output_names(task_name: str) -> list:
-    return [*FILES, f"{task_name}.bt"]
 
 
 def write_outputs(out_dir: str, synthesis, command: str | None = None) -> list:

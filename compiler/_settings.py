@@ -46,16 +46,17 @@ def check_extract(node) -> Extract:
         if node.keywords:
             raise CompileError(node.keywords[0].span, "greedy() takes no arguments")
         return Extract("greedy")
-    threshold, order = 0.1, "ascending"
+    values: dict = {}
+    spans: dict = {}
     for kw in node.keywords:
         if kw.name.id == "threshold":
-            threshold = float(constant(kw.value, "threshold"))
-            if not 0 <= threshold <= 1:
-                raise CompileError(kw.value.span, "threshold is a probability gap, between 0 and 1")
+            values["threshold"] = float(constant(kw.value, "threshold"))
         elif kw.name.id == "order":
-            if not isinstance(kw.value, ast.Name) or kw.value.id not in ("ascending", "descending"):
-                raise CompileError(kw.value.span, "order is ascending or descending (of probability)")
-            order = kw.value.id
+            values["order"] = kw.value.id if isinstance(kw.value, ast.Name) else ""  # not a name: Extract refuses it
         else:
             raise CompileError(kw.name.span, f"fallback() has no option '{kw.name.id}'; it has threshold and order")
-    return Extract("fallback", threshold, order)  # type: ignore[arg-type]
+        spans[kw.name.id] = kw.value.span
+    try:
+        return Extract("fallback", **values)
+    except SettingError as e:  # Extract's own checks, located at the value
+        raise CompileError(spans[e.name], e.message) from None

@@ -250,7 +250,7 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
     )
     line = ProgressLine(config)
     try:
-        result = btc.synthesize(program, progress=line, on_stage=line.stage_ended, **config.as_dict())
+        result = btc.synthesize(program, seed=seed, progress=line, on_stage=line.stage_ended, **overrides)
     finally:
         line.close()
     paths = result.save(out, force=True, command=_reproducible_command(sys.argv[1:]))

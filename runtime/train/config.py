@@ -35,12 +35,13 @@ class Extract:
     order: Literal["ascending", "descending"] = "ascending"
 
     def __post_init__(self) -> None:
+        """A wrong field raises :class:`SettingError` named after the field."""
         if self.method not in ("fallback", "greedy"):
-            raise SettingError("extract", "extract takes fallback(threshold = 0.1) or greedy()")
+            raise SettingError("method", "extract takes fallback(threshold = 0.1) or greedy()")
         if not 0 <= self.threshold <= 1:
-            raise SettingError("extract", "threshold is a probability gap, between 0 and 1")
+            raise SettingError("threshold", "threshold is a probability gap, between 0 and 1")
         if self.order not in ("ascending", "descending"):
-            raise SettingError("extract", "order is ascending or descending (of probability)")
+            raise SettingError("order", "order is ascending or descending (of probability)")
 
     def __str__(self) -> str:
         if self.method == "greedy":

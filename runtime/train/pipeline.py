@@ -121,7 +121,7 @@ def search(graph: DerivationGraph, task: Task, config: SynthConfig, progress: Ca
     perturb_nodes(model, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
     trainer = PPOTrainer(graph, task, ppo, model=model)
     result = SearchResult(graph, trainer.model)
-    updates = max(1, config.search // (config.envs * config.rollout))  # PPO's whole updates
+    updates = max(1, trainer.n_updates)
     start = time.time()
     try:
         for update in trainer.run():

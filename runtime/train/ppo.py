@@ -165,10 +165,15 @@ class PPOTrainer:
         ent = dist.entropy()
         return ent if self.task.action.discrete else ent.sum(-1)
 
+    @property
+    def n_updates(self) -> int:
+        """Whole updates within the step budget."""
+        return self.cfg.steps // (self.cfg.envs * self.cfg.rollout)
+
     # ---- the loop -------------------------------------------------------------------
     def run(self):
         cfg = self.cfg
-        n_updates = cfg.steps // (cfg.envs * cfg.rollout)  # whole updates within the step budget
+        n_updates = self.n_updates
         reported = 0  # episodes already reported in an Update
         envs = make_envs(self.task, cfg.envs)
         dtype = torch.get_default_dtype()
