@@ -31,7 +31,7 @@ def loads(text: str, name: str = "<string>") -> Program:
 def configure(program: Program, *, seed: int | None = None, **settings: Any) -> SynthConfig:
     """The program's synth block with ``settings`` (and ``seed``) replaced, checked as the
     block is: an unknown name or a value out of range raises :class:`CompileError`."""
-    from btc.compiler._grammar_check import check_depth
+    from btc.compiler._grammar_check import check_depth, check_graph_size
 
     if program.grammar is None:
         raise CompileError(None, "no grammar block: synthesis searches the trees a grammar derives", path=program.path)
@@ -44,6 +44,7 @@ def configure(program: Program, *, seed: int | None = None, **settings: Any) -> 
     except SettingError as e:
         raise CompileError(None, e.message) from None
     check_depth(program.grammar, config.depth, "raise depth (--depth, or depth = N)")
+    check_graph_size(program.grammar, config, None, " (--depth, or depth = N)")
     return config
 
 
@@ -174,20 +175,23 @@ def evaluate(
     video: str | os.PathLike | None = None,
 ) -> Score:
     """Score the hard tree: episode ``i`` starts from ``reset(seed=seed + i)``.  ``env``
-    runs it in another gymnasium environment of the same spaces (an id, or
-    ``"module:EnvId"``); ``video`` records every episode as an MP4 in that directory
+    runs it in another gymnasium environment of the same spaces (an id,
+    ``"module:EnvId"``, or the language's env expression ``'gym("ID", size = 16)'``); ``video`` records every episode as an MP4 in that directory
     (needs the ``video`` extra).  The result is what ``btc eval --json`` prints."""
     from btc.compiler._check import check_env_override
 
     program, t = resolve(obj, tree)
     assert program.task is not None  # a program with a tree has a task
     if env is not None:
-        check_env_override(program.task, env)
+        import dataclasses
+
+        program = dataclasses.replace(program, task=check_env_override(program.task, env))
+        assert program.task is not None
     if video is not None:
         from btc.compiler._video import record
 
-        return record(program, t, os.fspath(video), episodes, seed, env)
-    return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, env)
+        return record(program, t, os.fspath(video), episodes, seed, None)
+    return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed)
 
 
 def export(
@@ -269,7 +273,8 @@ def derivation_graph(program: Program | str | os.PathLike, depth: int | None = N
     at ``depth`` (default: the synth block's).  Its ``positions`` (one per derivation slot,
     shared between the productions that reach it), ``sites`` (node calls) and
     ``n_params()`` (ω + θ) say how large a search a grammar and depth make, before
-    training anything.  A depth too small for the start symbol raises :class:`CompileError`."""
+    training anything.  A depth too small for the start symbol, or one whose graph would pass
+    ``max_positions`` or ``max_parameters``, raises :class:`CompileError`."""
     from btc.compiler import lower
 
     if not isinstance(program, Program):

@@ -84,6 +84,7 @@ def call_site(call: ast.Call, task: Task, templates: dict):
 
 def _check_formal(template, formal: ast.Formal, value: ir.Expr, src, shapes: dict, task: Task) -> None:
     t = formal.type
+    assert t is not None  # a node's formals are typed (NodeTemplate checks it)
     want = template.type_shape(t, shapes, task.action, what=f"argument '{formal.name.id}'", formal=True)
     got = value.shape
     tname = t.name.id

@@ -4,19 +4,21 @@ and hands the task, grammar, synth and tree blocks to their checkers."""
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.resources import files
 
+from btc.runtime import expr as ir
 from btc.runtime.task import Task
 from btc.runtime.train.config import SynthConfig
 from btc.runtime.tree import Tree
 
 from . import ast
 from ._call_check import CONTROL_NAMES, tree_node
+from ._exprs import LIBRARY, Library, constant
 from ._grammar_check import Grammar, PCall, PControl, PSymbol, check_grammar, min_heights
 from ._nodes import NodeTemplate
 from ._parse import parse_bytes
-from ._settings import check_synth
+from ._settings import check_synth, setting_spans
 from ._source import CompileError, Source, Span
 from ._task_check import check_env_override, check_task, unknown_env
 
@@ -28,6 +30,7 @@ __all__ = [
 ]  # fmt: skip
 
 STDLIB = "<stdlib>/nodes.bt"
+STD_PREFIX = "std/"  # import "std/minigrid.bt": a file of btc's standard library
 
 
 @dataclass(eq=False)
@@ -41,9 +44,24 @@ class Program:
     trees: list
     task_text: str = ""
     synth_span: Span | None = None
+    synth_spans: dict = field(default_factory=dict)  # setting name -> Span of its value in the synth block
+    library: Library | None = None  # named constants and functions
+    library_texts: list = field(default_factory=list)  # their definitions (std imports as import lines), for output
+
+    @property
+    def warnings(self) -> list:
+        """What is legal here but almost surely a mistake (``CompileWarning``s, with the
+        file's own settings); ``btc check`` prints them."""
+        from ._warnings import program_warnings
+
+        return program_warnings(self)
 
     def user_node_texts(self, names=None) -> list:
-        return [t.source_text for t in self.templates.values() if not t.from_stdlib and (names is None or t.name in names)]
+        """What a self-contained output file needs besides the task and the tree: the
+        standard-library imports and the user's constants and functions, then the user's
+        node definitions (``names``: only those nodes)."""
+        nodes = [t.source_text for t in self.templates.values() if not t.from_stdlib and (names is None or t.name in names)]
+        return list(self.library_texts) + nodes
 
     def make_env(self, **kwargs):
         """The task's gymnasium environment, with its keyword arguments (and ``kwargs``)."""
@@ -95,8 +113,17 @@ class Checker:
         self.module = module
         self.templates: dict = {}
         self.definitions: dict = {}  # name -> span of its definition
+        self.library = Library()
+        self.library_texts: list = []
 
     def program(self) -> Program:
+        token = LIBRARY.set(self.library)
+        try:
+            return self._program()
+        finally:
+            LIBRARY.reset(token)
+
+    def _program(self) -> Program:
         self._add_nodes(_stdlib_module(), from_stdlib=True)
         self._imports(self.path, self.module, seen={os.path.abspath(self.path)})
         self._add_nodes(self.module, from_stdlib=False)
@@ -123,6 +150,9 @@ class Checker:
             trees=trees,
             task_text=slice_text(source, task_block.span) if task_block else "",
             synth_span=synth_block.span if synth_block else None,
+            synth_spans=setting_spans(synth_block),
+            library=self.library,
+            library_texts=self.library_texts,
         )
 
     @staticmethod
@@ -136,24 +166,56 @@ class Checker:
         for item in module.items:
             if not isinstance(item, ast.Import):
                 continue
-            target = os.path.join(os.path.dirname(path), item.path.value)
-            key = os.path.abspath(target)
+            std = item.path.value.startswith(STD_PREFIX)
+            if std:
+                data, target = self._std_file(item), "<stdlib>/" + item.path.value[len(STD_PREFIX) :]
+                key = target
+            else:
+                target = os.path.join(os.path.dirname(path), item.path.value)
+                key = os.path.abspath(target)
             if key in seen:
                 continue
             seen.add(key)
-            try:
-                data = read(target)
-            except CompileError as e:
-                raise CompileError(item.path.span, f"cannot import '{item.path.value}': {e.message.split(': ', 1)[-1]}") from None
+            if not std:
+                try:
+                    data = read(target)
+                except CompileError as e:
+                    raise CompileError(item.path.span, f"cannot import '{item.path.value}': {e.message.split(': ', 1)[-1]}") from None
             imported = parse_bytes(target, data)
             for other in imported.items:
-                if not isinstance(other, (ast.NodeDef, ast.Import)):
-                    raise CompileError(other.span, "an imported file may hold only node definitions and imports")
+                if not isinstance(other, (ast.NodeDef, ast.Import, ast.ConstDecl)):
+                    raise CompileError(other.span, "an imported file may hold only node definitions, functions, constants and imports")
+            if std:
+                self.library_texts.append(f'import "{item.path.value}"')
             self._imports(target, imported, seen)
-            self._add_nodes(imported, from_stdlib=False)
+            self._add_nodes(imported, from_stdlib=std)
+
+    @staticmethod
+    def _std_file(item: ast.Import) -> bytes:
+        name = item.path.value[len(STD_PREFIX) :]
+        library = files("btc.stdlib")
+        available = sorted(p.name for p in library.iterdir() if p.name.endswith(".bt") and p.name != "nodes.bt")
+        if "/" in name or name not in available:
+            listed = ", ".join(f'"{STD_PREFIX}{a}"' for a in available)
+            raise CompileError(item.path.span, f"the standard library has no file '{name}'; it has {listed}")
+        return library.joinpath(name).read_bytes()
 
     def _add_nodes(self, module: ast.Module, from_stdlib: bool) -> None:
         for item in module.items:
+            if isinstance(item, ast.ConstDecl):
+                self._define(item.name, "constant")
+                value = constant(item.value, f"constant '{item.name.id}'", self.library)
+                self.library.consts[item.name.id] = ir.Const(value.shape, value)
+                if not from_stdlib:
+                    self.library_texts.append(slice_text(item.span.source, item.span))
+                continue
+            if isinstance(item, ast.NodeDef) and item.kind == "function":
+                self._check_function(item)
+                self._define(item.name, "function")
+                self.library.functions[item.name.id] = item
+                if not from_stdlib:
+                    self.library_texts.append(slice_text(item.span.source, item.span))
+                continue
             if not isinstance(item, ast.NodeDef):
                 continue
             name = item.name
@@ -166,6 +228,23 @@ class Checker:
             self.definitions[name.id] = name.span
             text = slice_text(item.span.source, item.span)
             self.templates[name.id] = NodeTemplate(item, text, from_stdlib)
+
+    def _define(self, name: ast.Name, what: str) -> None:
+        if name.id in self.definitions:
+            prev = self.definitions[name.id]
+            where = "the standard library" if prev.source.path.startswith("<stdlib>") else f"{prev.source.path}:{prev.line}"
+            raise CompileError(name.span, f"duplicate definition of {what} '{name.id}' (first defined in {where})")
+        self.definitions[name.id] = name.span
+
+    @staticmethod
+    def _check_function(item: ast.NodeDef) -> None:
+        if item.params:
+            raise CompileError(item.params[0].span, f"function '{item.name.id}' cannot have parameters: a function is a named expression")
+        seen: set = set()
+        for part in [*item.formals, *item.lets]:
+            if part.name.id in seen:
+                raise CompileError(part.name.span, f"'{part.name.id}' is defined twice in function '{item.name.id}'")
+            seen.add(part.name.id)
 
     def _blocks(self) -> dict:
         out: dict = {}

@@ -20,7 +20,12 @@ def describe_program(program, graph) -> str:
             action = (
                 f"continuous action vec[{act.n}] in [{', '.join(f'{l:g}' for l in act.low)}] .. [{', '.join(f'{h:g}' for h in act.high)}]"
             )
-        lines.append(f"task {task.name}: {task.env_id}, observation {describe(task.obs_shape)}, {action}")
+        obs = describe(task.obs_shape)
+        if task.obs_fields:
+            obs = "{" + ", ".join(f'"{f.key}": {describe(f.shape)}' for f in task.obs_fields) + "}"
+        if act.env_actions:
+            action += " of the environment's " + ", ".join(str(a) for a in act.env_actions)
+        lines.append(f"task {task.name}: {task.env_id}, observation {obs}, {action}")
         lines.append("inputs:")
         width = max(len(i.name) for i in task.inputs)
         for i in task.inputs:

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import difflib
 import math
+from contextvars import ContextVar
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -26,7 +28,38 @@ def describe(shape: tuple) -> str:
         return "real"
     if len(shape) == 1:
         return f"vec[{shape[0]}]"
-    return "mat[" + ", ".join(str(d) for d in shape) + "]"
+    if len(shape) == 2:
+        return f"mat[{shape[0]}, {shape[1]}]"
+    return "array[" + ", ".join(str(d) for d in shape) + "]"
+
+
+@dataclass(eq=False)
+class DictValue:
+    """A dictionary observation (``obs``): only its keys can be read, ``obs["image"]``."""
+
+    name: str
+    fields: dict  # key -> ir.Expr over the flat observation vector
+
+    def field(self, key: ast.String) -> ir.Expr:
+        value = self.fields.get(key.value)
+        if value is None:
+            keys = ", ".join(f'"{k}"' for k in self.fields)
+            raise CompileError(
+                key.span, f"'{self.name}' has no key \"{key.value}\"" + (suggest(key.value, self.fields) or f"; its keys are {keys}")
+            )
+        return value
+
+
+@dataclass(eq=False)
+class Library:
+    """Named constants (``const``) and functions (``function``) of a program: every
+    expression may read them.  A function is inlined where it is called."""
+
+    consts: dict = field(default_factory=dict)  # name -> ir.Const
+    functions: dict = field(default_factory=dict)  # name -> ast.NodeDef
+
+
+LIBRARY: ContextVar = ContextVar("btc_library", default=None)  # the program being checked
 
 
 def number(node: ast.Number) -> float:
@@ -42,12 +75,14 @@ class Scope:
     ``let``).  ``what`` says in error messages what kind of place this is.
     """
 
-    def __init__(self, values: dict, what: str, history: bool = False, functions=True):
+    def __init__(self, values: dict, what: str, history: bool = False, functions=True, library: Library | None = None):
         self.values = values
         self.what = what
         self.history = history  # are integral/prev allowed here?
         self.functions = functions
+        self.library = library if library is not None else (LIBRARY.get() or Library())
         self.slots: list = []  # History nodes created, in order
+        self.calling: tuple = ()  # the functions being inlined, innermost last
 
 
 class ExprChecker:
@@ -55,6 +90,14 @@ class ExprChecker:
         self.scope = scope
 
     def check(self, node) -> ir.Expr:
+        value = self.check_any(node)
+        if isinstance(value, DictValue):
+            keys = ", ".join(f'{value.name}["{k}"]' for k in value.fields)
+            raise CompileError(node.span, f"'{value.name}' is a dictionary observation; read one of its keys: {keys}")
+        return value
+
+    def check_any(self, node):
+        """An expression's value, or a :class:`DictValue` (where a key may be read)."""
         method = getattr(self, "_" + type(node).__name__, None)
         if method is None:
             raise CompileError(node.span, f"this is not an expression that can appear in {self.scope.what}")
@@ -70,7 +113,10 @@ class ExprChecker:
     def _Name(self, node: ast.Name):
         value = self.scope.values.get(node.id)
         if value is None:
-            raise CompileError(node.span, f"unknown name '{node.id}' in {self.scope.what}" + suggest(node.id, self.scope.values))
+            value = self.scope.library.consts.get(node.id) if self.scope.functions else None
+        if value is None:
+            known = list(self.scope.values) + (list(self.scope.library.consts) if self.scope.functions else [])
+            raise CompileError(node.span, f"unknown name '{node.id}' in {self.scope.what}" + suggest(node.id, known))
         return value
 
     # ---- composite
@@ -99,9 +145,9 @@ class ExprChecker:
         return ir.Stack(shape, tuple(items))
 
     def _BinOp(self, node: ast.BinOp):
-        if node.op == ">=":
-            raise CompileError(node.span, f"a comparison cannot appear in {self.scope.what}; a condition succeeds where its score is >= 0")
         lhs, rhs = self.check(node.lhs), self.check(node.rhs)
+        if node.op in ir.COMPARISONS:
+            self._parameter_free(node, f"the comparison '{node.op}'", lhs, rhs)
         a, b = lhs.shape, rhs.shape
         if node.op == "@":
             shape = _matmul_shape(a, b)
@@ -118,10 +164,33 @@ class ExprChecker:
             return ir.Const(shape, np.asarray(value, dtype=np.float64))
         return ir.BinOp(shape, node.op, lhs, rhs)
 
+    def _parameter_free(self, node, what: str, *operands) -> None:
+        """Comparisons, any and all give 0 or 1 (no gradient): like history, they are
+        features of the state computed once per tick, so they read no parameter."""
+        for operand in operands:
+            for kind, name in sorted(ir.refs(operand)):
+                if kind == "param":
+                    raise CompileError(
+                        node.span,
+                        f"{what} reads parameter '{name}': comparisons, any and all give 0 or 1 with no gradient, so they may only "
+                        "read inputs, arguments and constants (a condition succeeds where its score is >= 0)",
+                    )
+
     def _Index(self, node: ast.Index):
-        base = self.check(node.base)
+        base = self.check_any(node.base)
+        if isinstance(base, DictValue):
+            if not isinstance(node.index, ast.String):
+                keys = ", ".join(f'"{k}"' for k in base.fields)
+                raise CompileError(node.index.span, f"'{base.name}' is a dictionary observation: index it with a key, one of {keys}")
+            return base.field(node.index)
+        if isinstance(node.index, ast.String):
+            raise CompileError(node.index.span, f"a key indexes a dictionary observation; this is {describe(base.shape)}")
         if not base.shape:
             raise CompileError(node.base.span, "cannot index a real")
+        if len(base.shape) >= 2:
+            return self._subscript(node, base)
+        if isinstance(node.index, ast.Subscripts):
+            raise CompileError(node.index.span, f"{len(node.index.items)} subscripts for {describe(base.shape)}, which has 1 axis")
         n = base.shape[0] if len(base.shape) == 1 else base.shape[0]
         if isinstance(node.index, ast.SliceSpec):
             start = self._static_int(node.index.start, 0)
@@ -140,6 +209,38 @@ class ExprChecker:
             raise CompileError(node.span, "index a matrix's rows with a vector of their expressions instead")
         return ir.Index((), base, j)
 
+    def _subscript(self, node: ast.Index, base: ir.Expr) -> ir.Expr:
+        """``m[i]``, ``m[i, j]``, ``a[:, :, 0]`` on an array of rank >= 2."""
+        subs = node.index.items if isinstance(node.index, ast.Subscripts) else [node.index]
+        shape = base.shape
+        if len(subs) > len(shape):
+            raise CompileError(node.index.span, f"{len(subs)} subscripts for {describe(shape)}, which has {len(shape)} axes")
+        if len(shape) == 2 and len(subs) == 1 and not isinstance(subs[0], ast.SliceSpec):
+            raise CompileError(node.span, "index a matrix's rows with a vector of their expressions instead (or write m[i, j])")
+        items: list = []
+        out: list = []
+        for axis, (sub, n) in enumerate(zip(subs, shape)):
+            if isinstance(sub, ast.SliceSpec):
+                start = _norm(self._static_int(sub.start, 0), n)
+                stop = _norm(self._static_int(sub.stop, n), n)
+                if not 0 <= start < stop <= n:
+                    raise CompileError(
+                        sub.span, f"empty or out-of-range slice {start}:{stop} of axis {axis} (size {n}) of {describe(shape)}"
+                    )
+                items.append((start, stop))
+                out.append(stop - start)
+            else:
+                i = self._static_int(sub, None)
+                j = _norm(i, n)
+                if not 0 <= j < n:
+                    raise CompileError(sub.span, f"index {i} is out of range for axis {axis} (size {n}) of {describe(shape)}")
+                items.append(j)
+        result_shape = tuple(out) + tuple(shape[len(subs) :])
+        if isinstance(base, ir.Const):
+            value = ir.evaluate(ir.Subscript(result_shape, base, tuple(items)), {})
+            return ir.Const(result_shape, np.asarray(value, dtype=np.float64))
+        return ir.Subscript(result_shape, base, tuple(items))
+
     def _static_int(self, node, default):
         if node is None:
             return default
@@ -152,9 +253,14 @@ class ExprChecker:
         fn = node.func.id
         if fn in HISTORY_OPS:
             return self._history(node)
+        if self.scope.functions and fn in self.scope.library.functions and fn not in ir.FUNCTIONS:
+            return self._inline(node, self.scope.library.functions[fn])
         if fn not in ir.FUNCTIONS or not self.scope.functions:
-            known = ", ".join(sorted(ir.FUNCTIONS) + list(HISTORY_OPS))
-            raise CompileError(node.func.span, f"unknown function '{fn}'" + (suggest(fn, ir.FUNCTIONS) or f" (functions: {known})"))
+            known = ", ".join(sorted(ir.FUNCTIONS) + list(HISTORY_OPS) + list(self.scope.library.functions))
+            raise CompileError(
+                node.func.span,
+                f"unknown function '{fn}'" + (suggest(fn, [*ir.FUNCTIONS, *self.scope.library.functions]) or f" (functions: {known})"),
+            )
         if node.keywords:
             raise CompileError(node.keywords[0].span, f"'{fn}' takes no keyword arguments")
         arity = ir.FUNCTIONS[fn]
@@ -168,6 +274,9 @@ class ExprChecker:
             if len(shapes[0]) != 1 or shapes[0] != shapes[1]:
                 raise CompileError(node.span, f"dot needs two vectors of one length, not {describe(shapes[0])} and {describe(shapes[1])}")
             shape = ()
+        elif fn in ir.REDUCTIONS:
+            self._parameter_free(node, f"'{fn}'", *args)
+            shape = ()
         elif fn in ("norm", "sum", "mean", "softmax"):
             if len(shapes[0]) != 1:
                 raise CompileError(node.args[0].span, f"'{fn}' needs a vector, not {describe(shapes[0])}")
@@ -178,7 +287,38 @@ class ExprChecker:
                 shape = _broadcast(shape, s)
                 if shape is None:
                     raise CompileError(src.span, f"shape mismatch in '{fn}': {describe(s)}")
+        if fn in ir.REDUCTIONS and all(isinstance(a, ir.Const) for a in args):
+            value = ir.evaluate(ir.Call(shape, fn, tuple(args)), {})
+            return ir.Const(shape, np.asarray(value, dtype=np.float64))
         return ir.Call(shape, fn, tuple(args))
+
+    def _inline(self, node: ast.Call, definition: ast.NodeDef) -> ir.Expr:
+        """A call of a ``function``: its body checked with the formals bound to the
+        arguments' values (a function is a named expression, inlined)."""
+        name = definition.name.id
+        if name in self.scope.calling:
+            raise CompileError(node.func.span, f"function '{name}' calls itself (through " + " -> ".join(self.scope.calling) + ")")
+        if node.keywords:
+            raise CompileError(node.keywords[0].span, f"function '{name}' takes no keyword arguments")
+        formals = definition.formals
+        if len(node.args) != len(formals):
+            listed = ", ".join(f.name.id for f in formals) or "none"
+            raise CompileError(
+                node.span,
+                f"function '{name}' takes {len(formals)} argument{'s' if len(formals) != 1 else ''} ({listed}), {len(node.args)} given",
+            )
+        values: dict = {}
+        for formal, arg in zip(formals, node.args):
+            value = self.check_any(arg)
+            if formal.type is not None:
+                _check_function_formal(formal, value, arg, name)
+            values[formal.name.id] = value
+        scope = Scope(values, f"the body of function '{name}'", library=self.scope.library)
+        scope.calling = (*self.scope.calling, name)
+        checker = ExprChecker(scope)
+        for let in definition.lets:
+            values[let.name.id] = checker.check_any(let.expr)
+        return checker.check(definition.body)
 
     def _history(self, node: ast.Call):
         fn = node.func.id
@@ -199,6 +339,34 @@ class ExprChecker:
         h = ir.History(operand.shape, fn, operand, len(self.scope.slots))
         self.scope.slots.append(h)
         return h
+
+
+_RANKS = {"real": 0, "vec": 1, "mat": 2}
+
+
+def _check_function_formal(formal: ast.Formal, value, arg, fn: str) -> None:
+    """A typed formal of a function: the argument's rank (and written sizes) must fit."""
+    t = formal.type
+    assert t is not None
+    kind = t.name.id
+    if kind == "array":
+        if isinstance(value, DictValue):
+            raise CompileError(
+                arg.span, f"argument '{formal.name.id}' of function '{fn}' is an array, but this is a dictionary observation"
+            )
+        return
+    if kind not in _RANKS:
+        raise CompileError(
+            t.name.span, f"unknown type '{kind}' for a function's argument; the types are real, vec, mat, array (or none: any value)"
+        )
+    if isinstance(value, DictValue) or len(value.shape) != _RANKS[kind]:
+        what = "a dictionary observation" if isinstance(value, DictValue) else describe(value.shape)
+        raise CompileError(arg.span, f"argument '{formal.name.id}' of function '{fn}' is {kind}, but this is {what}")
+    for dim, n in zip(t.dims, value.shape):
+        if isinstance(dim, ast.Number) and dim.value != n:
+            raise CompileError(
+                arg.span, f"argument '{formal.name.id}' of function '{fn}' is {kind}[…{dim.text}…], but this is {describe(value.shape)}"
+            )
 
 
 def _all(e):
@@ -233,9 +401,10 @@ def _matmul_shape(a: tuple, b: tuple):
     return None
 
 
-def constant(node, what: str) -> np.ndarray:
-    """A constant written in the source: a number or a (nested) vector of numbers."""
-    value = ExprChecker(Scope({}, what, functions=False)).check(node)
+def constant(node, what: str, library: Library | None = None) -> np.ndarray:
+    """A constant written in the source: a number or a (nested) vector of numbers (with
+    a ``library``, also expressions over its named constants and functions)."""
+    value = ExprChecker(Scope({}, what, functions=library is not None, library=library)).check(node)
     if not isinstance(value, ir.Const):
         raise CompileError(node.span, f"{what} must be a constant")
     return np.asarray(value.value, dtype=np.float64)

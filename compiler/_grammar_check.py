@@ -60,6 +60,7 @@ def check_grammar(block: ast.GrammarBlock, task: Task, synth: SynthConfig, synth
     grammar = Grammar(start, rules, spans)
     _check_unit_cycles(grammar)
     _check_termination(grammar, synth.depth, synth_block)
+    _check_graph_size(grammar, synth, synth_block)
     return grammar
 
 
@@ -116,6 +117,157 @@ def _check_termination(grammar: Grammar, depth: int, synth_block) -> None:
         if height is None:
             raise CompileError(grammar.spans[name], f"'{name}' can never derive a complete tree: every production refers back to it")
     check_depth(grammar, depth, "raise depth in the synth block")
+
+
+def _check_graph_size(grammar: Grammar, synth: SynthConfig, synth_block) -> None:
+    """The derivation graph at ``depth`` must fit the bounds, located at the synth
+    block's ``depth`` (or at the start symbol, where the depth is the default)."""
+    span = None
+    if synth_block is not None:
+        for item in synth_block.settings:
+            if item.name.id == "depth":
+                span = item.value.span
+    check_graph_size(grammar, synth, span or grammar.spans[grammar.start], "" if span is not None else " (depth = N in the synth block)")
+
+
+@dataclass(frozen=True)
+class GraphSize:
+    """What :func:`btc.compiler.lower` would build, counted without building it."""
+
+    positions: int
+    sites: int
+    arch_params: int  # ω
+    node_params: int  # θ
+
+    @property
+    def params(self) -> int:
+        return self.arch_params + self.node_params
+
+
+def graph_sizes(grammar: Grammar):
+    """``(depth, GraphSize)`` for depth = 1, 2, …: the derivation graph's size at each
+    depth bound, counted level by level without building it, as ``lower`` builds it
+    (productions pruned by height, the k-th occurrence of a nonterminal at a level
+    shared).  A position's subgraph depends only on its nonterminal and the depth left
+    below it, so each (nonterminal, depth left) is counted once.  Ends where the sizes
+    stop growing (a grammar without recursion)."""
+    heights = min_heights(grammar)
+    if any(h is None for h in heights.values()):
+        return
+
+    def height(p) -> int:
+        if isinstance(p, PCall):
+            return 1
+        if isinstance(p, PSymbol):
+            return heights[p.name]
+        return 1 + max(height(c) for c in p.children)
+
+    def offset(p) -> int:  # how many levels below its position a production reaches
+        return max((1 + offset(c) for c in p.children), default=0) if isinstance(p, PControl) else 0
+
+    span_levels = max(offset(p) for prods in grammar.rules.values() for p in prods)
+    tallest = max(height(p) for prods in grammar.rules.values() for p in prods)
+    table: list = [None]  # table[r][name]: size of a position of `name` with r levels left
+
+    def count(name: str, r: int, row: dict) -> tuple:
+        if name in row:
+            return row[name]
+        kept = [p for p in grammar.rules[name] if height(p) <= r]
+        sites = theta = 0
+        shared: dict = {}  # (nonterminal, level below) -> child positions: the most any production has
+
+        def walk(p, j: int, counts: dict) -> None:
+            nonlocal sites, theta
+            if isinstance(p, PCall):
+                sites += 1
+                theta += p.node.n_params()
+            elif isinstance(p, PSymbol):
+                counts[(p.name, j)] = counts.get((p.name, j), 0) + 1
+            else:
+                for c in p.children:
+                    walk(c, j + 1, counts)
+
+        for p in kept:
+            counts: dict = {}
+            walk(p, 0, counts)
+            for key, k in counts.items():
+                shared[key] = max(shared.get(key, 0), k)
+        positions, arch = 1, (len(kept) if len(kept) > 1 else 0)
+        for (child, j), k in shared.items():
+            c = count(child, r, row) if j == 0 else table[r - j][child]
+            positions, sites, arch, theta = positions + k * c[0], sites + k * c[1], arch + k * c[2], theta + k * c[3]
+        row[name] = (positions, sites, arch, theta)
+        return row[name]
+
+    r = 0
+    while True:
+        r += 1
+        row: dict = {}
+        for name in grammar.rules:
+            count(name, r, row)
+        table.append(row)
+        yield r, GraphSize(*row[grammar.start])
+        if r > tallest + span_levels and all(table[r - i] == row for i in range(1, span_levels + 2)):
+            return  # no recursion: every deeper bound gives this graph
+
+
+def graph_size(grammar: Grammar, depth: int) -> GraphSize:
+    """The size of the derivation graph at ``depth``, without building it."""
+    last = None
+    for d, last in graph_sizes(grammar):  # noqa: B007  # the last one counted is the answer
+        if d == depth:
+            break
+    assert last is not None
+    return last
+
+
+def _over(size: GraphSize, config: SynthConfig) -> list:
+    """The bounds ``size`` passes, as ``(setting, what)``."""
+    over = []
+    if size.positions > config.max_positions:
+        over.append(("max_positions", f"{size.positions:,} positions"))
+    if size.params > config.max_parameters:
+        over.append(("max_parameters", f"{size.params:,} parameters"))
+    return over
+
+
+def check_graph_size(grammar: Grammar, config: SynthConfig, span: Span | None, where: str) -> None:
+    """Refuse a depth whose derivation graph has more positions than ``max_positions`` or
+    more parameters than ``max_parameters``, naming its size and the largest depth that
+    fits.  Counted level by level without building anything, so ``btc check`` refuses a
+    depth of 40 at once.  ``where`` says how the depth was set (for the advice)."""
+    need = min_heights(grammar)[grammar.start]
+    fits = first_over = None
+    exact = None  # the size at config.depth, when counted
+    for d, size in graph_sizes(grammar):
+        if first_over is None:
+            if _over(size, config):
+                first_over = (d, size)
+            elif d >= config.depth:
+                return
+            else:
+                fits = d
+        if first_over is not None and (d >= config.depth or d > first_over[0] + 200):
+            exact = size if d >= config.depth else None
+            break
+    else:  # the sizes stopped growing before config.depth: it is the last one
+        if first_over is None:
+            return
+        exact = size
+    assert first_over is not None
+    over = _over(exact if exact is not None else first_over[1], config)
+    if exact is not None:
+        size_text = " and ".join(f"{text} (more than {name} = {getattr(config, name):,})" for name, text in over)
+    else:  # too deep to count: the size where the bound was passed
+        size_text = "more than " + " and ".join(text for _, text in over) + f" (already at depth {first_over[0]})"
+    raise_ = " and ".join(name for name, _ in over)
+    if fits is not None and need is not None and fits >= need:
+        advice = f"the largest depth that fits is {fits}: lower depth{where}, or raise {raise_}"
+    else:
+        advice = (
+            f"no depth fits, not even {need}, the least at which '{grammar.start}' derives a tree: simplify the grammar, or raise {raise_}"
+        )
+    raise CompileError(span, f"depth {config.depth} makes a derivation graph of {size_text}; {advice}")
 
 
 def check_depth(grammar: Grammar, depth: int, hint: str) -> None:

@@ -14,7 +14,7 @@ from btc.runtime.nodes import NodeInstance, Normal, ParamSpec, Uniform, Value
 from btc.runtime.task import ActionSpace
 
 from . import ast
-from ._exprs import ExprChecker, Scope, constant, describe, number
+from ._exprs import LIBRARY, ExprChecker, Scope, constant, describe, number
 from ._source import CompileError
 
 TYPE_NAMES = ("real", "vec", "mat", "act", "prims")
@@ -25,6 +25,7 @@ class NodeTemplate:
         self.definition = definition
         self.source_text = source_text  # the definition as written, for self-contained output
         self.from_stdlib = from_stdlib
+        self.library = LIBRARY.get()  # the program's constants and functions, for the body
         self._instances: dict = {}
         self._check_signature()
 
@@ -53,6 +54,8 @@ class NodeTemplate:
                 raise CompileError(name.span, f"'{name.id}' is defined twice in node '{self.name}'")
             seen[name.id] = item
         for item in [*d.formals, *d.params]:
+            if item.type is None:
+                raise CompileError(item.span, f"argument '{item.name.id}' of node '{self.name}' needs a type, e.g. {item.name.id}: vec")
             if item.type.name.id not in TYPE_NAMES:
                 raise CompileError(
                     item.type.name.span,
@@ -76,7 +79,7 @@ class NodeTemplate:
             params.append(ParamSpec(p.name.id, shape, self._init(p, shape)))
         values: dict[str, ir.Expr] = {name: ir.Ref(shape, name, "arg") for name, shape in shapes.items()}
         values.update({p.name: ir.Ref(p.shape, p.name, "param") for p in params})
-        scope = Scope(values, f"the body of '{self.name}'", history=True)
+        scope = Scope(values, f"the body of '{self.name}'", history=True, library=self.library)
         checker = ExprChecker(scope)
         for let in d.lets:
             values[let.name.id] = checker.check(let.expr)

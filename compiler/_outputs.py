@@ -52,8 +52,9 @@ def write_outputs(out_dir: str, synthesis, command: str | None = None) -> list:
     header = run_header(synthesis, command)
     extracted = header + [f"# The tree extracted by {run.config.extract} after {run.search.env_steps} steps of search, before fine-tuning."]
     put("extracted.bt", program_text(program.task_text, program.user_node_texts(), run.extracted, header="\n".join(extracted)).encode())
-    final = program_text(program.task_text, program.user_node_texts(), run.tree, header="\n".join(header + summary_lines(run)))
-    put(f"{program.task.name}.bt", final.encode())
+    name = f"{program.task.name}.bt"
+    final = program_text(program.task_text, program.user_node_texts(), run.tree, header="\n".join(header + summary_lines(run, name)))
+    put(name, final.encode())
     return paths
 
 
@@ -81,7 +82,10 @@ def run_header(synthesis, command: str | None) -> list:
 _SHOWN = ("seed", "depth", "search", "finetune", "polish")  # always in the header, default or not
 
 
-def summary_lines(run) -> list:
+def summary_lines(run, name: str = "TREE.bt") -> list:
+    """The tree's header after the run's: its training, its score, what pruning dropped,
+    and, for an interrupted run, that the tree is the best so far and not scored
+    (``name``: the file the header heads, for the command that scores it)."""
     lines = [f"# {run.env_steps} environment steps of training."]
     if run.score is not None:
         s = run.score
@@ -89,8 +93,22 @@ def summary_lines(run) -> list:
     if run.pruned is not None and run.pruned.dropped:
         lines += ["# " + line for line in run.pruned.lines()]
     if run.interrupted:
-        lines.append("# Interrupted: this is the best tree found before the stop" + ("." if run.score else "; it was not scored."))
+        lines.append(f"# Interrupted during {interrupted_stage(run)}: this is the best tree found before the stop.")
+        if run.score is None:
+            episodes = run.config.eval_episodes
+            lines.append(f"# NOT SCORED: the run stopped before the final evaluation; `btc eval {name} --episodes {episodes}` scores it.")
     return lines
+
+
+def interrupted_stage(run) -> str:
+    """The stage an interrupt (Ctrl-C, SIGTERM) ended, for people."""
+    if run.search.interrupted:
+        return "the search"
+    if run.finetuned is not None and run.finetuned.interrupted:
+        return "fine-tuning"
+    if run.polished is not None and run.polished.interrupted:
+        return "polishing"
+    return "the final evaluation"
 
 
 def architectures_text(result, top: int = 3) -> str:

@@ -14,7 +14,7 @@ from lark.visitors import Transformer_NonRecursive
 from btc import grammar
 
 from . import ast
-from ._source import CompileError, Source, Span
+from ._source import CompileError, Source, Span, normalize_newlines
 
 MAX_LINE = 10_000  # characters
 MAX_NESTING = 64  # open brackets
@@ -26,6 +26,27 @@ def _parser() -> lark.Lark:
     return lark.Lark(grammar.source(), parser="lalr", propagate_positions=True, maybe_placeholders=True)
 
 
+@lru_cache(maxsize=1)
+def _expr_parser() -> lark.Lark:
+    return lark.Lark(grammar.source(), parser="lalr", propagate_positions=True, maybe_placeholders=True, start="expr")
+
+
+def parse_expr(path: str, text: str) -> ast.Node:
+    """One expression on its own (``btc eval --env 'gym("ID", size = 16)'``), its errors
+    located in ``text`` as a source named ``path``."""
+    source = Source(path, normalize_newlines(text))
+    _check_raw(source)
+    try:
+        tree = _expr_parser().parse(source.text)
+    except lark.exceptions.UnexpectedInput as e:
+        raise _syntax_error(source, e) from None
+    _check_depth(source, tree)
+    try:
+        return _ToAst(source).transform(tree)
+    except lark.exceptions.VisitError as e:
+        raise e.orig_exc from None
+
+
 def parse_bytes(path: str, data: bytes) -> ast.Module:
     return parse_text(path, decode(path, data))
 
@@ -34,7 +55,7 @@ def decode(path: str, data: bytes) -> str:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        prefix = data[: e.start].decode("utf-8", errors="replace")
+        prefix = normalize_newlines(data[: e.start].decode("utf-8", errors="replace"))
         source = Source(path, prefix + "?")
         raise CompileError(
             Span.at(source, len(prefix)),
@@ -44,6 +65,7 @@ def decode(path: str, data: bytes) -> str:
 
 
 def parse_text(path: str, text: str) -> ast.Module:
+    text = normalize_newlines(text)  # CR and CRLF line endings count as LF, for lark too
     source = Source(path, text)
     _check_raw(source)
     try:
@@ -123,7 +145,7 @@ _FRIENDLY = {
     "NAME": "a name",
     "NUMBER": "a number",
     "STRING": "a string",
-    "NODE_KIND": "'condition' or 'action'",
+    "NODE_KIND": "'condition', 'action' or 'function'",
     "$END": "the end of the file",
 }
 
@@ -139,7 +161,7 @@ def _describe_terminal(name: str) -> str:
     return name.lower()
 
 
-OPERATORS = {"'*'", "'+'", "'-'", "'/'", "'@'", "'>='", "'['"}
+OPERATORS = {"'*'", "'+'", "'-'", "'/'", "'@'", "'>='", "'<='", "'>'", "'<'", "'=='", "'!='", "'['"}
 
 
 def _expected(names) -> str:
@@ -212,6 +234,11 @@ class _ToAst(Transformer_NonRecursive):
     def import_decl(self, meta, children):
         (tok,) = children
         return ast.Import(self._span(meta), ast.String(self._tok(tok), self._unquote(tok)))
+
+    @v_args(meta=True)
+    def const_decl(self, meta, children):
+        name, value = children
+        return ast.ConstDecl(self._span(meta), self._name(name), value)
 
     @v_args(meta=True)
     def task_block(self, meta, children):
@@ -329,6 +356,11 @@ class _ToAst(Transformer_NonRecursive):
     div = _binop("/")
     matmul = _binop("@")
     ge = _binop(">=")
+    le = _binop("<=")
+    gt = _binop(">")
+    lt = _binop("<")
+    eq = _binop("==")
+    ne = _binop("!=")
 
     @v_args(meta=True)
     def neg(self, meta, children):
@@ -336,8 +368,11 @@ class _ToAst(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def index(self, meta, children):
-        base, sub = children
-        return ast.Index(self._span(meta), base, sub)
+        base, *subs = children
+        if len(subs) == 1:
+            return ast.Index(self._span(meta), base, subs[0])
+        span = Span(self.source, subs[0].span.line, subs[0].span.col, subs[-1].span.end_line, subs[-1].span.end_col)
+        return ast.Index(self._span(meta), base, ast.Subscripts(span, subs))
 
     @v_args(meta=True)
     def slice(self, meta, children):

@@ -70,7 +70,9 @@ def summary_text(synthesis, paths: list) -> str:
     root = run.tree.root
     lines = []
     if run.interrupted:
-        lines.append("interrupted: kept the best tree found so far; run the same command again to start over")
+        from ._outputs import interrupted_stage
+
+        lines.append(f"interrupted during {interrupted_stage(run)}: kept the best tree found so far")
     lines.append(
         f"trained {run.env_steps:,} environment steps in {run.seconds:.0f}s "
         f"(search {run.search.env_steps:,}, extraction {run.extraction.env_steps if run.extraction else 0:,}, "
@@ -87,4 +89,11 @@ def summary_text(synthesis, paths: list) -> str:
     else:
         lines.append("hard tree: not scored (interrupted before the final evaluation)")
     lines.append("wrote " + ", ".join(paths))
+    if run.interrupted:
+        tree = next((p for p in paths if p.endswith(f"{synthesis.program.task.name}.bt")), f"{synthesis.program.task.name}.bt")
+        if run.score is None:
+            lines.append(f"to score the tree: btc eval {tree} --episodes {run.config.eval_episodes}")
+        lines.append(
+            "to continue: btc cannot resume a run; run the same command again with --force to start over (the same seed gives the same run)"
+        )
     return "\n".join(lines)

@@ -37,6 +37,11 @@ def check_synth(block: ast.SynthBlock | None) -> SynthConfig:
     return SynthConfig(**values)
 
 
+def setting_spans(block: ast.SynthBlock | None) -> dict:
+    """Where each setting of the synth block is written: name -> the span of its value."""
+    return {} if block is None else {item.name.id: item.value.span for item in block.settings}
+
+
 def check_extract(node) -> Extract:
     if not isinstance(node, ast.Call) or node.func.id not in ("fallback", "greedy"):
         raise CompileError(node.span, "extract takes fallback(threshold = 0.1) or greedy()")

@@ -2,26 +2,45 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
+
+# A line ends with LF, CRLF or a bare CR (old Mac files): all three count as one line break.
+LINE_BREAK = re.compile(r"\r\n|\r|\n")
+
+
+def normalize_newlines(text: str) -> str:
+    """``text`` with every CRLF and bare CR made an LF, so that lines, columns and the
+    lexer's line counting agree whatever the file's line endings."""
+    return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 
 @dataclass(frozen=True)
 class Source:
+    """A file's text.  The parser gives it LF line endings only (:func:`normalize_newlines`);
+    ``line`` and ``position`` count CRLF and CR as line breaks too, for any other text."""
+
     path: str
     text: str = field(repr=False)
 
     def line(self, number: int) -> str:
-        lines = self.text.split("\n")
+        lines = LINE_BREAK.split(self.text)
         if 1 <= number <= len(lines):
-            return lines[number - 1].rstrip("\r")
+            return lines[number - 1]
         return ""
 
     def position(self, offset: int) -> tuple:
         """(line, column), both from 1, of a character offset."""
         before = self.text[:offset]
-        line = before.count("\n") + 1
-        col = offset - (before.rfind("\n") + 1) + 1
-        return line, col
+        if "\r" not in before:
+            line = before.count("\n") + 1
+            col = offset - (before.rfind("\n") + 1) + 1
+            return line, col
+        breaks = list(LINE_BREAK.finditer(before))
+        start = breaks[-1].end() if breaks else 0
+        if before.endswith("\r") and self.text[offset : offset + 1] == "\n":  # inside a CRLF: the line's end
+            breaks, start = breaks[:-1], (breaks[-2].end() if len(breaks) > 1 else 0)
+        return len(breaks) + 1, offset - start + 1
 
 
 @dataclass(frozen=True)
@@ -63,18 +82,41 @@ class CompileError(Exception):
         return self.span.col if self.span is not None else None
 
     def report(self) -> str:
-        if self.span is None:
-            return f"{self.path or 'btc'}: error: {self.message}"
-        s = self.span
-        text = "".join(c if c.isprintable() else "?" for c in s.source.line(s.line).expandtabs(1))
-        width = (s.end_col - s.col) if s.end_line == s.line else len(text) - s.col + 1
-        width = max(1, min(width, max(1, len(text) - s.col + 1)))
-        caret = " " * (s.col - 1) + "^" + "~" * (width - 1)
-        if len(text) > 200:  # keep the report readable for absurdly long lines
-            start = max(0, s.col - 40)
-            text = text[start : start + 120]
-            caret = caret[start : start + 120]
-        return f"{s.source.path}:{s.line}:{s.col}: error: {self.message}\n    {text}\n    {caret}"
+        return located_report(self.span, "error", self.message, self.path)
+
+    def __str__(self) -> str:
+        return self.report()
+
+
+def located_report(span: Span | None, kind: str, message: str, path: str | None = None) -> str:
+    """``file:line:col: KIND: message``, the source line and a caret under the span (or
+    ``file: KIND: message`` without a span): the one format of errors and warnings."""
+    if span is None:
+        return f"{path or 'btc'}: {kind}: {message}"
+    s = span
+    text = "".join(c if c.isprintable() else "?" for c in s.source.line(s.line).expandtabs(1))
+    width = (s.end_col - s.col) if s.end_line == s.line else len(text) - s.col + 1
+    width = max(1, min(width, max(1, len(text) - s.col + 1)))
+    caret = " " * (s.col - 1) + "^" + "~" * (width - 1)
+    if len(text) > 200:  # keep the report readable for absurdly long lines
+        start = max(0, s.col - 40)
+        text = text[start : start + 120]
+        caret = caret[start : start + 120]
+    return f"{s.source.path}:{s.line}:{s.col}: {kind}: {message}\n    {text}\n    {caret}"
+
+
+@dataclass(frozen=True)
+class CompileWarning:
+    """A setting or grammar that is legal but almost surely a mistake.  Reported like a
+    :class:`CompileError` (``file:line:col: warning: …``, the line, a caret); it changes
+    nothing, and the exit status stays what it would be."""
+
+    span: Span | None
+    message: str
+    path: str | None = None
+
+    def report(self) -> str:
+        return located_report(self.span, "warning", self.message, self.path)
 
     def __str__(self) -> str:
         return self.report()

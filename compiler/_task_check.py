@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from btc.runtime import expr as ir
-from btc.runtime.task import ActionSpace, Input, SuccessRule, Task
+from btc.runtime.task import ActionSpace, Input, ObsField, SuccessRule, Task
 
 from . import ast
-from ._exprs import ExprChecker, Scope, constant, describe, suggest
+from ._exprs import DictValue, ExprChecker, Scope, constant, describe, suggest
 from ._source import CompileError
 
 
@@ -31,16 +31,51 @@ def check_task(block: ast.TaskBlock, templates: dict) -> Task:
         obs_space, act_space = env.observation_space, env.action_space
     finally:
         env.close()
-    from gymnasium import spaces
-
-    if not isinstance(obs_space, spaces.Box):
-        raise CompileError(settings["env"].value.span, f"{env_id}'s observation space is {obs_space}; btc needs a Box")
-    obs_shape = tuple(int(d) for d in obs_space.shape)
+    fields = obs_fields(obs_space, env_id, settings["env"].value.span)
+    obs_shape = (sum(f.size for f in fields),) if fields else tuple(int(d) for d in obs_space.shape)
     action = _action_space(act_space, env_id, settings)
-    inputs = _inputs(block, obs_shape)
+    inputs = _inputs(block, obs_shape, fields)
     success = _success(settings.get("success"))
     fallback = templates["constant"].instantiate((), action)
-    return Task(block.name.id, env_id, kwargs, obs_shape, inputs, action, success, adapter, constant=fallback)
+    return Task(block.name.id, env_id, kwargs, obs_shape, inputs, action, success, adapter, constant=fallback, obs_fields=fields)
+
+
+def obs_fields(space, env_id: str, span) -> tuple:
+    """A dictionary observation's readable keys (Box and Discrete ones, in the space's
+    order); ``()`` for a Box.  Anything else is refused at ``span``."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Box):
+        return ()
+    if not isinstance(space, spaces.Dict):
+        raise CompileError(span, f"{env_id}'s observation space is {space}; btc needs a Box or a Dict of Box and Discrete spaces")
+    fields = []
+    for key, sub in space.spaces.items():
+        if isinstance(sub, spaces.Box):
+            fields.append(ObsField(str(key), tuple(int(d) for d in sub.shape), np.dtype(sub.dtype).name))
+        elif isinstance(sub, spaces.Discrete):
+            fields.append(ObsField(str(key), (), "discrete"))
+    if not fields:
+        raise CompileError(span, f"{env_id}'s observation space {space} has no Box or Discrete key for the inputs to read")
+    return tuple(fields)
+
+
+def obs_value(obs_shape: tuple, fields: tuple):
+    """What ``obs`` denotes in an input: the observation, or for a dictionary observation
+    its keys, each read out of the flat vector."""
+    flat = ir.Ref(obs_shape, "obs", "obs")
+    if not fields:
+        return flat
+    values: dict = {}
+    offset = 0
+    for f in fields:
+        if f.shape == ():
+            values[f.key] = ir.Index((), flat, offset)
+        else:
+            part = ir.Slice((f.size,), flat, offset, offset + f.size)
+            values[f.key] = part if len(f.shape) == 1 else ir.Reshape(f.shape, part)
+        offset += f.size
+    return DictValue("obs", values)
 
 
 def _env(node):
@@ -68,6 +103,8 @@ def _literal(node):
         return node.value
     if isinstance(node, ast.Name) and node.id in ("true", "false"):
         return node.id == "true"
+    if isinstance(node, ast.Name) and node.id == "none":
+        return None
     value = constant(node, "an environment's keyword argument")
     if value.shape == ():
         v = float(value)
@@ -79,16 +116,19 @@ def _action_space(space, env_id: str, settings: dict) -> ActionSpace:
     from gymnasium import spaces
 
     names: tuple = ()
-    if "actions" in settings:
-        node = settings["actions"].value
+    subset: tuple = ()
+    node = settings["actions"].value if "actions" in settings else None
+    if isinstance(node, ast.Call) and node.func.id == "subset":
+        names, subset = _subset(node, space, env_id)
+    elif node is not None:
         if not isinstance(node, ast.Vector) or not all(isinstance(i, ast.Name) for i in node.items):
-            raise CompileError(node.span, "actions takes a list of names: actions = [left, right]")
+            raise CompileError(node.span, "actions takes a list of names, actions = [left, right], or subset(left = 0, right = 1, …)")
         names = tuple(i.id for i in node.items)
         for i, item in enumerate(node.items):
             if item.id in names[:i]:
                 raise CompileError(item.span, f"action name '{item.id}' is given twice")
     if isinstance(space, spaces.Discrete):
-        n = int(space.n)
+        n = len(subset) if subset else int(space.n)
         if names and len(names) != n:
             raise CompileError(settings["actions"].value.span, f"{env_id} has {n} actions, but {len(names)} names are given")
         default = 0
@@ -103,7 +143,7 @@ def _action_space(space, env_id: str, settings: dict) -> ActionSpace:
                 if v != int(v) or not 0 <= v < n:
                     raise CompileError(node.span, f"default must name an action or be an index from 0 to {n - 1}")
                 default = int(v)
-        return ActionSpace(True, n, names=names, default=default)
+        return ActionSpace(True, n, names=names, default=default, env_actions=subset)
     if isinstance(space, spaces.Box) and len(space.shape) == 1:
         n = int(space.shape[0])
         if names and len(names) != n:
@@ -119,8 +159,39 @@ def _action_space(space, env_id: str, settings: dict) -> ActionSpace:
     raise CompileError(settings["env"].value.span, f"{env_id}'s action space {space} is not supported (Discrete or a 1-D Box)")
 
 
-def _inputs(block: ast.TaskBlock, obs_shape: tuple) -> list:
-    values: dict = {"obs": ir.Ref(obs_shape, "obs", "obs")}
+def _subset(node: ast.Call, space, env_id: str) -> tuple:
+    """``actions = subset(left = 0, right = 1, forward = 2)``: the task acts with these of
+    a discrete space's actions, named; returns (names, environment actions)."""
+    from gymnasium import spaces
+
+    if not isinstance(space, spaces.Discrete):
+        raise CompileError(node.func.span, f"subset() picks actions of a discrete action space; {env_id}'s is {space}")
+    if node.args:
+        raise CompileError(node.args[0].span, "subset() takes named actions: subset(left = 0, right = 1)")
+    if not node.keywords:
+        raise CompileError(node.span, "subset() needs at least one action: subset(left = 0, right = 1)")
+    n = int(space.n)
+    names: list = []
+    actions: list = []
+    for kw in node.keywords:
+        if kw.name.id in names:
+            raise CompileError(kw.name.span, f"action name '{kw.name.id}' is given twice")
+        value = constant(kw.value, f"action '{kw.name.id}'")
+        v = float(value) if value.shape == () else float("nan")
+        if v != int(v) if v == v else True:
+            raise CompileError(kw.value.span, f"action '{kw.name.id}' must be one of {env_id}'s action indices, a whole number")
+        if not 0 <= v < n:
+            raise CompileError(kw.value.span, f"action index {int(v)} is out of range: {env_id} has {n} actions, 0 to {n - 1}")
+        if int(v) in actions:
+            other = names[actions.index(int(v))]
+            raise CompileError(kw.value.span, f"action index {int(v)} is given twice (also '{other}')")
+        names.append(kw.name.id)
+        actions.append(int(v))
+    return tuple(names), tuple(actions)
+
+
+def _inputs(block: ast.TaskBlock, obs_shape: tuple, fields: tuple = ()) -> list:
+    values: dict = {"obs": obs_value(obs_shape, fields)}
     inputs = []
     for decl in block.inputs:
         name = decl.name.id
@@ -143,6 +214,11 @@ def _inputs(block: ast.TaskBlock, obs_shape: tuple) -> list:
         values[name] = expr
         inputs.append(Input(name, expr, components))
     if not inputs:
+        if fields:
+            raise CompileError(
+                block.name.span,
+                f"task '{block.name.id}' has a dictionary observation: declare an input, e.g. input x = obs[\"{fields[0].key}\"]",
+            )
         inputs.append(Input("obs", values["obs"]))
     return inputs
 
@@ -166,7 +242,10 @@ def unknown_env(env_id: str) -> str | None:
 
     import gymnasium as gym
 
+    from btc.runtime.envs import register
+
     module, _, name = env_id.rpartition(":")
+    register(name)
     if module:
         try:
             importlib.import_module(module)
@@ -177,23 +256,46 @@ def unknown_env(env_id: str) -> str | None:
     return f"unknown gymnasium environment '{env_id}'" + (suggest(name, gym.registry.keys()) or "; see gymnasium.registry for the ids")
 
 
-def check_env_override(task: Task, env_id: str) -> None:
-    """``btc eval --env ID``: the other environment must exist and fit the task's
-    observation and action spaces."""
+def check_env_override(task: Task, env: str) -> Task:
+    """``btc eval --env ENV``: ENV is a gymnasium id, or the language's own env expression
+    ``gym("ID", key = value, …)`` (its mistakes located in the --env text).  The other
+    environment must exist and fit the task's observation and action spaces; returns the
+    task running in it."""
+    import dataclasses
+
     from gymnasium import spaces
 
-    problem = unknown_env(env_id)
-    if problem:
-        raise CompileError(None, problem)
-    env = task.make_env(env_id)
+    from ._parse import parse_expr
+
+    span = None
+    if "(" in env:
+        node = parse_expr("--env", env)
+        _, env_id, kwargs, made = _env(node)
+        span = node.span
+        made.close()
+    else:
+        env_id, kwargs = env, dict(task.env_kwargs)
+        problem = unknown_env(env_id)
+        if problem:
+            raise CompileError(None, problem)
+    import gymnasium as gym
+
+    made = gym.make(env_id, **kwargs)
     try:
-        obs, act = env.observation_space, env.action_space
+        obs, act = made.observation_space, made.action_space
     finally:
-        env.close()
-    if not isinstance(obs, spaces.Box) or tuple(obs.shape) != task.obs_shape:
-        raise CompileError(None, f"{env_id}'s observations are {obs}, but task '{task.name}' reads {describe(task.obs_shape)}")
-    fits = (isinstance(act, spaces.Discrete) and task.action.discrete and int(act.n) == task.action.n) or (
-        isinstance(act, spaces.Box) and not task.action.discrete and tuple(act.shape) == task.action.shape
-    )
+        made.close()
+    if task.obs_fields:
+        fits_obs = isinstance(obs, spaces.Dict) and obs_fields(obs, env_id, span) == task.obs_fields
+    else:
+        fits_obs = isinstance(obs, spaces.Box) and tuple(obs.shape) == task.obs_shape
+    if not fits_obs:
+        reads = ", ".join(f"{f.key}: {describe(f.shape)}" for f in task.obs_fields) if task.obs_fields else describe(task.obs_shape)
+        raise CompileError(span, f"{env_id}'s observations are {obs}, but task '{task.name}' reads {reads}")
+    subset = task.action.env_actions
+    fits = (
+        isinstance(act, spaces.Discrete) and task.action.discrete and (int(act.n) > max(subset) if subset else int(act.n) == task.action.n)
+    ) or (isinstance(act, spaces.Box) and not task.action.discrete and tuple(act.shape) == task.action.shape)
     if not fits:
-        raise CompileError(None, f"{env_id}'s action space {act} does not fit task '{task.name}'")
+        raise CompileError(span, f"{env_id}'s action space {act} does not fit task '{task.name}'")
+    return dataclasses.replace(task, env_id=env_id, env_kwargs=kwargs)

@@ -46,7 +46,7 @@ class Call(Node):
 
 @dataclass
 class BinOp(Node):
-    op: str  # + - * / @ >=
+    op: str  # + - * / @ and the comparisons >= <= > < == !=
     lhs: Node
     rhs: Node
 
@@ -60,6 +60,13 @@ class Neg(Node):
 class Index(Node):
     base: Node
     index: Node  # an expression or a SliceSpec
+
+
+@dataclass
+class Subscripts(Node):
+    """Several subscripts of one index, ``x[i, j, 0:2]``: one per leading axis."""
+
+    items: list  # expressions or SliceSpecs
 
 
 @dataclass
@@ -142,7 +149,7 @@ class TypeExpr(Node):
 @dataclass
 class Formal(Node):
     name: Name
-    type: TypeExpr
+    type: TypeExpr | None  # None: untyped (functions only)
 
 
 @dataclass
@@ -170,12 +177,20 @@ class Let(Node):
 
 @dataclass
 class NodeDef(Node):
-    kind: str  # "condition" | "action"
+    kind: str  # "condition" | "action" | "function"
     name: Name
     formals: list
     params: list
     lets: list
     body: Node
+
+
+@dataclass
+class ConstDecl(Node):
+    """``const NAME = EXPR``: a named constant, visible in every expression."""
+
+    name: Name
+    value: Node
 
 
 @dataclass

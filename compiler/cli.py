@@ -1,16 +1,21 @@
 """The ``btc`` command line.
 
 Exit status: 0 success, 1 a mistake in the user's input (reported as
-``file:line:col: error: …``), 2 a usage error (click's), 3 an internal error of btc.
+``file:line:col: error: …``), 2 a usage error (click's), 3 an internal error of btc,
+130 / 143 a command that Ctrl-C / SIGTERM ended (``btc synth`` still writes its best tree).
+Warnings (``file:line:col: warning: …``) change none of these.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import os
 import shlex
+import signal
 import sys
+import threading
 import traceback
 
 import click
@@ -21,6 +26,36 @@ from ._source import CompileError
 
 EXIT_USER = 1
 EXIT_INTERNAL = 3
+EXIT_SIGINT = 128 + 2  # the shell's status for a process that Ctrl-C ended
+EXIT_SIGTERM = 128 + 15
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during ``btc synth``, raised where Ctrl-C's KeyboardInterrupt would be, so
+    that every stage treats the two alike: the running stage ends, the best tree so far
+    is written."""
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """While inside, SIGTERM raises :class:`Terminated` in the main thread; yields a dict
+    that holds ``"signal"`` once one came.  Only the first is caught: a second SIGTERM
+    ends the process at once (the outputs are written atomically)."""
+    got: dict = {}
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+
+    def handler(signum, frame):
+        got["signal"] = signum
+        signal.signal(signal.SIGTERM, previous)
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield got
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def fail(message: str) -> None:
@@ -38,9 +73,12 @@ def reports_errors(fn):
         except CompileError as e:
             click.echo(e.report(), err=True)
             sys.exit(EXIT_USER)
+        except Terminated:
+            click.echo("btc: terminated (SIGTERM)", err=True)
+            sys.exit(EXIT_SIGTERM)
         except KeyboardInterrupt:
             click.echo("btc: interrupted", err=True)
-            sys.exit(130)
+            sys.exit(EXIT_SIGINT)
         except (click.exceptions.Exit, click.ClickException, SystemExit):
             raise
         except Exception as e:  # a bug in btc: say so, briefly
@@ -68,6 +106,12 @@ def main():
       btc show out/cartpole.bt
       btc export out/cartpole.bt --target c -o build/
     """
+
+
+def _warn(warnings: list) -> None:
+    """Print each warning's report on stderr; the exit status does not change."""
+    for w in warnings:
+        click.echo(w.report(), err=True)
 
 
 def _load(path: str):
@@ -101,6 +145,7 @@ def check(file, list_settings):
     from ._describe import describe_program, describe_settings
 
     program = _load(file)
+    _warn(program.warnings)
     graph = lower(program.grammar, program.synth.depth) if program.grammar else None
     click.echo(describe_program(program, graph))
     if list_settings:
@@ -222,8 +267,9 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
     defaults, btc's version and FILE's sha256), DIR/extracted.bt (the tree before
     fine-tuning), the trained graph (graph.pt), metrics.csv and learning_curve.png for
     every stage, and the likeliest productions per position (architectures.txt).  Ctrl-C
-    ends the running stage and writes the best tree so far (exit status 130).  The same
-    file and seed give the same tree, byte for byte.
+    or SIGTERM ends the running stage and writes the best tree so far, not scored (exit
+    status 130, or 143 for SIGTERM).  The same file and seed give the same tree, byte for
+    byte.
 
     \b
     Examples:
@@ -243,20 +289,24 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
     overrides.update({k: v for k, v in named.items() if v is not None})
     config = btc.configure(program, seed=seed, **overrides)
+    from ._warnings import program_warnings
+
+    _warn(program_warnings(program, config))
     click.echo(
         f"training budget {config.total_steps:,} environment steps: search {config.search:,}, "
         f"fine-tuning {config.finetune:,}, polishing {config.polish:,}",
         err=True,
     )
     line = ProgressLine(config)
-    try:
-        result = btc.synthesize(program, seed=seed, progress=line, on_stage=line.stage_ended, **overrides)
-    finally:
-        line.close()
+    with sigterm_as_interrupt() as got:
+        try:
+            result = btc.synthesize(program, seed=seed, progress=line, on_stage=line.stage_ended, **overrides)
+        finally:
+            line.close()
     paths = result.save(out, force=True, command=_reproducible_command(sys.argv[1:]))
     click.echo(summary_text(result, paths))
     if result.interrupted:
-        sys.exit(130)
+        sys.exit(EXIT_SIGTERM if got else EXIT_SIGINT)
 
 
 @main.command("eval")
@@ -264,7 +314,11 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
 @click.option("--episodes", "-n", default=100, show_default=True, type=click.IntRange(min=1), help="Episodes to run.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Episode i starts from reset(seed = SEED + i).")
 @click.option(
-    "--env", "env_id", default=None, help="Another gymnasium id to run the tree in (generalisation); module:EnvId imports the module first."
+    "--env",
+    "env_id",
+    default=None,
+    help="Another environment to run the tree in (generalisation): a gymnasium id (module:EnvId imports the module first) "
+    "or the language's env expression, e.g. 'gym(\"MiniGrid-Empty-5x5-v0\", size = 16)'.",
 )
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object: the score, env id, seed and every episode's return.")

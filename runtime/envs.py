@@ -2,16 +2,67 @@
 
 from __future__ import annotations
 
+import importlib
 
-def make_env(adapter: str, env_id: str, kwargs: dict):
-    import gymnasium as gym
+import gymnasium as gym
+import numpy as np
 
-    if adapter == "gym":
-        return gym.make(env_id, **kwargs)
-    raise ValueError(f"unknown environment adapter {adapter!r}")
+from .task import flatten_obs
+
+# id prefixes of packages whose environments register when the package is imported
+PACKAGES = {"MiniGrid-": "minigrid", "BabyAI-": "minigrid"}
+
+
+def register(env_id: str) -> None:
+    """Import the package that registers ``env_id`` (MiniGrid's ids need ``import minigrid``)."""
+    if env_id in gym.registry:
+        return
+    for prefix, module in PACKAGES.items():
+        if env_id.startswith(prefix):
+            try:
+                importlib.import_module(module)
+            except ImportError:
+                pass
+
+
+def make_env(adapter: str, env_id: str, kwargs: dict, obs_fields: tuple = (), env_actions: tuple = ()):
+    """The task's environment as the runtime sees it: a dictionary observation becomes
+    one flat float vector (``obs_fields``, runtime/task.py), and with ``env_actions`` the
+    action space is the task's subset, action i being the environment's ``env_actions[i]``."""
+    if adapter != "gym":
+        raise ValueError(f"unknown environment adapter {adapter!r}")
+    register(env_id)
+    env = gym.make(env_id, **kwargs)
+    if obs_fields or env_actions:
+        env = Adapted(env, tuple(obs_fields), tuple(env_actions))
+    return env
+
+
+class Adapted(gym.Wrapper):
+    """A dictionary observation as the flat vector; the task's action subset."""
+
+    def __init__(self, env, obs_fields: tuple, env_actions: tuple):
+        super().__init__(env)
+        self.obs_fields, self.env_actions = obs_fields, env_actions
+        if obs_fields:
+            size = sum(f.size for f in obs_fields)
+            self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float64)
+        if env_actions:
+            self.action_space = gym.spaces.Discrete(len(env_actions))
+
+    def _obs(self, obs):
+        return flatten_obs(self.obs_fields, obs) if self.obs_fields else obs
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return self._obs(obs), info
+
+    def step(self, action):
+        if self.env_actions:
+            action = self.env_actions[int(action)]
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._obs(obs), reward, terminated, truncated, info
 
 
 def known_ids() -> list:
-    import gymnasium as gym
-
     return sorted(gym.registry.keys())

@@ -1,7 +1,7 @@
 """Typed expression IR for node bodies, call arguments and task inputs.
 
 Every expression carries its static shape: ``()`` for a real, ``(n,)`` for a vector,
-``(m, n)`` for a matrix.  Values may carry any number of leading batch dimensions; the
+``(m, n)`` for a matrix, ``(a, b, c)`` for a 3-D array (an image observation).  Values may carry any number of leading batch dimensions; the
 static shape always describes the trailing ones.  The same IR is evaluated with numpy
 (the tick interpreter) and with torch (the soft semantics), through a small table of
 array operations, so the two can never drift apart.
@@ -48,9 +48,12 @@ class Call(Expr):
 
 @dataclass(frozen=True, eq=False)
 class BinOp(Expr):
-    op: str  # + - * / @
+    op: str  # + - * / @, or a comparison (COMPARISONS), which gives 1.0 or 0.0
     lhs: Expr
     rhs: Expr
+
+
+COMPARISONS = ("==", "!=", "<", "<=", ">", ">=")
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,6 +72,24 @@ class Slice(Expr):
     base: Expr
     start: int
     stop: int
+
+
+@dataclass(frozen=True, eq=False)
+class Subscript(Expr):
+    """``x[i, j, a:b]`` on an array of rank ≥ 2: one item per leading axis, an ``int``
+    (the axis is dropped) or a ``(start, stop)`` pair (kept); axes after them are kept
+    whole.  Vectors use :class:`Index` and :class:`Slice`."""
+
+    base: Expr
+    items: tuple
+
+
+@dataclass(frozen=True, eq=False)
+class Reshape(Expr):
+    """The base's elements, row-major, in a new static shape (one key of a dictionary
+    observation, read out of the flat observation vector)."""
+
+    base: Expr
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +122,11 @@ FUNCTIONS = {
     "min": 2,
     "max": 2,
     "clip": 3,
+    "any": 1,
+    "all": 1,
 }
+# any/all: 1.0 where some/every element of an array of any shape is nonzero, else 0.0
+REDUCTIONS = ("any", "all")
 
 
 class _Numpy:
@@ -176,6 +201,16 @@ class _Evaluator:
     def _Slice(self, e: Slice):
         return self.eval(e.base)[..., e.start : e.stop]
 
+    def _Subscript(self, e: Subscript):
+        rank = len(e.base.shape)
+        items = tuple(i if isinstance(i, int) else slice(i[0], i[1]) for i in e.items)
+        return self.eval(e.base)[(Ellipsis,) + items + (slice(None),) * (rank - len(items))]
+
+    def _Reshape(self, e: Reshape):
+        v = self.eval(e.base)
+        batch = tuple(v.shape[: len(v.shape) - len(e.base.shape)])
+        return v.reshape(batch + tuple(e.shape))
+
     def _Stack(self, e: Stack):
         items = [self.eval(item) for item in e.items]
         return self.xp.stack(items, axis=-1 - len(e.items[0].shape))
@@ -193,6 +228,8 @@ class _Evaluator:
             return a - b
         if e.op == "*":
             return a * b
+        if e.op in COMPARISONS:
+            return _compare(self.xp, e.op, a, b)
         return a / b
 
     def _Call(self, e: Call):
@@ -213,6 +250,11 @@ class _Evaluator:
             return xp.sum(args[0], -1) / e.args[0].shape[-1]
         if fn == "softmax":
             return xp.softmax(args[0])
+        if fn in REDUCTIONS:
+            axes = tuple(range(-ranks[0], 0))
+            nonzero = _compare(xp, "!=", args[0], 0.0)
+            count = xp.sum(nonzero, axes) if axes else nonzero
+            return _compare(xp, ">", count, 0.0) if fn == "any" else _compare(xp, "==", count, float(np.prod(e.args[0].shape)))
         r = max(ranks)
         lifted = [_lift(a, k, r) for a, k in zip(args, ranks)]
         if fn == "atan2":
@@ -224,6 +266,22 @@ class _Evaluator:
         if fn == "clip":
             return xp.clip(*lifted)
         raise AssertionError(f"unknown function {fn}")
+
+
+_COMPARE = {
+    "==": lambda a, b: a == b,
+    "!=": lambda a, b: a != b,
+    "<": lambda a, b: a < b,
+    "<=": lambda a, b: a <= b,
+    ">": lambda a, b: a > b,
+    ">=": lambda a, b: a >= b,
+}
+
+
+def _compare(xp, op: str, a, b):
+    """A comparison as 1.0 / 0.0 in the operands' float type (numpy and torch alike: a
+    float zero plus a boolean array promotes to the float's type)."""
+    return xp.asarray(0.0) + _COMPARE[op](a, b)
 
 
 def _matmul(xp, a, b, ra, rb):
@@ -254,7 +312,7 @@ def children(e: Expr) -> tuple:
         return (e.lhs, e.rhs)
     if isinstance(e, (Neg, History)):
         return (e.operand,)
-    if isinstance(e, (Index, Slice)):
+    if isinstance(e, (Index, Slice, Subscript, Reshape)):
         return (e.base,)
     if isinstance(e, Stack):
         return e.items
@@ -285,6 +343,10 @@ def substitute(expr: Expr, env: Mapping[str, Expr]) -> Expr:
         return Index(expr.shape, substitute(expr.base, env), expr.index)
     if isinstance(expr, Slice):
         return Slice(expr.shape, substitute(expr.base, env), expr.start, expr.stop)
+    if isinstance(expr, Subscript):
+        return Subscript(expr.shape, substitute(expr.base, env), expr.items)
+    if isinstance(expr, Reshape):
+        return Reshape(expr.shape, substitute(expr.base, env))
     if isinstance(expr, Stack):
         return Stack(expr.shape, tuple(substitute(i, env) for i in expr.items))
     if isinstance(expr, Call):

@@ -21,6 +21,27 @@ class Input:
         return int(np.prod(self.expr.shape)) if self.expr.shape else 1
 
 
+@dataclass(frozen=True)
+class ObsField:
+    """One key of a dictionary observation, as the task reads it: a Box (its shape and
+    dtype) or a Discrete (shape ``()``, dtype ``"discrete"``).  The runtime sees a
+    dictionary observation as one float vector: the fields' elements, row-major, in the
+    order of the space's keys (keys of other kinds, such as text, are left out)."""
+
+    key: str
+    shape: tuple
+    dtype: str  # numpy dtype name of a Box ("uint8", "float32", …) or "discrete"
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape)) if self.shape else 1
+
+
+def flatten_obs(fields: tuple, obs) -> np.ndarray:
+    """A dictionary observation (one, not a batch) as the runtime's flat vector."""
+    return np.concatenate([np.asarray(obs[f.key], dtype=np.float64).reshape(-1) for f in fields])
+
+
 @dataclass(eq=False)
 class ActionSpace:
     """A discrete space (``n`` actions; the policy's value is one logit per action) or a
@@ -32,6 +53,13 @@ class ActionSpace:
     high: np.ndarray | None = None
     names: tuple = ()
     default: int = 0  # discrete only: the action of a tick that runs no action node
+    # discrete only: the environment's action for each of the task's (``actions =
+    # subset(left = 0, …)``); empty: the task's actions are the environment's
+    env_actions: tuple = ()
+
+    def env_action(self, index: int) -> int:
+        """The environment's action for the task's action ``index``."""
+        return int(self.env_actions[index]) if self.env_actions else int(index)
 
     @property
     def shape(self) -> tuple:
@@ -89,6 +117,8 @@ class Task:
     settings: dict = field(default_factory=dict)
     # the standard library's constant() for this action space: extraction's catch-all
     constant: NodeInstance | None = None
+    # a dictionary observation's keys; empty for a Box (obs_shape is then its shape)
+    obs_fields: tuple = ()
 
     def input(self, name: str) -> Input:
         return next(i for i in self.inputs if i.name == name)
@@ -96,7 +126,13 @@ class Task:
     def make_env(self, env_id: str | None = None, **kwargs):
         from .envs import make_env
 
-        return make_env(self.adapter, env_id or self.env_id, {**self.env_kwargs, **kwargs})
+        return make_env(
+            self.adapter,
+            env_id or self.env_id,
+            {**self.env_kwargs, **kwargs},
+            obs_fields=self.obs_fields,
+            env_actions=self.action.env_actions,
+        )
 
     def input_values(self, obs, xp=NUMPY) -> dict:
         """Every input's value for an observation (or a batch of them)."""

@@ -20,7 +20,8 @@ from btc.runtime.tree import Fallback, Leaf, Sequence, Tree
 
 # Node definitions that between them use every expression kind of runtime/expr.py:
 # Const, Ref, Call of every function, BinOp (all four arithmetic operators and @ in all
-# four rank cases), Neg, Index, Slice, Stack and both History operators.
+# four rank cases), Neg, Index, Slice, Subscript, Stack, both History operators, every
+# comparison and any / all.
 NODES = """
 condition affine_(x: vec) {
     param w: vec[len(x)] ~ normal(0, 1)
@@ -36,6 +37,13 @@ condition every(x: vec) {
     let r = log(1 + abs(c)) + sqrt(abs(x[1])) + atan2(x[0], c) + min(x[0], c) - max(c, x[1])
     return dot(u, x) - norm(x) + sum(softmax(w)) * mean(x) + clip(x[0], -1, c) + sin(c) * cos(x[0]) + r
         + (m @ x[0:2])[0] + (x[0:2] @ m)[1] + x[0:2] @ (m @ m) @ x[0:2] + w @ x
+}
+
+condition compare(x: vec) {
+    param c: real = 0
+    let g = [x[0:2], -x[0:2]]
+    let k = (x[0] <= x[1]) * 0.5 - (g[1, 0] == x[1]) + (x[0] < 0) * (x[1] >= 0) - (x[0] != x[0]) + (x[1] > 0.5)
+    return any(g > 0.5) - all(x != 0) + k + any(g[0:2, 1] > 0) + c
 }
 
 condition memory(x: vec) {
@@ -105,7 +113,7 @@ def _array(shape):
     return st.lists(values, min_size=n, max_size=n).map(lambda v: np.array(v, dtype=np.float64).reshape(shape))
 
 
-CONDITIONS = ("affine_", "every", "memory")
+CONDITIONS = ("affine_", "every", "memory", "compare")
 ACTIONS = ("const_", "lin", "pid_", "fancy")
 
 

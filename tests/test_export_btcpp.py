@@ -12,10 +12,13 @@ from pathlib import Path
 import export_support as es
 import numpy as np
 import pytest
+from click.testing import CliRunner
 from conftest import GOLDEN, golden
 
+from btc.compiler import CompileError
 from btc.compiler.backends import export
-from btc.compiler.backends.btcpp import BUILTIN_IDS, RESERVED_PORTS, port_name, type_id
+from btc.compiler.backends.btcpp import BUILTIN_IDS, FACTORY_IDS, RESERVED_PORTS, port_name, type_id
+from btc.compiler.cli import main
 
 CONTROLS = {"ReactiveSequence", "ReactiveFallback"}
 FORBIDDEN = set(" \t\n\r<>&\"'/\\:*?|.")
@@ -77,6 +80,80 @@ def test_names_are_made_valid_for_btcpp():
     assert port_name("w", {"w"}) == "w_"
     assert type_id("const_", set()) == "Const" and type_id("sequence", set()) == "SequenceNode"
     assert type_id("affine", {"Affine"}) == "Affine2"
+
+
+def test_builtin_ids_are_those_of_btcpp_4_10s_factory():
+    # BehaviorTreeFactory's constructor (src/bt_factory.cpp, 4.10.0) registers 42 node types
+    assert len(FACTORY_IDS) == len(set(FACTORY_IDS)) == 42
+    assert {"AsyncSequence", "AsyncFallback", "Sequence", "Fallback", "WaitValueUpdate"} <= set(FACTORY_IDS) <= BUILTIN_IDS
+    assert type_id("async_sequence", set()) == "AsyncSequenceNode" and type_id("async_fallback", set()) == "AsyncFallbackNode"
+    assert type_id("root", set()) == "RootNode"
+
+
+ASYNC_NODE = """
+action async_sequence() {
+    param a: act = 0
+    return a
+}
+
+tree t {
+    async_sequence(a = [0, 1, 0])
+}
+"""
+
+
+def test_a_node_named_like_a_builtin_gets_its_own_id():
+    prog, tree = es.load_tree(es.HAND["acrobot_linear"].split("\ntree ")[0] + ASYNC_NODE, "async.bt")
+    xml = export(prog, tree, "btcpp", "t")["t.xml"]
+    check_v4_rules(xml, prog.task)
+    assert [m.get("ID") for m in ET.fromstring(xml).find("TreeNodesModel")] == ["AsyncSequenceNode"]
+
+
+@pytest.mark.parametrize(
+    ("name", "why"),
+    [
+        ("Affine", "the export registers this one (for affine(x))"),
+        ("Constant", "the export registers this one (for constant())"),
+        ("Sequence", "BT.CPP registers this one itself"),
+        ("AsyncFallback", "BT.CPP registers this one itself"),
+        ("ReactiveFallback", "BT.CPP registers this one itself"),
+    ],
+)
+def test_a_tree_named_like_a_registered_node_type_is_refused(name, why):
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    message = f"'{name}' cannot name the BehaviorTree.CPP tree: BT.CPP refuses a tree whose ID is a registered node type, and {why}; pass --name NAME with another name"
+    with pytest.raises(CompileError) as info:
+        export(prog, tree, "btcpp", name)
+    assert info.value.message == message
+    assert export(prog, tree, "c", name)  # only BT.CPP minds
+
+
+@pytest.mark.parametrize(
+    ("name", "why"),
+    [
+        ("Root", "BehaviorTree.CPP reserves 'Root'"),
+        ("root", "BehaviorTree.CPP reserves 'root'"),
+        ("std", "the header's namespace would reopen namespace std, which C++ forbids"),
+    ],
+)
+def test_a_tree_named_root_or_std_is_refused(name, why):
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    with pytest.raises(CompileError) as info:
+        export(prog, tree, "btcpp", name)
+    assert info.value.message == f"'{name}' cannot name the BehaviorTree.CPP tree: {why}; pass --name NAME with another name"
+
+
+def test_cli_refuses_a_tree_name_that_btcpp_refuses(tmp_path):
+    hand = Path(__file__).resolve().parent.parent / "examples" / "cartpole_hand.bt"
+    result = CliRunner().invoke(main, ["export", str(hand), "-t", "btcpp", "--name", "Affine", "-o", str(tmp_path)])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert result.output == (
+        "btc: error: 'Affine' cannot name the BehaviorTree.CPP tree: BT.CPP refuses a tree whose ID is a registered node type, "
+        "and the export registers this one (for affine(x)); pass --name NAME with another name\n"
+    )
+    assert list(tmp_path.iterdir()) == []
+    result = CliRunner().invoke(main, ["export", str(hand), "-t", "btcpp", "--name", "cartpole_bt", "-o", str(tmp_path)])
+    assert result.exit_code == 0, result.output
 
 
 def test_one_node_type_per_call_signature():
@@ -204,3 +281,77 @@ def test_btcpp_ticks_the_tree_as_the_interpreter_does(btcpp_driver, name):
         raw = np.fromfile(out, dtype=np.int32 if prog.task.action.discrete else np.float32)
         got = raw if prog.task.action.discrete else raw.reshape(len(states), -1)
         es.assert_same_actions(prog.task, es.reference_actions(prog.task, tree, states, every), got)
+
+
+LOADER = r"""
+#include <behaviortree_cpp/bt_factory.h>
+#include <cstdio>
+#include <cstring>
+#include "cartpole_nodes.hpp"
+#include "acrobot_linear_nodes.hpp"
+
+// load XML: one factory, argv[2] the XML;  two: both trees, own factories;  shared: one factory for both
+int main(int argc, char** argv) {
+    try {
+        if (std::strcmp(argv[1], "load") == 0 && argc == 3) {
+            BT::BehaviorTreeFactory factory;
+            cartpole::Context ctx;
+            cartpole::registerNodes(factory, ctx);
+            auto tree = factory.createTreeFromFile(argv[2]);
+        } else if (std::strcmp(argv[1], "two") == 0 && argc == 4) {
+            BT::BehaviorTreeFactory f1, f2;
+            cartpole::Context c1;
+            acrobot_linear::Context c2;
+            cartpole::registerNodes(f1, c1);
+            acrobot_linear::registerNodes(f2, c2);
+            auto t1 = f1.createTreeFromFile(argv[2]);
+            auto t2 = f2.createTreeFromFile(argv[3]);
+        } else if (std::strcmp(argv[1], "shared") == 0) {
+            BT::BehaviorTreeFactory factory;
+            cartpole::Context c1;
+            acrobot_linear::Context c2;
+            cartpole::registerNodes(factory, c1);
+            acrobot_linear::registerNodes(factory, c2);
+        } else {
+            return 2;
+        }
+    } catch (const std::exception& e) {
+        std::printf("%s\n", e.what());
+        return 1;
+    }
+    std::printf("ok\n");
+    return 0;
+}
+"""
+
+
+@needs_btcpp
+def test_btcpp_refuses_what_btc_refuses_and_needs_a_factory_per_tree(tmp_path):
+    # the names btc refuses are refused by BT.CPP itself when it loads the XML
+    cart, tree = es.hand_trees()["cartpole_hand"]
+    acro, acro_tree = es.hand_trees()["acrobot_linear"]
+    files = {**export(cart, tree, "btcpp", "cartpole"), **export(acro, acro_tree, "btcpp", "acrobot_linear")}
+    for fname, text in files.items():
+        (tmp_path / fname).write_text(text)
+    (tmp_path / "loader.cpp").write_text(LOADER)
+    exe = tmp_path / "loader"
+    cmd = ["g++", "-std=c++17", "-O0", f"-I{PREFIX / 'include'}", str(tmp_path / "loader.cpp"), f"-L{PREFIX / 'lib'}"]
+    done = subprocess.run([*cmd, "-lbehaviortree_cpp", f"-Wl,-rpath,{PREFIX / 'lib'}", "-o", str(exe)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-4000:]
+
+    def load(*args):
+        return subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True)
+
+    assert load("load", tmp_path / "cartpole.xml").stdout == "ok\n"
+    xml = files["cartpole.xml"]
+    for bad in ["Affine", "Constant", "Sequence", "AsyncSequence", "AsyncFallback", "Root"]:
+        path = tmp_path / f"{bad}.xml"
+        path.write_text(xml.replace('"cartpole"', f'"{bad}"'))
+        done = load("load", path)
+        assert done.returncode == 1, (bad, done.stdout)
+        with pytest.raises(CompileError):
+            export(cart, tree, "btcpp", bad)
+    # two trees: two factories work, one factory refuses to register Affine twice
+    assert load("two", tmp_path / "cartpole.xml", tmp_path / "acrobot_linear.xml").stdout == "ok\n"
+    shared = load("shared")
+    assert shared.returncode == 1 and "already registered" in shared.stdout

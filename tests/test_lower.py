@@ -70,3 +70,84 @@ def test_every_site_has_its_own_parameters():
     assert [s.index for s in graph.sites] == list(range(len(graph.sites)))
     kinds = {s.node.name for s in graph.sites}
     assert kinds == {"affine", "constant", "pid"}
+
+
+GRAMMARS = [
+    """grammar {
+        BT   := seq(Cond, BT) | fallback(Cond, BT, BT) | Act
+        Cond := affine(x)
+        Act  := constant()
+    }""",
+    """grammar {
+        BT  := seq(affine(x), fallback(Act, BT)) | Act | Sub
+        Sub := fallback(seq(Act, Act, BT), Act) | constant()
+        Act := constant() | affine(x) | seq(Act)
+    }""",
+    """grammar {
+        A := seq(B, B, fallback(B, A)) | B
+        B := C | fallback(affine(x), C)
+        C := constant()
+    }""",
+    """grammar {
+        Top := seq(Leaf, Leaf) | Leaf
+        Leaf := constant() | affine(x)
+    }""",
+]
+
+
+@pytest.mark.parametrize("grammar", GRAMMARS)
+def test_graph_size_is_counted_as_lowering_builds_it(grammar):
+    from btc.compiler._grammar_check import graph_size
+
+    program = load_text(TASK + grammar)
+    for d in range(1, 8):
+        graph = lower(program.grammar, d)
+        size = graph_size(program.grammar, d)
+        assert (size.positions, size.sites, size.arch_params, size.node_params) == (
+            len(graph.positions),
+            len(graph.sites),
+            graph.n_arch_params(),
+            graph.n_node_params(),
+        )
+        assert size.params == graph.n_params()
+    if grammar is GRAMMARS[3]:  # no recursion: the count stops where the sizes stop growing
+        assert graph_size(program.grammar, 10**9) == graph_size(program.grammar, 3)
+
+
+def test_a_depth_too_large_is_refused_before_the_graph_is_built():
+    import time
+
+    from btc.compiler import CompileError
+
+    text = TASK + GRAMMARS[0] + "\nsynth {\n    depth = 40\n}\n"
+    start = time.perf_counter()
+    with pytest.raises(CompileError) as info:
+        load_text(text, "deep.bt")
+    assert time.perf_counter() - start < 5
+    assert (info.value.line, info.value.col) == (11, 13)
+    assert "the largest depth that fits is 15" in info.value.message
+    # the bounds are settings; at the largest depth that fits the graph is built
+    program = load_text(text.replace("depth = 40", "depth = 15"), "deep.bt")
+    assert len(lower(program.grammar, 15).positions) <= 100_000
+
+    def message(text):
+        with pytest.raises(CompileError) as info:
+            load_text(text, "deep.bt")
+        return info.value.message
+
+    assert message(text.replace("depth = 40", "depth = 3\n    max_positions = 16")) == (
+        "depth 3 makes a derivation graph of 17 positions (more than max_positions = 16); "
+        "the largest depth that fits is 2: lower depth, or raise max_positions"
+    )
+    assert message(text.replace("depth = 40", "depth = 3\n    max_parameters = 30")) == (
+        "depth 3 makes a derivation graph of 38 parameters (more than max_parameters = 30); "
+        "the largest depth that fits is 2: lower depth, or raise max_parameters"
+    )
+    assert message(text.replace("depth = 40", "max_positions = 1")) == (
+        "depth 3 makes a derivation graph of 17 positions (more than max_positions = 1); "
+        "no depth fits, not even 1, the least at which 'BT' derives a tree: simplify the grammar, or raise max_positions"
+    )
+    assert message(text.replace("depth = 40", "depth = 1000000")) == (
+        "depth 1000000 makes a derivation graph of more than 163,837 positions (already at depth 16); "
+        "the largest depth that fits is 15: lower depth, or raise max_positions"
+    )

@@ -51,6 +51,50 @@ def test_crlf_error_positions_are_the_same_as_lf():
     assert len(reports) == 2 and reports[0] == reports[1]
 
 
+def test_bare_cr_line_endings_read_as_lf(tmp_path):
+    from click.testing import CliRunner
+
+    from btc.compiler import CompileError
+    from btc.compiler.cli import main
+
+    good = "# old Mac line endings\n" + TASK + "tree t { constant(a = [0, 1]) }\n"
+    program = load_text(good.replace("\n", "\r"), "cr.bt")
+    assert program.task.inputs[0].components == ("cart_pos", "cart_vel", "pole_angle", "pole_vel")
+    assert len(program.trees) == 1
+    outputs = []
+    for ending in ("\n", "\r\n", "\r"):
+        path = tmp_path / "t.bt"
+        path.write_bytes(good.replace("\n", ending).encode())
+        result = CliRunner().invoke(main, ["check", str(path)])
+        assert result.exit_code == 0, result.output
+        outputs.append(result.output)
+    assert outputs[0] == outputs[1] == outputs[2] and "cart_pos" in outputs[0]
+    # errors from the lexer, the parser and the checker, each on line 3 or later
+    for bad in (
+        TASK.replace("obs as", "obs $ as"),  # unexpected character
+        TASK.replace("actions = [left, right]", "actions = [left right]"),  # unexpected token
+        TASK + "tree t { constant(b = 1) }\n",  # a checker's error
+        TASK + "tree t { constant(a = [0, 1]\n",  # a bracket never closed
+    ):
+        reports = []
+        for ending in ("\n", "\r\n", "\r"):
+            try:
+                load_text(bad.replace("\n", ending), "e.bt")
+            except CompileError as e:
+                reports.append(e.report())
+        assert len(reports) == 3 and reports[0] == reports[1] == reports[2], reports
+        assert int(reports[0].split(":")[1]) >= 3
+
+
+def test_source_positions_count_every_line_break():
+    from btc.compiler._source import Source
+
+    for ending in ("\n", "\r\n", "\r"):
+        source = Source("f.bt", ending.join(["ab", "cd", "ef"]))
+        offset = source.text.index("f")
+        assert source.position(offset) == (3, 2) and source.line(3) == "ef" and source.line(2) == "cd"
+
+
 def test_numbers_with_underscores_and_exponents():
     program = load_text(TASK + "synth { search = 100_000\n lr = 3e-4 }\n")
     assert program.synth.search == 100000

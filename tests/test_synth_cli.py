@@ -106,8 +106,60 @@ def test_ctrl_c_keeps_the_best_tree_so_far(tmp_path):
     assert synthesis.run.search.env_steps < 20000
     synthesis.save(tmp_path)
     text = (tmp_path / "cartpole.bt").read_text()
-    assert "# Interrupted: this is the best tree found before the stop; it was not scored." in text
+    assert "# Interrupted during the search: this is the best tree found before the stop.\n" in text
+    assert "# NOT SCORED: the run stopped before the final evaluation; `btc eval cartpole.bt --episodes 5` scores it.\n" in text
     assert load(str(tmp_path / "cartpole.bt")).trees
+
+
+@pytest.mark.parametrize(("sig", "status"), [("SIGTERM", 143), ("SIGINT", 130)])
+def test_a_signal_ends_the_running_stage_and_writes_the_best_tree(tmp_path, sig, status):
+    """SIGTERM (a scheduler's stop, ``kill``) is taken as Ctrl-C is: the search ends, the
+    best tree so far is written with a header that says it is not scored, and the
+    message says how to score it and how to go on."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    cmd = [
+        sys.executable,
+        "-c",
+        "from btc.compiler.cli import main; main()",
+        "synth",
+        str(EXAMPLES / "cartpole.bt"),
+        "-o",
+        str(out),
+        "--search",
+        "10000000",
+    ]
+    err = tmp_path / "stderr"
+    with open(err, "w") as stderr:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=stderr, text=True)
+        try:
+            deadline = time.time() + 60
+            while "search [" not in err.read_text() and time.time() < deadline and proc.poll() is None:
+                time.sleep(0.2)  # until the search has started
+            time.sleep(2)
+            proc.send_signal(getattr(signal, sig))
+            stdout, _ = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert proc.returncode == status, err.read_text()[-2000:]
+    for name in ("graph.pt", "metrics.csv", "learning_curve.png", "architectures.txt", "extracted.bt", "cartpole.bt"):
+        assert (out / name).stat().st_size > 0, name
+    assert not list(out.glob(".*.tmp"))
+    text = (out / "cartpole.bt").read_text()
+    assert "# Interrupted during the search: this is the best tree found before the stop.\n" in text
+    assert "# NOT SCORED: the run stopped before the final evaluation; `btc eval cartpole.bt --episodes 1000` scores it.\n" in text
+    assert load(str(out / "cartpole.bt")).trees
+    lines = stdout.splitlines()
+    assert lines[0] == "interrupted during the search: kept the best tree found so far"
+    assert "hard tree: not scored (interrupted before the final evaluation)" in lines
+    assert f"to score the tree: btc eval {out / 'cartpole.bt'} --episodes 1000" in lines
+    assert lines[-1].startswith("to continue: btc cannot resume a run; run the same command again with --force")
+    assert "search: soft policy" in err.read_text() and "— interrupted" in err.read_text()
 
 
 def test_ctrl_c_during_the_final_evaluation_still_writes_the_tree(tmp_path, monkeypatch):

@@ -151,7 +151,7 @@ class _Block:
 
 def _fields(e: ir.Expr) -> tuple:
     """An expression node's own fields (not its operands)."""
-    return tuple((k, v) for k, v in vars(e).items() if not isinstance(v, (ir.Expr, tuple)) or k == "shape")
+    return tuple((k, v) for k, v in vars(e).items() if not isinstance(v, (ir.Expr, tuple)) or k in ("shape", "items"))
 
 
 def substitute(expr: ir.Expr, env: dict, memo: dict | None = None) -> ir.Expr:
@@ -182,6 +182,10 @@ def _rebuild(e: ir.Expr, kids: tuple) -> ir.Expr:
         return ir.Index(e.shape, kids[0], e.index)
     if isinstance(e, ir.Slice):
         return ir.Slice(e.shape, kids[0], e.start, e.stop)
+    if isinstance(e, ir.Subscript):
+        return ir.Subscript(e.shape, kids[0], e.items)
+    if isinstance(e, ir.Reshape):
+        return ir.Reshape(e.shape, kids[0])
     if isinstance(e, ir.Stack):
         return ir.Stack(e.shape, kids)
     if isinstance(e, ir.Call):

@@ -24,18 +24,27 @@ from btc.runtime.tree import CONTROL, Fallback, leaves, structure
 
 from .._format import c_double, exact
 from .._print import expr_text
+from .._source import CompileError
 from ._ops import Act, Cond, Lowered, lower_inputs, lower_leaf, size
 from ._templates import render
-from .c import CWriter, check_identifier
+from .c import CWriter, check_identifier, obs_fill, obs_params
 
-# Node IDs that BT.CPP registers itself (or reserves); a generated type must not take one.
-BUILTIN_IDS = frozenset(
-    "AlwaysFailure AlwaysSuccess Delay EntryUpdated Fallback ForceFailure ForceSuccess IfThenElse Inverter "
-    "KeepRunningUntilFailure LoopBool LoopDouble LoopInt LoopString ManualSelector Parallel ParallelAll Precondition "
-    "ReactiveFallback ReactiveSequence Repeat RetryUntilSuccessful Root RunOnce Script ScriptCondition Sequence "
-    "SequenceWithMemory SetBlackboard SkipUnlessUpdated Sleep SubTree Switch2 Switch3 Switch4 Switch5 Switch6 "
-    "Timeout TryCatch UnsetBlackboard WaitValueUpdate WasEntryUpdated WhileDoElse Context HistoryNode".split()
-)
+# The node IDs that BehaviorTree.CPP 4.10's factory registers itself: the 42 calls of
+# registerNodeType in BehaviorTreeFactory's constructor (src/bt_factory.cpp), in order.
+FACTORY_IDS = (
+    "Fallback AsyncFallback Sequence AsyncSequence SequenceWithMemory Parallel ParallelAll ReactiveSequence "
+    "ReactiveFallback IfThenElse WhileDoElse TryCatch Inverter RetryUntilSuccessful KeepRunningUntilFailure Repeat "
+    "Timeout Delay RunOnce ForceSuccess ForceFailure AlwaysSuccess AlwaysFailure Script ScriptCondition SetBlackboard "
+    "Sleep UnsetBlackboard SubTree Precondition Switch2 Switch3 Switch4 Switch5 Switch6 LoopInt LoopBool LoopDouble "
+    "LoopString WasEntryUpdated SkipUnlessUpdated WaitValueUpdate"
+).split()
+# Node IDs that a generated type must not take: the factory's, ``SequenceStar`` (registered
+# when BT.CPP is built with USE_BTCPP3_OLD_NAMES), ``Root`` (refused as a model name by
+# the XML parser), Groot's ``ManualSelector`` and ``EntryUpdated``, and the header's own
+# classes.
+BUILTIN_IDS = frozenset(FACTORY_IDS) | {"SequenceStar", "Root", "ManualSelector", "EntryUpdated", "Context", "HistoryNode"}
+# Names the XML parser refuses as a tree's ID whatever is registered (validateModelName).
+RESERVED_TREE_IDS = frozenset({"Root", "root"})
 RESERVED_PORTS = frozenset(
     ["name", "ID", "_autoremap", "_failureIf", "_successIf", "_skipIf", "_while", "_onSuccess", "_onFailure", "_onHalted", "_post"]
 )
@@ -59,6 +68,25 @@ def type_id(node_name: str, taken: set) -> str:
     while name in taken:
         name, k = f"{base}{k}", k + 1
     return name
+
+
+def check_tree_id(name: str, types: list) -> None:
+    """Refuse (rather than silently rename) a tree name that BT.CPP refuses as the ID of
+    a ``<BehaviorTree>`` when it loads the XML: ``Root``, or the ID of a registered node
+    type — its own built-ins and the types that this export registers."""
+    reason = None
+    if name in RESERVED_TREE_IDS:
+        reason = f"BehaviorTree.CPP reserves '{name}'"
+    elif name in FACTORY_IDS or name == "SequenceStar":
+        reason = "BT.CPP refuses a tree whose ID is a registered node type, and BT.CPP registers this one itself"
+    elif name == "std":
+        reason = "the header's namespace would reopen namespace std, which C++ forbids"
+    else:
+        for t in types:
+            if t.id == name:
+                reason = f"BT.CPP refuses a tree whose ID is a registered node type, and the export registers this one (for {t.label})"
+    if reason:
+        raise CompileError(None, f"'{name}' cannot name the BehaviorTree.CPP tree: {reason}; pass --name NAME with another name")
 
 
 @dataclass(eq=False)
@@ -88,6 +116,7 @@ def generate(task, tree, name: str) -> dict:
             signature = f"{leaf.node.name}(" + ", ".join(expr_text(e) for e in leaf.args.values()) + ")"
             types[key] = NodeType(type_id(leaf.node.name, {t.id for t in types.values()}), leaf.kind, signature, ports, low)
         site_type.append(types[key])
+    check_tree_id(name, list(types.values()))
     xml = _xml(tree, name, sites, site_type, list(types.values()))
     header = _header(task, name, list(types.values()))
     return {f"{name}.xml": xml, f"{name}_nodes.hpp": header}
@@ -183,6 +212,9 @@ def _header(task, name: str, types: list) -> str:
         members=members,
         context_consts=context_consts,
         observe=observe,
+        obs_params=", ".join(p[0] for p in obs_params(task)) if task.obs_fields else "",
+        obs_fill=obs_fill(task, "flat", "static_cast<float>"),
+        env_actions=", ".join(str(a) for a in action.env_actions),
         classes=classes,
         helpers=sorted(helpers),
         storage="inline",
@@ -245,4 +277,4 @@ def _node_class(task, t: NodeType) -> dict:
     }
 
 
-__all__ = ["generate", "port_name", "type_id", "BUILTIN_IDS"]
+__all__ = ["generate", "port_name", "type_id", "check_tree_id", "BUILTIN_IDS", "FACTORY_IDS"]

@@ -89,7 +89,68 @@ def c_context(low: Lowered, name: str) -> dict:
         "tree": indent(tree, 1),
         "needs_ok": w.needs_ok,
         "reads_obs": "obs" in w.used,
+        "obs_params": ", ".join(p[0] for p in obs_params(task)),
+        "header_obs_params": ", ".join(p[0] for p in obs_params(task)).replace("*obs_f", "*obs"),
+        "obs_fill": obs_fill(task, "obs"),
+        "obs_fields": [(key, name, n) for _, key, name, n in obs_params(task)] if task.obs_fields else [],
+        "env_actions": ", ".join(str(a) for a in action.env_actions),
+        "action_values": [action.env_action(i) for i in range(action.n)] if action.discrete else [],
     }
+
+
+def subscript_indices(e: ir.Subscript) -> list:
+    """The flat (row-major) indices of a subscript's elements in its base."""
+    rank = len(e.base.shape)
+    items = tuple(i if isinstance(i, int) else slice(i[0], i[1]) for i in e.items) + (slice(None),) * (rank - len(e.items))
+    return [int(i) for i in np.arange(size(e.base.shape)).reshape(e.base.shape)[items].reshape(-1)]
+
+
+C_TYPES = {
+    "uint8": "unsigned char",
+    "int8": "signed char",
+    "int16": "short",
+    "uint16": "unsigned short",
+    "int32": "int",
+    "int64": "long long",
+    "float32": "float",
+    "float64": "double",
+}
+
+
+def obs_params(task) -> list:
+    """The observation parameters of the generated functions: ``const float *obs_f`` for a
+    Box; for a dictionary observation one per key in the space's order, a Box key as a
+    pointer to its elements (row-major, in the space's own dtype) and a Discrete key as
+    an int.  Returns (declaration, key, C name, size or None for an int) tuples."""
+    if not task.obs_fields:
+        return [("const float *obs_f", None, "obs_f", size(task.obs_shape))]
+    out: list = []
+    for f in task.obs_fields:
+        name = f.key if re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", f.key) and f.key not in C_KEYWORDS | CPP_KEYWORDS else None
+        if name is None or name in ("s", "obs", "ok", "action", "i"):
+            name = f"obs_{len(out)}"
+        if f.dtype == "discrete":
+            out.append((f"int {name}", f.key, name, None))
+            continue
+        ctype = C_TYPES.get(f.dtype)
+        if ctype is None:
+            raise CompileError(None, f"observation key '{f.key}' has dtype {f.dtype}, which the C export cannot take")
+        out.append((f"const {ctype} *{name}", f.key, name, f.size))
+    return out
+
+
+def obs_fill(task, target: str, cast: str = "") -> list:
+    """Statements that copy the observation parameters into ``target`` (a flat array),
+    each value converted by ``cast`` (e.g. ``static_cast<float>``)."""
+    lines, offset = [], 0
+    for _, _, name, n in obs_params(task):
+        if n is None:
+            lines.append(f"{target}[{offset}] = {cast}({name});")
+            offset += 1
+        else:
+            lines.append(f"for (int i = 0; i < {n}; ++i) {target}[{offset} + i] = {cast}({name}[i]);")
+            offset += n
+    return lines
 
 
 class CWriter:
@@ -158,6 +219,18 @@ class CWriter:
             return [f"double {v} = {self.ref(args[0])}[{e.index}];"]
         if isinstance(e, ir.Slice):
             return [f"const double *{v} = {self.ref(args[0])} + {e.start};"]
+        if isinstance(e, ir.Reshape):  # row-major either way: the same elements
+            return [f"const double *{v} = {self.ref(args[0])};"]
+        if isinstance(e, ir.Subscript):
+            flat = subscript_indices(e)
+            if e.shape == ():
+                return [f"double {v} = {self.ref(args[0])}[{flat[0]}];"]
+            items = ", ".join(str(i) for i in flat)
+            return [
+                f"static const int {v}_at[{n}] = {{{items}}};",
+                f"double {v}[{n}];",
+                f"for (int i = 0; i < {n}; ++i) {v}[i] = {self.ref(args[0])}[{v}_at[i]];",
+            ]
         if isinstance(e, ir.Stack):
             if e.items[0].shape == ():
                 return [f"double {v}[{n}] = {{" + ", ".join(self.ref(a) for a in args) + "};"]
@@ -168,6 +241,8 @@ class CWriter:
         if isinstance(e, ir.BinOp):
             if e.op == "@":
                 return self._matmul(e, v, args)
+            if e.op in ir.COMPARISONS:  # 1.0 or 0.0; NaN compares as in numpy (only != holds)
+                return self._loop(v, n, lambda i: f"(double)({self.at(args[0], i)} {e.op} {self.at(args[1], i)})")
             return self._loop(v, n, lambda i: f"{self.at(args[0], i)} {e.op} {self.at(args[1], i)}")
         if isinstance(e, ir.Call):
             return self._call(e, v, args)
@@ -232,6 +307,13 @@ class CWriter:
             h = "atan2" if fn == "atan2" else self.helper(fn)
             return self._loop(v, n, lambda i: f"{h}(" + ", ".join(self.at(a, i) for a in args) + ")")
         k = size(e.args[0].shape)
+        if fn in ir.REDUCTIONS:  # numpy's x != 0 (a NaN is nonzero), counted
+            hit, miss = ("1.0", "0.0") if fn == "any" else ("0.0", "1.0")
+            test = "!=" if fn == "any" else "=="
+            return [
+                f"double {v} = {miss};",
+                f"for (int i = 0; i < {k}; ++i) if ({self.at(args[0], 'i')} {test} 0.0) {{ {v} = {hit}; break; }}",
+            ]
         if fn == "dot":
             return self._sum_of_products(v, args[0], args[1], k) + [f"double {v} = btc_sum({v}_p, {k});"]
         if fn == "norm":
@@ -311,5 +393,7 @@ class CWriter:
     def finish(self, value: str, discrete: bool) -> list:
         if discrete:
             self.helpers.add("argmax")
+            if self.low.task.action.env_actions:
+                return [f"return btc_env_action[btc_argmax({self.ref(value)})];"]
             return [f"return btc_argmax({self.ref(value)});"]
         return [f"btc_emit({self.ref(value)}, action);", "return;"]

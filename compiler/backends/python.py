@@ -59,6 +59,11 @@ def _context(low: Lowered) -> dict:
         "history": indent(history, 2),
         "tree": indent(tree, 2),
         "env_kwargs": ", ".join(f"{k}={v!r}" for k, v in task.env_kwargs.items()),
+        "obs_keys": [(f.key, f.size) for f in task.obs_fields],
+        "env_actions": list(action.env_actions),
+        "env_import": "import minigrid  # registers the MiniGrid environments\n    "
+        if task.env_id.startswith(("MiniGrid-", "BabyAI-"))
+        else "",
     }
 
 
@@ -115,9 +120,16 @@ class _Writer:
             return [f"{v} = {a[0]}[{e.index}]"]
         if isinstance(e, ir.Slice):
             return [f"{v} = {a[0]}[{e.start}:{e.stop}]"]
+        if isinstance(e, ir.Subscript):
+            items = [str(i) if isinstance(i, int) else f"{i[0]}:{i[1]}" for i in e.items]
+            return [f"{v} = {a[0]}[{', '.join(items)}]"]
+        if isinstance(e, ir.Reshape):
+            return [f"{v} = {a[0]}.reshape({tuple(e.shape)!r})"]
         if isinstance(e, ir.Stack):
             return [f"{v} = np.stack([{', '.join(a)}])"]
         if isinstance(e, ir.BinOp):
+            if e.op in ir.COMPARISONS:  # 1.0 / 0.0, as the interpreter computes it
+                return [f"{v} = np.asarray(0.0) + ({a[0]} {e.op} {a[1]})"]
             if e.op != "@":
                 return [f"{v} = {a[0]} {e.op} {a[1]}"]
             ra, rb = len(e.lhs.shape), len(e.rhs.shape)
@@ -159,4 +171,11 @@ def _call(e: ir.Call, a: list) -> str:
         return f"np.sum({a[0]}, -1) / {size(e.args[0].shape)}"
     if fn == "clip":
         return f"np.minimum(np.maximum({a[0]}, {a[1]}), {a[2]})"
+    if fn in ir.REDUCTIONS:
+        rank = len(e.args[0].shape)
+        nonzero = f"(np.asarray(0.0) + ({a[0]} != 0.0))"
+        count = f"np.sum({nonzero}, {tuple(range(-rank, 0))!r})" if rank else nonzero
+        if fn == "any":
+            return f"np.asarray(0.0) + ({count} > 0.0)"
+        return f"np.asarray(0.0) + ({count} == {float(size(e.args[0].shape))!r})"
     return f"{_NUMPY.get(fn, 'np.' + fn)}({', '.join(a)})"

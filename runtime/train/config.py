@@ -81,6 +81,12 @@ class SynthConfig:
 
     # budgets and shape
     depth: int = setting(3, "derivation-graph depth bound d (levels of nodes, root = 1)", 1)
+    max_positions: int = setting(
+        100_000, "bound on the derivation graph's positions at that depth: a depth that passes it is refused before the graph is built", 1
+    )
+    max_parameters: int = setting(
+        10_000_000, "bound on the derivation graph's parameters (ω and θ) at that depth: a depth that passes it is refused likewise", 1
+    )
     search: int = setting(100_000, "environment steps of architecture search", 0)
     finetune: int = setting(50_000, "environment steps of fine-tuning the extracted tree", 0)
     polish: int = setting(

@@ -1,0 +1,169 @@
+"""Warnings: settings and grammars that are legal but almost surely mistakes.
+
+Each is a :class:`~._source.CompileWarning`, located where the mistake was written (a
+setting of the synth block, a rule of the grammar) and reported like an error; nothing
+else changes.  ``btc check`` and ``btc synth`` print them; ``Program.warnings`` lists
+those of the file's own settings.
+"""
+
+from __future__ import annotations
+
+from btc.runtime.train.config import SynthConfig
+
+from ._grammar_check import Grammar, PCall, PControl, PSymbol, min_heights
+from ._source import CompileWarning
+
+
+def program_warnings(program, config: SynthConfig | None = None) -> list:
+    """The warnings for ``program`` run with ``config`` (default: its synth block).  A
+    setting is located at the synth block where its value is the block's; one set
+    elsewhere (``--set``, a keyword argument) is named without a place."""
+    config = config or program.synth
+    spans = {name: span for name, span in (program.synth_spans or {}).items() if getattr(program.synth, name) == getattr(config, name)}
+    out = setting_warnings(config, spans, program.path)
+    if program.grammar is not None and program.task is not None:
+        w = action_warning(program.grammar, config.depth, program.task, spans.get("depth"))
+        if w is not None:
+            out.append(w)
+    return out
+
+
+def setting_warnings(config: SynthConfig, spans: dict, path: str) -> list:
+    """PPO's minibatches split the ``envs × rollout`` samples of an update; more
+    minibatches than samples makes every minibatch one sample, and an epoch as many
+    optimizer steps as there are samples — a run many times slower than meant."""
+    batch = config.envs * config.rollout
+    out = []
+    for name, what in (("minibatches", "minibatch"), ("critic_minibatches", "critic minibatch")):
+        n = getattr(config, name)
+        if n <= batch:
+            continue
+        span = spans.get(name)
+        out.append(
+            CompileWarning(
+                span,
+                f"{name} = {n:,} is more than the {batch:,} samples of a PPO update (envs × rollout = {config.envs:,} × "
+                f"{config.rollout:,}), so every {what} is a single sample and an epoch takes {batch:,} optimizer steps: "
+                f"set {name} to at most {batch:,}, or raise envs or rollout",
+                path,
+            )
+        )
+    return out
+
+
+def action_heights(grammar: Grammar) -> dict:
+    """The least depth at which each nonterminal derives a complete tree that contains
+    an action node (None: never).  Like :func:`min_heights`: a control node needs one
+    child with an action and the others complete."""
+    h = min_heights(grammar)
+    a: dict = {name: None for name in grammar.rules}
+
+    def complete(p):
+        if isinstance(p, PCall):
+            return 1
+        if isinstance(p, PSymbol):
+            return h[p.name]
+        hs = [complete(c) for c in p.children]
+        return None if any(x is None for x in hs) else 1 + max(hs)
+
+    def acting(p):
+        if isinstance(p, PCall):
+            return 1 if p.node.kind == "action" else None
+        if isinstance(p, PSymbol):
+            return a[p.name]
+        assert isinstance(p, PControl)
+        best = None
+        for i, c in enumerate(p.children):
+            own = acting(c)
+            rest = [complete(d) for j, d in enumerate(p.children) if j != i]
+            if own is None or any(x is None for x in rest):
+                continue
+            need = 1 + max([own, *rest])
+            best = need if best is None else min(best, need)
+        return best
+
+    changed = True
+    while changed:
+        changed = False
+        for name, prods in grammar.rules.items():
+            options = [x for x in (acting(p) for p in prods) if x is not None]
+            best = min(options) if options else None
+            if best is not None and (a[name] is None or best < a[name]):
+                a[name] = best
+                changed = True
+    return a
+
+
+def _reachable(grammar: Grammar) -> list:
+    """The nonterminals the start symbol reaches, in rule order."""
+    seen = {grammar.start}
+    stack = [grammar.start]
+
+    def symbols(p):
+        if isinstance(p, PSymbol):
+            yield p.name
+        elif isinstance(p, PControl):
+            for c in p.children:
+                yield from symbols(c)
+
+    while stack:
+        for p in grammar.rules[stack.pop()]:
+            for name in symbols(p):
+                if name not in seen:
+                    seen.add(name)
+                    stack.append(name)
+    return [name for name in grammar.rules if name in seen]
+
+
+def _guards(grammar: Grammar) -> set:
+    """Nonterminals written as a control node's child other than its last: a guard's
+    place, where a condition is meant (``seq(Cond, BT)``)."""
+    out: set = set()
+
+    def visit(p):
+        if isinstance(p, PControl):
+            for c in p.children[:-1]:
+                if isinstance(c, PSymbol):
+                    out.add(c.name)
+            for c in p.children:
+                visit(c)
+
+    for prods in grammar.rules.values():
+        for p in prods:
+            visit(p)
+    return out
+
+
+def action_warning(grammar: Grammar, depth: int, task, depth_span=None) -> CompileWarning | None:
+    """A grammar none of whose trees (within ``depth``) runs an action node: every tick
+    would take the default action, and the search would have nothing to learn.  Located
+    at the action nonterminal — the bare alternative of the start symbol (``BT := … |
+    Act``) that derives no action — or else at the start symbol; where trees with an
+    action exist but only deeper, at ``depth``."""
+    acts = action_heights(grammar)
+    start = grammar.start
+    need = acts[start]
+    if need is not None and need <= depth:
+        return None
+    if task.action.discrete:
+        default = f"the default action {task.action.name_of(task.action.default)}"
+    else:
+        default = "the zero action"
+    if need is not None:
+        return CompileWarning(
+            depth_span or grammar.spans[start],
+            f"no tree that '{start}' derives within depth {depth} runs an action node (the least depth at which one does is "
+            f"{need}), so every tick would take {default}: raise depth",
+        )
+    silent = [name for name in _reachable(grammar) if acts[name] is None]
+    guards = _guards(grammar)
+    units = [p.name for p in grammar.rules[start] if isinstance(p, PSymbol) and p.name in silent and p.name not in guards]
+    blame = units[0] if units else start
+    if blame == start:
+        consequence, fix = "no tree it derives ever acts", "add an action node, e.g. constant(), to a production"
+    else:
+        consequence, fix = f"no tree that '{start}' derives ever acts", f"make an action node one of {blame}'s productions, e.g. constant()"
+    return CompileWarning(
+        grammar.spans[blame],
+        f"no production of '{blame}' can ever run an action node, so {consequence} and every tick would take {default}: {fix}",
+    )

@@ -1,0 +1,447 @@
+"""MiniGrid: dictionary observations, integer grids, the language's comparisons, any/all,
+multi-axis indexing, named constants and functions (stdlib/minigrid.bt), action subsets,
+``--env`` expressions, and the exports run in real MiniGrid loops without btc."""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import minigrid  # noqa: F401  (registers the environments)
+import numpy as np
+import pytest
+import torch
+from click.testing import CliRunner
+
+import btc
+from btc.compiler import CompileError, load, load_text, program_text
+from btc.compiler.backends import export
+from btc.compiler.cli import main
+from btc.runtime import expr as ir
+from btc.runtime.task import flatten_obs
+from btc.runtime.tick import TreePolicy
+from btc.runtime.train.torch_ops import torch_ops
+
+PREDICATES = ["front_is_clear", "left_is_clear", "right_is_clear", "goal_on_left", "goal_on_right", "goal_present"]
+
+TASK = """import "std/minigrid.bt"
+
+task grid {{
+    env     = gym({env})
+    input x = [{calls}]
+        as [{names}]
+    input d = direction(obs) as [east, south, west, north]
+    actions = subset(left = 0, right = 1, forward = 2)
+    default = forward
+    success = terminated
+}}
+"""
+
+# Turn towards a goal seen to the side, walk on while the way is clear, else turn right.
+HAND_TREE = """
+tree hand {
+    fallback {
+        seq {
+            affine(d, w = [0, 0, 0, 0], b = -1)
+            constant(a = [1, 0, 0])
+        }
+        seq {
+            affine(x, w = [0, 0, 0, 1, 0, 0], b = -0.5)
+            constant(a = [1, 0, 0])
+        }
+        seq {
+            affine(x, w = [0, 0, 0, 0, 1, 0], b = -0.5)
+            constant(a = [0, 1, 0])
+        }
+        seq {
+            affine(x, w = [1, 0, 0, 0, 0, 0], b = -0.5)
+            constant(a = [0, 0, 1])
+        }
+        constant(a = [0, 1, 0])
+    }
+}
+"""
+
+
+def task_text(env='"MiniGrid-Empty-5x5-v0", agent_start_pos = none') -> str:
+    return TASK.format(env=env, calls=", ".join(f"{p}(obs)" for p in PREDICATES), names=", ".join(PREDICATES))
+
+
+@pytest.fixture(scope="module")
+def hand(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mg") / "hand.bt"
+    path.write_text(task_text() + HAND_TREE, encoding="utf-8")
+    return load(str(path))
+
+
+def reference(obs) -> tuple:
+    """The predicates computed from the full definitions, in Python."""
+    o, state = obs["image"][:, :, 0], obs["image"][:, :, 2]
+    front = o[3, 5]
+
+    def first_is_goal(cells):
+        for c in cells:
+            if c != 1:
+                return c == 8
+        return False
+
+    x = [
+        front in (1, 8, 5) or (front == 4 and state[3, 5] != 2),
+        o[2, 6] in (1, 8, 4),
+        o[4, 6] in (1, 8, 4),
+        first_is_goal([o[2, 6], o[1, 6], o[0, 6]]),
+        first_is_goal([o[4, 6], o[5, 6], o[6, 6]]),
+        bool((o == 8).any()),
+    ]
+    return np.array(x, dtype=float), np.eye(4)[obs["direction"]]
+
+
+def observations(env_id: str, episodes: int = 3, steps: int = 40, seed: int = 0, **kwargs):
+    """Raw observations of episodes with random actions."""
+    env = gym.make(env_id, **kwargs)
+    rng = np.random.default_rng(seed)
+    try:
+        for e in range(episodes):
+            obs, _ = env.reset(seed=seed + e)
+            for _ in range(steps):
+                yield obs
+                obs, _, terminated, truncated, _ = env.step(int(rng.integers(0, 6)))
+                if terminated or truncated:
+                    obs, _ = env.reset()
+    finally:
+        env.close()
+
+
+# ---- the language -------------------------------------------------------------------
+
+
+def test_stdlib_predicates_match_their_definitions(hand):
+    task = hand.task
+    assert task.obs_fields[0].key == "direction" and task.obs_fields[1].shape == (7, 7, 3)
+    for env_id in ("MiniGrid-Empty-Random-5x5-v0", "MiniGrid-SimpleCrossingS9N1-v0", "MiniGrid-DoorKey-5x5-v0"):
+        for obs in observations(env_id):
+            values = task.input_values(flatten_obs(task.obs_fields, obs))
+            x, d = reference(obs)
+            np.testing.assert_array_equal(values["x"], x)
+            np.testing.assert_array_equal(values["d"], d)
+
+
+def test_soft_and_tick_semantics_agree_on_the_new_expressions(hand):
+    task = hand.task
+    batch = np.stack([flatten_obs(task.obs_fields, o) for o in observations("MiniGrid-SimpleCrossingS9N1-v0", 2, 30)])
+    hard = task.input_values(batch)
+    soft = task.input_values(torch.as_tensor(batch), torch_ops())
+    for name in hard:
+        np.testing.assert_array_equal(soft[name].numpy(), hard[name])
+    # every comparison, any / all and subscripts with slices, on random integer grids
+    rng = np.random.default_rng(1)
+    grid = ir.Ref((4, 5, 3), "g", "obs")
+    values = rng.integers(0, 4, size=(64, 4, 5, 3)).astype(np.float64)
+    values[0] = 0  # all-zero and all-nonzero grids for any / all
+    values[1] = 2
+    layer = ir.Subscript((4, 5), grid, ((0, 4), (0, 5), 0))
+    cell = ir.Subscript((), grid, (1, 2, 0))
+    exprs = [ir.BinOp((4, 5), op, layer, cell) for op in ir.COMPARISONS]
+    exprs += [ir.Call((), fn, (e,)) for fn in ir.REDUCTIONS for e in (grid, layer, exprs[0])]
+    exprs += [ir.Subscript((2, 3), grid, ((1, 3), 4)), ir.Reshape((60,), grid)]
+    for e in exprs:
+        numpy_value = ir.evaluate(e, {"g": values})
+        torch_value = ir.evaluate(e, {"g": torch.as_tensor(values)}, torch_ops())
+        np.testing.assert_array_equal(torch_value.numpy(), numpy_value)
+
+
+def test_the_soft_model_of_the_hand_tree_is_the_interpreter_on_real_states(hand):
+    from btc.runtime.train.soft import SoftGraph, graph_from_tree
+
+    task, root = hand.task, hand.trees[0].root
+    old = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)
+    try:
+        graph = graph_from_tree(root)
+        model = SoftGraph(graph, task, temperature=1e-9, dtype=torch.float64)
+        batch = np.stack([flatten_obs(task.obs_fields, o) for o in observations("MiniGrid-SimpleCrossingS9N1-v0", 3, 40)])
+        with torch.no_grad():
+            soft = model(task.input_values(torch.as_tensor(batch), torch_ops()), {}).numpy()
+    finally:
+        torch.set_default_dtype(old)
+    policy = TreePolicy(task, root)
+    hard = np.stack([policy.value(obs) for obs in batch])
+    np.testing.assert_allclose(soft, hard, atol=1e-9)
+    assert len(set(task.action.to_env(hard).tolist())) >= 2  # the conditions did decide
+
+
+def test_a_users_own_predicate_needs_no_python():
+    program = load_text(
+        """import "std/minigrid.bt"
+
+const locked = door_locked
+
+# The agent faces a locked door.
+function facing_locked_door(obs) {
+    let o = obs["image"]
+    return (o[3, 5, 0] == door) * (o[3, 5, 2] == locked)
+}
+
+task doorkey {
+    env     = gym("MiniGrid-DoorKey-5x5-v0")
+    input x = [front_is(obs, door), front_is(obs, key), facing_locked_door(obs), all(obs["image"][2:5, 4:7, 0] != wall)]
+        as [front_is_door, front_is_key, facing_locked_door, no_wall_near]
+    actions = subset(left = 0, right = 1, forward = 2, pickup = 3, toggle = 5)
+}
+"""
+    )
+    task = program.task
+    assert task.action.n == 5 and task.action.env_actions == (0, 1, 2, 3, 5)
+    seen = set()
+    for obs in observations("MiniGrid-DoorKey-5x5-v0", 6, 60):
+        x = task.input_values(flatten_obs(task.obs_fields, obs))["x"]
+        img = obs["image"]
+        expected = [img[3, 5, 0] == 4, img[3, 5, 0] == 5, img[3, 5, 0] == 4 and img[3, 5, 2] == 2, (img[2:5, 4:7, 0] != 2).all()]
+        np.testing.assert_array_equal(x, np.array(expected, dtype=float))
+        seen.add(tuple(x))
+    assert len(seen) > 2  # the predicates did vary
+    assert "const locked = door_locked" in program.user_node_texts()
+
+
+def test_action_subset_acts_through_the_environments_actions(hand):
+    env = hand.task.make_env()
+    try:
+        assert env.action_space == gym.spaces.Discrete(3)
+        assert env.observation_space.shape == (148,)
+        obs, _ = env.reset(seed=0)
+        direction = obs[0]
+        env.step(0)  # left
+        obs, *_ = env.step(0)
+        assert obs[0] == (direction - 2) % 4
+    finally:
+        env.close()
+
+
+def test_show_and_output_read_the_predicates(hand, tmp_path):
+    text = btc.show(hand) if hasattr(btc, "show") else ""
+    assert "goal_on_left" in text and "front_is_clear" in text
+    out = tmp_path / "copy.bt"
+    out.write_text(program_text(hand.task_text, hand.user_node_texts(), hand.trees[0]), encoding="utf-8")
+    again = load(str(out))  # self-contained: the std import travels with it
+    assert [i.name for i in again.task.inputs] == ["x", "d"]
+
+
+def test_comparisons_bind_looser_than_arithmetic_and_do_not_chain():
+    program = load_text(
+        'task t {\n    env = gym("CartPole-v1")\n    input x = [obs[0] + 1 == 2 * obs[1], obs[0] != obs[0], -obs[0] < 0]\n}\n'
+    )
+    np.testing.assert_array_equal(program.task.input_values(np.array([1.0, 1.0, 0, 0]))["x"], [1.0, 0.0, 1.0])
+    with pytest.raises(CompileError, match="unexpected '=='"):
+        load_text('task t {\n    env = gym("CartPole-v1")\n    input x = [obs[0] == obs[1] == obs[2]]\n}\n')
+
+
+def test_constants_fold_and_typed_function_arguments_are_checked():
+    program = load_text(
+        """const a = 3
+const b = a * 2 + 1
+function twice(v: vec) { return v * 2 }
+task t {
+    env     = gym("CartPole-v1")
+    input x = twice(obs) + b
+}
+"""
+    )
+    assert np.allclose(program.task.input_values(np.ones(4))["x"], 9.0)
+    with pytest.raises(CompileError, match="argument 'v' of function 'twice' is vec, but this is real"):
+        load_text('function twice(v: vec) { return v * 2 }\ntask t {\n    env = gym("CartPole-v1")\n    input x = twice(obs[0])\n}\n')
+
+
+# ---- evaluation elsewhere -----------------------------------------------------------
+
+
+def test_hand_tree_reaches_the_goal_and_evaluates_on_other_instances(hand):
+    score = btc.evaluate(hand, episodes=20)
+    assert score.success_rate == 1.0 and score.mean > 0.8
+    bigger = btc.evaluate(hand, episodes=5, env='gym("MiniGrid-Empty-5x5-v0", size = 8, agent_start_pos = none)')
+    assert bigger.env_id == "MiniGrid-Empty-5x5-v0" and bigger.mean_length > score.mean_length
+    assert btc.evaluate(hand, episodes=2, env="MiniGrid-Empty-6x6-v0").episodes == 2
+
+
+def test_cli_eval_env_expression_and_its_located_errors(hand, tmp_path):
+    path = tmp_path / "hand.bt"
+    path.write_text(task_text() + HAND_TREE, encoding="utf-8")
+    runner = CliRunner()
+    ok = runner.invoke(main, ["eval", str(path), "-n", "3", "--env", 'gym("MiniGrid-Empty-5x5-v0", size = 6)'])
+    assert ok.exit_code == 0, ok.output
+    assert "success rate" in ok.output
+    bad = runner.invoke(main, ["eval", str(path), "-n", "1", "--env", 'gym("MiniGrid-Empty-5x5-v0", size = 6'])
+    assert bad.exit_code == 1
+    assert bad.output.startswith("--env:1:4: error: this '(' is never closed")
+    wrong = runner.invoke(main, ["eval", str(path), "-n", "1", "--env", 'gym("CartPole-v1")'])
+    assert wrong.exit_code == 1 and wrong.output.startswith("--env:1:1: error: CartPole-v1's observations are")
+    assert "^~~~" in wrong.output
+
+
+# ---- the exports in real MiniGrid loops ----------------------------------------------
+
+
+def interpreter_actions(program, env_id: str, episodes: int, **kwargs):
+    """(raw observation, environment action) of the tick interpreter's episodes."""
+    task = program.task
+    policy = TreePolicy(task, program.trees[0].root)
+    env = gym.make(env_id, **kwargs)
+    out = []
+    try:
+        for e in range(episodes):
+            obs, _ = env.reset(seed=e)
+            policy.reset()
+            done = False
+            while not done:
+                action = task.action.env_action(policy.act(flatten_obs(task.obs_fields, obs)))
+                out.append((obs, action))
+                obs, _, terminated, truncated, _ = env.step(action)
+                done = terminated or truncated
+    finally:
+        env.close()
+    return out
+
+
+def test_python_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
+    files = export(hand, hand.trees[0], "python", name="mg_policy")
+    (tmp_path / "mg_policy.py").write_text(files["mg_policy.py"], encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("mg_policy", tmp_path / "mg_policy.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert "btc" not in module.__dict__
+    policy = module.Policy()
+    steps = interpreter_actions(hand, "MiniGrid-Empty-5x5-v0", 5, agent_start_pos=None, size=7)
+    policy.reset()
+    assert [policy.act(obs) for obs, _ in steps] == [a for _, a in steps]
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
+def test_c_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
+    files = export(hand, hand.trees[0], "c", name="mg")
+    for name, text in files.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    assert "int mg_act(mg_state *s, int direction, const unsigned char *image);" in files["mg.h"]
+    lib_path = tmp_path / "libmg.so"
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-shared", "-fPIC"]
+    subprocess.run(["gcc", *flags, "-o", str(lib_path), str(tmp_path / "mg.c"), "-lm"], check=True, capture_output=True)
+    lib = ctypes.CDLL(str(lib_path))
+    lib.mg_act.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_ubyte)]
+    lib.mg_act.restype = ctypes.c_int
+    state = ctypes.create_string_buffer(4096)
+    lib.mg_reset(state)
+    steps = interpreter_actions(hand, "MiniGrid-SimpleCrossingS9N1-v0", 4)
+    steps += interpreter_actions(hand, "MiniGrid-Empty-5x5-v0", 4, agent_start_pos=None, size=8)
+    actions = []
+    for obs, _ in steps:
+        image = np.ascontiguousarray(obs["image"], dtype=np.uint8)
+        actions.append(lib.mg_act(state, int(obs["direction"]), image.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte))))
+    assert actions == [a for _, a in steps]
+
+
+def test_btcpp_export_takes_the_dictionary_observation(hand):
+    files = export(hand, hand.trees[0], "btcpp", name="mg")
+    header = files["mg_nodes.hpp"]
+    assert "void observe(int direction, const unsigned char *image)" in header
+    assert "static constexpr int env_action[N_ACTIONS] = { 0, 1, 2 };" in header
+    assert "affine" in files["mg.xml"].lower()
+
+
+@pytest.mark.slow
+def test_synth_minigrid_empty_reaches_the_goal(tmp_path):
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "btc",
+            "synth",
+            "examples/minigrid_empty.bt",
+            "--search",
+            "20000",
+            "--finetune",
+            "5000",
+            "-o",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "hard tree" in result.stdout
+    score = btc.evaluate(str(tmp_path / "minigrid_empty.bt"), episodes=50)
+    assert score.success_rate is not None and score.success_rate > 0.9
+
+
+BTCPP_PREFIX = next(
+    (
+        p
+        for p in ("/tmp/btcpp", "/usr/local", "/usr")
+        if (Path(os.environ.get("BTCPP_PREFIX") or p) / "include/behaviortree_cpp/bt_factory.h").exists()
+    ),
+    None,
+)
+
+BTCPP_DRIVER = """#include <behaviortree_cpp/bt_factory.h>
+#include <cstdio>
+#include "mg_nodes.hpp"
+
+int main(int argc, char** argv)
+{
+    if (argc != 3) return 2;
+    BT::BehaviorTreeFactory factory;
+    mg::Context ctx;
+    mg::registerNodes(factory, ctx);
+    auto tree = factory.createTreeFromFile(argv[1]);
+    std::FILE* in = std::fopen(argv[2], "rb");
+    if (!in) return 3;
+    int first = 0, direction = 0;
+    unsigned char image[147];
+    while (std::fread(&first, sizeof first, 1, in) == 1) {
+        if (std::fread(&direction, sizeof direction, 1, in) != 1 || std::fread(image, 1, 147, in) != 147) return 4;
+        if (first) ctx.reset();
+        ctx.observe(direction, image);
+        tree.tickOnce();
+        std::printf("%d\\n", ctx.action());
+    }
+    return 0;
+}
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(BTCPP_PREFIX is None or shutil.which("g++") is None, reason="BehaviorTree.CPP v4 is not installed (set BTCPP_PREFIX)")
+def test_btcpp_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
+    prefix = Path(os.environ.get("BTCPP_PREFIX") or str(BTCPP_PREFIX))
+    for name, text in export(hand, hand.trees[0], "btcpp", name="mg").items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    (tmp_path / "driver.cpp").write_text(BTCPP_DRIVER, encoding="utf-8")
+    exe = tmp_path / "driver"
+    cmd = [
+        "g++",
+        "-std=c++17",
+        "-O0",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        f"-I{prefix / 'include'}",
+        f"-I{tmp_path}",
+        str(tmp_path / "driver.cpp"),
+    ]
+    cmd += [f"-L{prefix / 'lib'}", "-lbehaviortree_cpp", f"-Wl,-rpath,{prefix / 'lib'}", "-o", str(exe)]
+    subprocess.run(cmd, check=True, capture_output=True)
+    steps = interpreter_actions(hand, "MiniGrid-SimpleCrossingS9N1-v0", 3)
+    data = bytearray()
+    previous = None
+    for obs, _ in steps:
+        first = previous is None  # the hand tree keeps no history: one reset is enough
+        previous = obs
+        data += np.array([int(first), int(obs["direction"])], dtype=np.int32).tobytes()
+        data += np.ascontiguousarray(obs["image"], dtype=np.uint8).tobytes()
+    (tmp_path / "steps.bin").write_bytes(bytes(data))
+    out = subprocess.run([str(exe), str(tmp_path / "mg.xml"), str(tmp_path / "steps.bin")], check=True, capture_output=True, text=True)
+    assert [int(a) for a in out.stdout.split()] == [a for _, a in steps]
