@@ -119,7 +119,7 @@ def run_tiny(seed):
 
 def test_same_seed_same_result():
     a, b, c = run_tiny(7), run_tiny(7), run_tiny(8)
-    assert a[0] == b[0]
+    assert repr(a[0]) == repr(b[0])  # repr: NaN (no episode finished yet) equals itself
     for x, y in ((a[1], b[1]), (a[2], b[2])):
         assert all(torch.equal(x[k], y[k]) for k in x)
     assert not all(torch.equal(a[1][k], c[1][k]) for k in a[1])
