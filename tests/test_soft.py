@@ -62,23 +62,14 @@ def hard_values(task, root, obs_seq) -> np.ndarray:
     return np.stack([[p.value(obs[i]) for i, p in enumerate(policies)] for obs in obs_seq])
 
 
-def soft_of_hard(task, hard: np.ndarray, soft: np.ndarray) -> np.ndarray:
-    """The soft values a discrete hard tree's logits stand for: the softmax of the acting
-    node's logits, or the default action's one-hot where no action ran (a tick whose
-    logits are the default's could be either: the soft value decides which)."""
-    default = task.action.default_value()
-    e = np.exp(hard - hard.max(axis=-1, keepdims=True))
-    probs = e / e.sum(axis=-1, keepdims=True)
-    none_ran = np.all(hard == default, axis=-1, keepdims=True) & np.all(np.abs(soft - default) < 1e-9, axis=-1, keepdims=True)
-    return np.where(none_ran, default, probs)
-
-
 def assert_same(task, soft, hard, ok):
     """The soft value is the hard tree's: for a discrete task the softmax of the logits
     of the action that ran (the default action's one-hot where none ran)."""
     assert soft.shape == hard.shape
     if task.action.discrete:
-        hard = soft_of_hard(task, hard, soft)
+        default = task.action.default_value()
+        e = np.exp(hard - hard.max(axis=-1, keepdims=True))
+        hard = np.where(np.all(hard == default, axis=-1, keepdims=True), default, e / e.sum(axis=-1, keepdims=True))
     np.testing.assert_allclose(soft[:, ok], hard[:, ok], rtol=1e-9, atol=1e-9)
     if task.action.discrete:
         assert (task.action.to_env(soft[:, ok]) == task.action.to_env(hard[:, ok])).all()
