@@ -63,13 +63,7 @@ def hard_values(task, root, obs_seq) -> np.ndarray:
 
 
 def assert_same(task, soft, hard, ok):
-    """The soft value is the hard tree's: for a discrete task the softmax of the logits
-    of the action that ran (the default action's one-hot where none ran)."""
     assert soft.shape == hard.shape
-    if task.action.discrete:
-        default = task.action.default_value()
-        e = np.exp(hard - hard.max(axis=-1, keepdims=True))
-        hard = np.where(np.all(hard == default, axis=-1, keepdims=True), default, e / e.sum(axis=-1, keepdims=True))
     np.testing.assert_allclose(soft[:, ok], hard[:, ok], rtol=1e-9, atol=1e-9)
     if task.action.discrete:
         assert (task.action.to_env(soft[:, ok]) == task.action.to_env(hard[:, ok])).all()

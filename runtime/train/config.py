@@ -145,6 +145,9 @@ class SynthConfig:
     condition_noise: float = setting(
         0.0, "std of seeded Gaussian noise added to condition nodes' initial parameters at the start of search", 0
     )
+    default_scale: float = setting(
+        1.0, "magnitude of the default action's logit in the soft model (discrete; the argmax, hence the hard tree, is unchanged)", 0.01
+    )
     # fine-tuning
     finetune_lr: float = setting(0.01, "learning rate of the node parameters θ during fine-tuning", 0)
     finetune_temperature: float = setting(1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", above=0)

@@ -56,6 +56,7 @@ def finetune(
     evaluations: int = 4,
     eval_episodes: int = 10,
     eval_seed: int = 1_000_000,
+    default_scale: float = 1.0,
     progress=None,
     initial: Score | None = None,
 ) -> FinetuneResult:
@@ -65,7 +66,7 @@ def finetune(
     it already (its steps are then not this stage's)."""
     graph = graph_from_tree(root)
     config = dataclasses.replace(config, alternate=0)
-    model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std)
+    model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
     trainer = PPOTrainer(graph, task, config, model=model)
     n_updates = max(1, config.steps // (config.envs * config.rollout))
     eval_every = max(1, n_updates // evaluations)

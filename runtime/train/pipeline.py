@@ -70,7 +70,6 @@ class SearchResult:
     interrupted: bool = False
     # the parameters the search ended with, and the best by recent training return
     states: dict = field(default_factory=dict)
-    uninformed: bool = False  # every episode returned the same: ω was reset to uniform
 
 
 @dataclass
@@ -118,7 +117,7 @@ def search(graph: DerivationGraph, task: Task, config: SynthConfig, progress: Ca
     ``progress(row)`` is called after every update.  Ctrl-C stops the search; the result
     then holds the best parameters so far (by recent mean return)."""
     ppo = PPOConfig.of(config)
-    model = SoftGraph(graph, task, ppo.temperature, seed=ppo.seed, log_std=ppo.log_std)
+    model = SoftGraph(graph, task, ppo.temperature, seed=ppo.seed, log_std=ppo.log_std, default_scale=config.default_scale)
     perturb_nodes(model, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
     trainer = PPOTrainer(graph, task, ppo, model=model)
     result = SearchResult(graph, trainer.model)
@@ -140,29 +139,8 @@ def search(graph: DerivationGraph, task: Task, config: SynthConfig, progress: Ca
     if trainer.best is not None:
         result.states["best"] = trainer.best
         trainer.model.load_state_dict(trainer.best, strict=False)
-    if uninformed(trainer.returns):
-        forget_architecture(trainer.model, result.states)
-        result.uninformed = True
     result.seconds = time.time() - start
     return result
-
-
-def uninformed(returns: list) -> bool:
-    """Whether the search's episodes all returned the same (a sparse reward never reached):
-    then no gradient on ω carried reward, only noise and entropy terms."""
-    return len(returns) > 1 and float(np.ptp(returns)) == 0.0
-
-
-def forget_architecture(model: SoftGraph, states: dict) -> None:
-    """ω to uniform, in the model and in the kept states: an ω shaped by no reward is
-    noise (it collapses onto whichever production drifted ahead, often a bare action), so
-    extraction keeps every production and the stages after the search — polishing above
-    all, which scores hard trees directly — start from the over-complete tree."""
-    with torch.no_grad():
-        model.omega.zero_()
-    for state in states.values():
-        if "omega" in state:
-            state["omega"] = torch.zeros_like(state["omega"])
 
 
 ANNEAL_FROM = 0.5  # the search's first half learns at the starting temperatures
@@ -264,6 +242,7 @@ def finetune_tree(
         evaluations=config.finetune_evals,
         eval_episodes=SELECTION_EPISODES,
         eval_seed=SELECTION_SEED,
+        default_scale=config.default_scale,
         progress=progress,
         initial=initial,
     )
@@ -321,10 +300,7 @@ def run(
             on_stage(stage)
 
     finite = [r["mean_return"] for r in result.history if r["mean_return"] == r["mean_return"]]
-    note = "interrupted" if result.interrupted else ""
-    if result.uninformed:
-        note = "every episode returned the same, so ω learned nothing: extraction keeps every production"
-    ended(StageReport("search", soft=finite[-1] if finite else None, note=note))
+    ended(StageReport("search", soft=finite[-1] if finite else None, note="interrupted" if result.interrupted else ""))
     if not result.interrupted and config.finetune > 0:
         steps = config.finetune - extraction.env_steps
         out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score)

@@ -9,12 +9,6 @@ fold below); a position is the softmax(ω)-weighted mixture of its productions' 
 with one-hot ω this is exactly the tick interpreter, which is what makes the search's
 greedy tree mean what the graph meant.
 
-For a discrete task an action's value is its probabilities (the softmax of its logits)
-and the default is the default action's one-hot, so the policy value is a *mixture of
-the trees' action distributions*: the probability that the sampled tree acts a.  Mixing
-logits instead would let a branch with large logits dominate the blend while ω favours a
-near-uniform one — a soft policy that acts well where the likeliest hard tree does not.
-
 The evaluation plan is made once.  Node calls that share a node instance and argument
 expressions form a *site group*: their parameters are stacked, so the group's body is
 evaluated once for all of them.  Positions are grouped into *waves* by height (a position
@@ -65,14 +59,17 @@ class SoftGraph(nn.Module):
         seed: int = 0,
         dtype=None,
         log_std: float = 0.0,
+        default_scale: float = 1.0,
     ):
         super().__init__()
         dtype = dtype or torch.get_default_dtype()
         self.graph, self.task, self.temperature = graph, task, float(temperature)
         self.n_act = task.action.n
         rng = np.random.default_rng(seed)
-        # a tick that runs no action: the default action (one-hot probabilities) or zero
-        self.register_buffer("default", torch.as_tensor(task.action.default_value(), dtype=dtype), persistent=False)
+        # default_scale > 0 sharpens the default logits (a discrete tick that runs no action)
+        # without moving their argmax, so the hard semantics is unchanged.
+        default = task.action.default_value() * (default_scale if task.action.discrete else 1.0)
+        self.register_buffer("default", torch.as_tensor(default, dtype=dtype), persistent=False)
         k = N_STATUS + self.n_act
         base, slope, act = torch.zeros(k, dtype=dtype), torch.zeros(k, dtype=dtype), torch.zeros(N_STATUS, dtype=dtype)
         base[F0], slope[S0], slope[F0] = 1.0, 1.0, -1.0  # condition: S0 = p, F0 = 1 - p
@@ -234,10 +231,7 @@ class SoftGraph(nn.Module):
         if node.kind == "condition":
             p = torch.sigmoid(value.expand(n, batch) / self.temperature)
             return torch.addcmul(self.cond_base, p.unsqueeze(-1), self.cond_slope)
-        value = value.expand(n, batch, self.n_act)
-        if self.task.action.discrete:
-            value = torch.softmax(value, -1)  # the action's distribution (the tick takes its argmax)
-        return torch.cat([self.act_status.expand(n, batch, N_STATUS), value], -1)
+        return torch.cat([self.act_status.expand(n, batch, N_STATUS), value.expand(n, batch, self.n_act)], -1)
 
     def _pattern(self, sig, operands) -> torch.Tensor:
         """A production body's packed outcome; ``operands`` yields the packed outcomes of
@@ -252,10 +246,10 @@ class SoftGraph(nn.Module):
         return acc
 
     def distribution(self, value: torch.Tensor):
-        """The action distribution for policy values: Categorical over the mixed
-        probabilities, or a Gaussian with the learned log-std."""
+        """The action distribution for policy values: Categorical over logits, or a
+        Gaussian with the learned log-std."""
         if self.task.action.discrete:
-            return torch.distributions.Categorical(probs=value.clamp_min(1e-12), validate_args=False)
+            return torch.distributions.Categorical(logits=value, validate_args=False)
         return torch.distributions.Normal(value, self.log_std.exp().expand_as(value), validate_args=False)
 
 
