@@ -288,6 +288,9 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
     overrides = _setting_values(sets)
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
     overrides.update({k: v for k, v in named.items() if v is not None})
+    if seed is None:  # --set seed=N works like --seed N (--seed wins)
+        seed = overrides.pop("seed", None)
+    overrides.pop("seed", None)
     config = btc.configure(program, seed=seed, **overrides)
     from ._warnings import program_warnings
 

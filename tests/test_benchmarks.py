@@ -41,6 +41,25 @@ def test_the_readmes_generalisation_table_is_the_result_file_rendered():
     assert table in readme, "re-render the table: python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json"
 
 
+def test_the_readmes_example_settings_table_is_the_result_file_rendered():
+    import json
+
+    bench = load_script("example_settings")
+    table = bench.render(json.loads((RESULTS / "example_settings.json").read_text()))
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert table in readme, "re-render the table: python benchmarks/example_settings.py --render benchmarks/results/example_settings.json"
+
+
+def test_example_settings_reduces_a_block_to_budgets_and_depth():
+    import btc
+
+    bench = load_script("example_settings")
+    program = btc.load(ROOT / "examples" / "pendulum.bt")
+    config = program.synth.replace(**bench.reduced(program, {}))
+    assert set(config.overrides()) <= set(bench.KEPT)
+    assert config.search == program.synth.search and config.depth == program.synth.depth
+
+
 def test_every_suite_task_is_task_grammar_and_budget_only():
     """The suite's point: no setting tuned for its task — the synth block holds budgets alone."""
     import btc

@@ -104,6 +104,12 @@ def test_set_value_that_is_not_a_number(tmp_path):
     assert result.stderr.endswith("Error: Invalid value for '--set': expected KEY=VALUE, got 'gamma'\n")
 
 
+def test_set_seed_works_like_the_seed_flag(tmp_path, monkeypatch):
+    result = synth(monkeypatch, CARTPOLE, "-o", str(tmp_path / "o"), *TINY, "--set", "seed=1")
+    assert result.exit_code == 0, result.output
+    assert "seed = 1" in HEADER.match((tmp_path / "o" / "cartpole.bt").read_text())["settings"].split(", ")
+
+
 def test_synth_help_says_which_budget_each_flag_sets():
     text = " ".join(invoke("synth", "--help").output.split())
     assert "--search INTEGER RANGE Budget of the search stage, in environment steps." in text

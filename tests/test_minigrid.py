@@ -375,6 +375,11 @@ def test_synth_minigrid_empty_reaches_the_goal(tmp_path):
     assert "hard tree" in result.stdout
     score = btc.evaluate(str(tmp_path / "minigrid_empty.bt"), episodes=50)
     assert score.success_rate is not None and score.success_rate > 0.9
+    # trained on 5 x 5 only; the heading lets the same tree reach the goal of a larger room
+    bigger = btc.evaluate(
+        str(tmp_path / "minigrid_empty.bt"), episodes=50, env='gym("MiniGrid-Empty-5x5-v0", size = 16, agent_start_pos = none)'
+    )
+    assert bigger.success_rate is not None and bigger.success_rate > 0.9
 
 
 BTCPP_PREFIX = next(
@@ -445,3 +450,72 @@ def test_btcpp_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
     (tmp_path / "steps.bin").write_bytes(bytes(data))
     out = subprocess.run([str(exe), str(tmp_path / "mg.xml"), str(tmp_path / "steps.bin")], check=True, capture_output=True, text=True)
     assert [int(a) for a in out.stdout.split()] == [a for _, a in steps]
+
+
+# ---- the generalisation benchmark (benchmarks/minigrid.py) ---------------------------
+
+ROOT = Path(__file__).resolve().parent.parent
+HAND_FILE = ROOT / "examples" / "minigrid_hand.bt"
+
+
+def minigrid_benchmark():
+    name = "minigrid_benchmark"
+    sys.path.insert(0, str(ROOT / "benchmarks"))  # it imports its helper _machine.py
+    try:
+        spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / "minigrid.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # its dataclasses look their module up
+        spec.loader.exec_module(module)
+        return module
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+
+
+def test_minigrid_benchmark_renders_a_tiny_result_and_the_docs_table_is_the_result_file():
+    bench = minigrid_benchmark()
+    cell = lambda returns: dict(returns=returns, episodes=len(returns))  # noqa: E731
+    data = {
+        "machine": "a test machine",
+        "date": "2026-12-15",
+        "rows": [
+            dict(
+                method="ours",
+                tree="empty",
+                seed=0,
+                env_steps=1000,
+                train_s=1.0,
+                nodes=3,
+                cells={"empty-5": cell([0.9, 0.0]), "empty-100": cell([0.5])},
+            ),
+            dict(method="hand", tree="hand", seed=0, cells={"empty-5": cell([1.0, 1.0]), "lava-N9S1": cell([0.0])}),
+        ],
+    }
+    table = bench.render(data)
+    assert (
+        "| Empty | 5×5* | 0.45 ± 0.45 (0.500) | 2 (1) | 1.00 ± 0.00 (1.000) | 0.94 ± 0.03 (1.000) | 0.81 ± 0.18 (0.992) | 0.75 ± 0.23 (0.974) |"
+        in table
+    )
+    assert "| Empty | 100×100 | 0.50 ± 0.00 (1.000) | 1 (1) |  |" in table
+    assert "| LavaCrossing | N9S1 |  |  | 0.00 ± 0.00 (0.000) | 0.68 ± 0.31 (0.757)" in table
+    assert "Crossing | N9S2" not in table  # cells nobody scored are left out
+    assert {c.label for c in bench.select(["lava", "empty-16"])} == {"lava-N9S1", "lava-N9S2", "lava-N9S3", "lava-N11S5", "empty-16"}
+    result = ROOT / "benchmarks" / "results" / "minigrid.json"
+    if result.exists():
+        import json
+
+        docs = (ROOT / "docs" / "minigrid.md").read_text(encoding="utf-8")
+        assert bench.render(json.loads(result.read_text())) in docs, (
+            "re-render: python benchmarks/minigrid.py --render benchmarks/results/minigrid.json"
+        )
+
+
+@pytest.mark.slow
+def test_the_hand_written_tree_solves_empty_16x16_and_the_crossings():
+    fixed = btc.evaluate(str(HAND_FILE), episodes=5, env='gym("MiniGrid-Empty-16x16-v0")')
+    assert fixed.success_rate == 1.0 and fixed.mean > 0.95
+    anywhere = btc.evaluate(str(HAND_FILE), episodes=50, env='gym("MiniGrid-Empty-5x5-v0", size = 16, agent_start_pos = none)')
+    assert anywhere.success_rate == 1.0 and anywhere.mean > 0.9
+    for env in ('gym("MiniGrid-SimpleCrossingS11N5-v0")', 'gym("MiniGrid-LavaCrossingS9N3-v0")'):
+        score = btc.evaluate(str(HAND_FILE), episodes=20, env=env)
+        assert min(score.returns) > 0, env  # every episode reached the goal (lava ends one with 0)

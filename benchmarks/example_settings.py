@@ -1,0 +1,135 @@
+"""What each example's synth settings buy: every example synthesized as written and with its
+synth block reduced to budgets and depth (search, finetune, polish, depth; every other
+setting at btc's default), on the same seeds, each final tree scored by the hard tree.
+
+A setting an example keeps must say in a comment what it buys; this is the measurement
+those comments quote.  ``--set KEY=VALUE`` applies to the reduced block only (a candidate
+default tried on every example).
+
+    python benchmarks/example_settings.py --seeds 3 --out benchmarks/results/example_settings.json
+    python benchmarks/example_settings.py --examples acrobot,cartpole --seeds 1 --variants reduced
+    python benchmarks/example_settings.py --render benchmarks/results/example_settings.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import json
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+from _machine import cpu  # benchmarks/_machine.py
+
+import btc
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ["cartpole", "acrobot", "mountaincar", "mountaincar_continuous", "pendulum"]
+KEPT = ("depth", "search", "finetune", "polish")  # what a reduced block keeps
+EPISODES = 200
+
+
+def reduced(program, extra: dict) -> dict:
+    """Keyword settings that put every setting but the budgets and depth back to its default."""
+    default = btc.SynthConfig()
+    out = {
+        f.name: getattr(default, f.name)
+        for f in dataclasses.fields(btc.SynthConfig)
+        if f.name not in KEPT and getattr(program.synth, f.name) != getattr(default, f.name)
+    }
+    return {**out, **extra}
+
+
+def parse_value(key: str, text: str):
+    kind = type(getattr(btc.SynthConfig(), key, None))
+    if kind is int:
+        return int(float(text))
+    if kind is float:
+        return float(text)
+    raise SystemExit(f"--set {key}: not a numeric setting (see `btc settings`)")
+
+
+def run(example: str, variant: str, seed: int, episodes: int, extra: dict) -> dict:
+    path = ROOT / "examples" / f"{example}.bt"
+    program = btc.load(path)
+    settings = reduced(program, extra) if variant == "reduced" else {}
+    result = btc.synthesize(program, seed=seed, eval_episodes=episodes, **settings)
+    return dict(
+        example=example,
+        variant=variant + "".join(f", {k} = {v}" for k, v in sorted(extra.items())) if variant == "reduced" else variant,
+        seed=seed,
+        mean=result.score.mean,
+        std=result.score.std,
+        episodes=result.score.episodes,
+        env_steps=result.env_steps,
+        stages=[s.line() for s in result.stages],
+        tree=btc.show(result),
+        train_s=round(result.seconds, 1),
+        returns=[round(float(r), 4) for r in result.score.returns],
+    )
+
+
+def render(data: dict) -> str:
+    rows = data["rows"]
+    lines = [
+        f"Example settings, {data['machine']}; {data['date']}; hard-tree episodes per seed: {data['episodes']}.",
+        "",
+        "| example | synth block | seeds | score (pooled) | per-seed means |",
+        "|---|---|---:|---|---|",
+    ]
+    keys = sorted({(r["example"], r["variant"]) for r in rows}, key=lambda k: (EXAMPLES.index(k[0]), k[1] != "as written", k[1]))
+    for example, variant in keys:
+        mine = sorted((r for r in rows if r["example"] == example and r["variant"] == variant), key=lambda r: r["seed"])
+        pooled = np.concatenate([r["returns"] for r in mine])
+        means = ", ".join(f"{r['mean']:.2f}" for r in mine)
+        label = variant.replace("reduced", "budgets + depth only")
+        lines.append(f"| {example} | {label} | {len(mine)} | {pooled.mean():.2f} ± {pooled.std():.2f} | {means} |")
+    commands = sorted({r["command"] for r in rows})
+    lines += ["", "Commands:", "", *[f"    {c}" for c in commands]]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--examples", type=lambda s: s.split(","), default=EXAMPLES)
+    ap.add_argument("--variants", type=lambda s: s.split(","), default=["as written", "reduced"])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--episodes", type=int, default=EPISODES)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a setting for the reduced block")
+    ap.add_argument("--out", type=Path, default=None, help="result file; rows are added (same example, variant, seed replaced)")
+    ap.add_argument("--render", type=Path, default=None, help="print the table of a result file and exit")
+    args = ap.parse_args(argv)
+    if args.render:
+        print(render(json.loads(args.render.read_text())))
+        return
+    unknown = set(args.examples) - set(EXAMPLES)
+    if unknown or not set(args.variants) <= {"as written", "reduced"}:
+        raise SystemExit(f"examples: {', '.join(EXAMPLES)}; variants: as written, reduced")
+    extra = {k: parse_value(k, v) for k, v in (kv.split("=", 1) for kv in args.set)}
+    command = " ".join(["python benchmarks/example_settings.py", *(sys.argv[1:] if argv is None else argv)])
+    data = {"machine": f"{cpu()}, Python {platform.python_version()}", "episodes": args.episodes, "rows": []}
+    if args.out and args.out.exists():
+        data = json.loads(args.out.read_text())
+    for example in args.examples:
+        for variant in args.variants:
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                row = run(example, variant, seed, args.episodes, extra) | {"command": command}
+                print(f"{example} [{row['variant']}] seed {seed}: {row['mean']:.2f} ± {row['std']:.2f}", file=sys.stderr)
+                data["rows"] = [r for r in data["rows"] if (r["example"], r["variant"], r["seed"]) != (example, row["variant"], seed)] + [
+                    row
+                ]
+                data["date"] = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
+                if args.out:
+                    args.out.write_text(json.dumps(data, indent=1) + "\n")
+    print(render(data))
+
+
+if __name__ == "__main__":
+    main()

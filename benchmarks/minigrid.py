@@ -1,0 +1,323 @@
+"""The paper's MiniGrid generalisation table (Table 3), measured here: a tree is
+synthesized on the small instance only (Empty 5×5 with random starts,
+examples/minigrid_empty.bt; SimpleCrossing N9S1, examples/minigrid_crossing.bt) and the same
+tree, unchanged, is scored on every cell: Empty 5×5 … 100×100, Crossing N9S1 … N21S9 and
+LavaCrossing N9S1 … N11S5 (zero-shot, with the Crossing tree).  The hand-written tree of
+examples/minigrid_hand.bt is scored on the same cells as a check of what the inputs allow.
+
+Every cell is scored by ``btc.evaluate(tree, env='gym(...)')``: episode i starts from
+``reset(seed=i)``; mean ± std of the return and the success rate (the fraction of episodes
+that reached the goal, i.e. return > 0: lava also ends an episode, with 0).  Empty cells
+use random starts (``agent_start_pos = none``, as training does; the paper's ± spread at
+5×5 implies them), and also the registered fixed start ((1, 1) facing east).
+
+    python benchmarks/minigrid.py --seeds 3 --out benchmarks/results/minigrid.json
+    python benchmarks/minigrid.py --seeds 1 --episodes 100 --cell-seconds 120 --out benchmarks/results/minigrid.json
+    python benchmarks/minigrid.py --render benchmarks/results/minigrid.json
+
+``--cells`` limits the cells (comma-separated labels such as ``empty-16,crossing-N9S2``, or a
+family: ``empty``, ``crossing``, ``lava``); ``--cell-seconds`` stops a cell's evaluation
+after that long (in chunks of 1, 1, 2, 4, 8, then 10 episodes; the JSON records how many ran), for 100×100
+and the larger crossings where a failing tree walks 4·size² steps per episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import platform
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from _machine import cpu  # benchmarks/_machine.py
+
+# Run as a script, this file's folder comes first on sys.path, where `import minigrid` (btc
+# imports the package to register its environments) would find this file: import the
+# package itself first, with the folder out of the way.
+_HERE = [p for p in sys.path if Path(p or ".").resolve() == Path(__file__).resolve().parent]
+for _p in _HERE:
+    sys.path.remove(_p)
+try:
+    import minigrid  # noqa: F401
+finally:
+    sys.path[:0] = _HERE
+
+import btc  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+EPISODES = 1000
+CHUNK = 10
+HAND = ROOT / "examples" / "minigrid_hand.bt"
+EXAMPLES = {"empty": ROOT / "examples" / "minigrid_empty.bt", "crossing": ROOT / "examples" / "minigrid_crossing.bt"}
+
+
+@dataclass(frozen=True)
+class Cell:
+    label: str  # e.g. "empty-16"
+    task: str  # the table's row group
+    instance: str  # the table's column
+    tree: str  # which trained tree runs here: "empty" or "crossing"
+    env: str  # the env expression given to btc.evaluate
+    paper: tuple | None  # (ours, PPO, PPO-abs): each (mean, std, success rate)
+
+
+def empty(size: int, random_start: bool = True) -> str:
+    start = ", agent_start_pos = none" if random_start else ""
+    return f'gym("MiniGrid-Empty-5x5-v0", size = {size}{start})'
+
+
+# The paper's Table 3 ("Table 3: Performance and success rate (in parentheses) comparison
+# for generalization.", ../shared/design/paper.txt line 192; rows at lines 178-190), columns
+# Ours, PPO, PPO-abs: mean ± std (success rate), copied as printed.
+P = {
+    "empty-5": ((0.94, 0.03, 1.000), (0.81, 0.18, 0.992), (0.75, 0.23, 0.974)),
+    "empty-6": ((0.95, 0.03, 1.000), (0.68, 0.30, 0.911), (0.71, 0.26, 0.953)),
+    "empty-8": ((0.94, 0.03, 1.000), (0.42, 0.31, 0.750), (0.56, 0.26, 0.895)),
+    "empty-16": ((0.96, 0.02, 1.000), (0.23, 0.29, 0.468), (0.66, 0.18, 0.975)),
+    "empty-100": ((0.99, 0.01, 1.000), (0.16, 0.28, 0.310), (0.97, 0.01, 1.000)),
+    "crossing-N9S1": ((0.85, 0.11, 0.916), (0.39, 0.34, 0.631), (0.40, 0.36, 0.597)),
+    "crossing-N9S2": ((0.74, 0.23, 0.870), (0.26, 0.32, 0.467), (0.36, 0.36, 0.559)),
+    "crossing-N9S3": ((0.76, 0.26, 0.907), (0.25, 0.31, 0.453), (0.39, 0.35, 0.618)),
+    "crossing-N11S5": ((0.74, 0.34, 0.841), (0.14, 0.24, 0.313), (0.46, 0.34, 0.727)),
+    "crossing-N21S9": ((0.46, 0.47, 0.479), (0.03, 0.10, 0.078), (0.12, 0.22, 0.317)),
+    "lava-N9S1": ((0.68, 0.31, 0.757), (0.02, 0.12, 0.022), (0.11, 0.29, 0.139)),
+    "lava-N9S2": ((0.63, 0.40, 0.702), (0.00, 0.04, 0.002), (0.04, 0.17, 0.045)),
+    "lava-N9S3": ((0.68, 0.39, 0.743), (0.00, 0.06, 0.005), (0.03, 0.15, 0.038)),
+    "lava-N11S5": ((0.69, 0.39, 0.748), (0.00, 0.00, 0.000), (0.01, 0.09, 0.011)),
+}
+
+CELLS = [
+    *[Cell(f"empty-{n}", "Empty", f"{n}×{n}", "empty", empty(n), P[f"empty-{n}"]) for n in (5, 6, 8, 16, 100)],
+    *[Cell(f"empty-fixed-{n}", "Empty, fixed start", f"{n}×{n}", "empty", empty(n, False), None) for n in (5, 6, 8, 16, 100)],
+    *[
+        Cell(
+            f"crossing-N{s}S{k}", "Crossing", f"N{s}S{k}", "crossing", f'gym("MiniGrid-SimpleCrossingS{s}N{k}-v0")', P[f"crossing-N{s}S{k}"]
+        )
+        for s, k in ((9, 1), (9, 2), (9, 3), (11, 5))
+    ],
+    Cell(
+        "crossing-N21S9",
+        "Crossing",
+        "N21S9",
+        "crossing",
+        'gym("MiniGrid-SimpleCrossingS9N1-v0", size = 21, num_crossings = 9)',
+        P["crossing-N21S9"],
+    ),
+    *[
+        Cell(f"lava-N{s}S{k}", "LavaCrossing", f"N{s}S{k}", "crossing", f'gym("MiniGrid-LavaCrossingS{s}N{k}-v0")', P[f"lava-N{s}S{k}"])
+        for s, k in ((9, 1), (9, 2), (9, 3), (11, 5))
+    ],
+]
+TRAINED_ON = {"empty": "empty-5", "crossing": "crossing-N9S1"}  # the instance each tree is trained on
+
+
+def select(cells: list | None) -> list:
+    if not cells:
+        return CELLS
+    chosen = [c for c in CELLS if c.label in cells or c.tree in cells or c.label.split("-")[0] in cells]
+    unknown = [name for name in cells if not any(name in (c.label, c.tree, c.label.split("-")[0]) for c in CELLS)]
+    if unknown:
+        sys.exit(f"unknown cell(s): {', '.join(unknown)}; cells are {', '.join(c.label for c in CELLS)}")
+    return chosen
+
+
+def score_cell(tree, cell: Cell, episodes: int, seconds: float | None) -> dict:
+    """``episodes`` episodes of ``cell`` (fewer, in whole chunks, once ``seconds`` ran out)."""
+    returns: list = []
+    lengths: list = []
+    start = time.perf_counter()
+    while len(returns) < episodes:
+        n = min(CHUNK, episodes - len(returns), max(1, len(returns)))  # 1, 1, 2, 4, 8, 10, …: a slow cell stops early
+        score = btc.evaluate(tree, episodes=n, seed=len(returns), env=cell.env)
+        returns += [float(r) for r in score.returns]
+        lengths += [int(x) for x in score.lengths]
+        if seconds is not None and time.perf_counter() - start > seconds:
+            break
+    r = np.array(returns)
+    return dict(
+        cell=cell.label,
+        env=cell.env,
+        mean=float(r.mean()),
+        std=float(r.std()),
+        success=float((r > 0).mean()),
+        episodes=len(returns),
+        mean_length=float(np.mean(lengths)),
+        eval_s=round(time.perf_counter() - start, 2),
+        returns=[round(x, 4) for x in returns],
+    )
+
+
+def train(family: str, seed: int, settings: dict) -> dict:
+    start = time.perf_counter()
+    result = btc.synthesize(EXAMPLES[family], seed=seed, **settings)
+    wall = time.perf_counter() - start
+    score = result.score
+    return dict(
+        result=result,
+        row=dict(
+            method="ours",
+            tree=family,
+            seed=seed,
+            settings=settings,
+            budget=result.config.total_steps,
+            env_steps=result.env_steps,
+            train_s=round(wall, 2),  # btc.synthesize's wall time, its final evaluation included
+            train_score=None if score is None else dict(mean=score.mean, std=score.std, episodes=score.episodes),
+            nodes=result.tree.n_nodes,
+            shown=btc.show(result),
+            cells={},
+        ),
+    )
+
+
+def fmt(mean: float, std: float, success: float) -> str:
+    return f"{mean:.2f} ± {std:.2f} ({success:.3f})"
+
+
+def pooled(rows: list, label: str) -> tuple | None:
+    scored = [row["cells"][label] for row in rows if label in row["cells"]]
+    if not scored:
+        return None
+    r = np.array([x for s in scored for x in s["returns"]])
+    return float(r.mean()), float(r.std()), float((r > 0).mean()), len(r), len(scored)
+
+
+def render(data: dict) -> str:
+    rows = data["rows"]
+    ours = [r for r in rows if r["method"] == "ours"]
+    hand = [r for r in rows if r["method"] == "hand"]
+    lines = [
+        f"MiniGrid generalisation (the paper's Table 3), {data['machine']}; {data['date']}"
+        + (f", btc at {data['commit']}" if data.get("commit") else "")
+        + ". "
+        "Mean return ± std (success rate); ours pooled over its seeds' episodes; "
+        "each tree trained on the instance marked * only, then run unchanged on every cell; "
+        "the paper's columns copied from its Table 3.",
+        "",
+        "| task | instance | ours (synthesized) | episodes (seeds) | hand-written tree | paper: ours | paper: PPO | paper: PPO-abs |",
+        "|---|---|---|---:|---|---|---|---|",
+    ]
+    for cell in CELLS:
+        mine, theirs = pooled([r for r in ours], cell.label), pooled(hand, cell.label)
+        if mine is None and theirs is None:
+            continue
+        star = "*" if TRAINED_ON.get(cell.tree) == cell.label else ""
+        paper = [fmt(*p) for p in cell.paper] if cell.paper else ["", "", ""]
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    cell.task,
+                    cell.instance + star,
+                    fmt(*mine[:3]) if mine else "",
+                    f"{mine[3]:,} ({mine[4]})" if mine else "",
+                    fmt(*theirs[:3]) if theirs else "",
+                    *paper,
+                ]
+            )
+            + " |"
+        )
+    lines += ["", "The trees (training environment steps; wall time of `btc.synthesize`, its final evaluation included):", ""]
+    for r in sorted(ours, key=lambda r: (list(EXAMPLES).index(r["tree"]), r["seed"])):
+        lines.append(f"- {r['tree']}, seed {r['seed']}: {r['env_steps']:,} steps, {r['train_s']:.0f} s, {r['nodes']} nodes")
+        if r.get("shown"):
+            lines += ["", "  ```", *[f"  {line}" for line in r["shown"].rstrip("\n").split("\n")], "  ```", ""]
+    commands = sorted({r["command"] for r in rows if r.get("command")})
+    lines += ["", "Commands (each row records its own):", "", *[f"    {c}" for c in commands]]
+    return "\n".join(lines) + "\n"
+
+
+def commit() -> str | None:
+    """The checkout's commit, "+dirty" when the training code has uncommitted changes."""
+    import subprocess
+
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "runtime", "compiler", "btc"], cwd=ROOT, capture_output=True, text=True
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+dirty" if dirty.strip() else "")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--episodes", type=int, default=EPISODES, help=f"episodes per cell (default {EPISODES})")
+    ap.add_argument("--cells", type=lambda s: s.split(","), default=None, help="comma-separated cell labels or families (default: all)")
+    ap.add_argument("--cell-seconds", type=float, default=None, help="stop a cell's evaluation after this many seconds")
+    ap.add_argument(
+        "--methods", type=lambda s: s.split(","), default=["ours", "hand"], help="ours (synthesized), hand (examples/minigrid_hand.bt)"
+    )
+    ap.add_argument("--search", type=int, default=None, help="search steps (default: the example file's)")
+    ap.add_argument("--finetune", type=int, default=None, help="fine-tuning steps (default: the example file's)")
+    ap.add_argument(
+        "--train-episodes",
+        type=int,
+        default=None,
+        help="episodes of the synthesis's own final evaluation and pruning (default: the library's)",
+    )
+    ap.add_argument(
+        "--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a synth setting for our runs (repeatable)"
+    )
+    ap.add_argument("--out", type=Path, default=None, help="result file; rows are added to it (same method, tree and seed replaced)")
+    ap.add_argument("--render", type=Path, default=None, help="print the markdown table of a result file and exit")
+    args = ap.parse_args(argv)
+    if args.render:
+        print(render(json.loads(args.render.read_text())), end="")
+        return
+    data: dict = {"rows": []}
+    if args.out and args.out.exists():
+        data = json.loads(args.out.read_text())
+    data.update(machine=f"{cpu()}, Python {platform.python_version()}", date=datetime.date.today().isoformat(), commit=commit())
+    command = "python benchmarks/minigrid.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    cells = select(args.cells)
+    settings: dict = {k: float(v) for k, v in (item.split("=", 1) for item in args.sets)}
+    settings = {k: int(v) if v.is_integer() else v for k, v in settings.items()}
+    given = (("search", args.search), ("finetune", args.finetune), ("eval_episodes", args.train_episodes))
+    settings.update({k: v for k, v in given if v is not None})
+
+    def save(row: dict) -> None:
+        key = (row["method"], row["tree"], row["seed"])
+        data["rows"] = [r for r in data["rows"] if (r["method"], r["tree"], r["seed"]) != key] + [row]
+        if args.out:
+            args.out.write_text(json.dumps(data, indent=1) + "\n")
+
+    def run_cells(tree, row: dict, family: str | None) -> None:
+        for cell in cells:
+            if family is not None and cell.tree != family:
+                continue
+            row["cells"][cell.label] = s = score_cell(tree, cell, args.episodes, args.cell_seconds)
+            print(
+                f"  {row['method']} {cell.label}: {fmt(s['mean'], s['std'], s['success'])} over {s['episodes']} episodes ({s['eval_s']:.0f} s)",
+                flush=True,
+            )
+            save(row)
+
+    if "hand" in args.methods:
+        row = dict(method="hand", tree="hand", seed=0, file=str(HAND.relative_to(ROOT)), shown=btc.show(HAND), cells={}, command=command)
+        old = next((r for r in data["rows"] if r["method"] == "hand"), None)
+        row["cells"] = dict(old["cells"]) if old else {}
+        run_cells(HAND, row, None)
+    if "ours" in args.methods:
+        for family in EXAMPLES:
+            if not any(c.tree == family for c in cells):
+                continue
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                trained = train(family, seed, settings)
+                row = trained["row"]
+                row["command"] = command
+                print(f"{family} seed {seed}: {row['env_steps']:,} steps in {row['train_s']:.0f} s\n{row['shown']}", flush=True)
+                save(row)
+                run_cells(trained["result"], row, family)
+    print(render(data), end="")
+
+
+if __name__ == "__main__":
+    main()
