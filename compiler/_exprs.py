@@ -159,6 +159,8 @@ class ExprChecker:
                 raise CompileError(
                     node.span, f"shape mismatch: {describe(a)} {node.op} {describe(b)} (shapes must be equal, or one a real)"
                 )
+        if node.op == "/" and isinstance(rhs, ir.Const) and np.any(np.asarray(rhs.value) == 0):
+            raise CompileError(node.rhs.span, "division by zero: this divisor is the constant 0" + _where_zero(rhs))
         if isinstance(lhs, ir.Const) and isinstance(rhs, ir.Const):
             value = ir.evaluate(ir.BinOp(shape, node.op, lhs, rhs), {})
             return ir.Const(shape, np.asarray(value, dtype=np.float64))
@@ -268,6 +270,11 @@ class ExprChecker:
             raise CompileError(node.span, f"'{fn}' takes {arity} argument{'s' if arity > 1 else ''}, {len(node.args)} given")
         args = [self.check(a) for a in node.args]
         shapes = [a.shape for a in args]
+        if fn in DOMAINS and isinstance(args[0], ir.Const):
+            test, needs = DOMAINS[fn]
+            bad = np.asarray(args[0].value)[~test(np.asarray(args[0].value))]
+            if bad.size:
+                raise CompileError(node.args[0].span, f"'{fn}' needs {needs}, and this constant is {bad.flat[0]:g}")
         if fn in ir.ELEMENTWISE:
             shape = shapes[0]
         elif fn == "dot":
@@ -408,3 +415,18 @@ def constant(node, what: str, library: Library | None = None) -> np.ndarray:
     if not isinstance(value, ir.Const):
         raise CompileError(node.span, f"{what} must be a constant")
     return np.asarray(value.value, dtype=np.float64)
+
+
+# Functions whose argument, where it is a constant, must lie in their domain: a literal
+# log(-1) or sqrt(-2) would only surface as a NaN in training.
+DOMAINS = {
+    "log": (lambda v: v > 0, "a positive argument"),
+    "sqrt": (lambda v: v >= 0, "an argument of 0 or more"),
+}
+
+
+def _where_zero(value: ir.Const) -> str:
+    v = np.asarray(value.value)
+    if v.shape == ():
+        return ""
+    return f" at index {', '.join(map(str, np.argwhere(v == 0)[0]))}"

@@ -95,7 +95,26 @@ def _env(node):
     except Exception as e:  # gymnasium raises many kinds for bad keyword arguments
         span = node.keywords[0].span if node.keywords else node.span
         raise CompileError(span, f"gym.make('{env_id}') failed: {e}") from None
+    if node.keywords:
+        _step_once(env, env_id, node)
     return "gym", env_id, kwargs, env
+
+
+def _step_once(env, env_id: str, node) -> None:
+    """A keyword argument of the wrong type often passes gym.make and fails only in the
+    first reset or step (``gym("Pendulum-v1", g = "ten")``): try both, now, so that the
+    mistake is reported at the keyword, not as an internal error of training."""
+    try:
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        env.step(env.action_space.sample())
+    except Exception as e:
+        span = node.keywords[0].span if len(node.keywords) == 1 else node.span
+        names = ", ".join(kw.name.id for kw in node.keywords)
+        raise CompileError(
+            span,
+            f"gym('{env_id}') with {names} fails in its first reset or step ({type(e).__name__}: {e}): check the keyword's value and type",
+        ) from None
 
 
 def _literal(node):
@@ -127,6 +146,11 @@ def _action_space(space, env_id: str, settings: dict) -> ActionSpace:
         for i, item in enumerate(node.items):
             if item.id in names[:i]:
                 raise CompileError(item.span, f"action name '{item.id}' is given twice")
+    if isinstance(node, ast.Vector) and not node.items:
+        count = (
+            f"{int(space.n)} actions" if isinstance(space, spaces.Discrete) else f"action's {int(np.prod(space.shape or (1,)))} components"
+        )
+        raise CompileError(node.span, f"actions = [] names nothing: give one name for each of {env_id}'s {count}, or leave actions out")
     if isinstance(space, spaces.Discrete):
         n = len(subset) if subset else int(space.n)
         if names and len(names) != n:
