@@ -5,11 +5,13 @@ interpreter, and a C harness that compiles many exported trees into one driver."
 from __future__ import annotations
 
 import functools
+import os
 import subprocess
 import types
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
@@ -337,6 +339,20 @@ def have_gcc() -> bool:
         return subprocess.run(["gcc", "--version"], capture_output=True).returncode == 0
     except OSError:
         return False
+
+
+def btcpp_prefix() -> Path | None:
+    """Where BehaviorTree.CPP v4 is installed: BTCPP_PREFIX, or a usual prefix."""
+    candidates = [os.environ.get("BTCPP_PREFIX"), "/usr/local", "/usr", *sorted(Path("/opt/ros").glob("*"))]
+    for prefix in candidates:
+        if prefix and (Path(prefix) / "include/behaviortree_cpp/bt_factory.h").exists():
+            return Path(prefix)
+    return None
+
+
+BTCPP_PREFIX = btcpp_prefix()
+needs_gcc = pytest.mark.skipif(not have_gcc(), reason="needs gcc")
+needs_btcpp = pytest.mark.skipif(BTCPP_PREFIX is None, reason="BehaviorTree.CPP v4 is not installed (set BTCPP_PREFIX)")
 
 
 # ---- hand-written trees: every kind of task, history included ---------------------------

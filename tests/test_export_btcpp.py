@@ -1,10 +1,9 @@
 """The BehaviorTree.CPP export: v4 XML that follows BT.CPP's rules, and a C++ header of
-node types.  Where BehaviorTree.CPP is installed (BTCPP_PREFIX, or a usual prefix), the
+node types.  Where BehaviorTree.CPP is installed (BTCPP_PREFIX, or a usual prefix: export_support.btcpp_prefix), the
 header is compiled with the library and the tree, ticked by BT.CPP, must act as btc's
 tick interpreter does."""
 
 import math
-import os
 import subprocess
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -171,16 +170,8 @@ def test_golden_cartpole():
 # ---- with the real library ---------------------------------------------------------------
 
 
-def _btcpp_prefix():
-    candidates = [os.environ.get("BTCPP_PREFIX"), "/tmp/btcpp", "/usr/local", "/usr", *sorted(Path("/opt/ros").glob("*"))]
-    for prefix in candidates:
-        if prefix and (Path(prefix) / "include/behaviortree_cpp/bt_factory.h").exists():
-            return Path(prefix)
-    return None
-
-
-PREFIX = _btcpp_prefix()
-needs_btcpp = pytest.mark.skipif(PREFIX is None, reason="BehaviorTree.CPP v4 is not installed (set BTCPP_PREFIX)")
+PREFIX = es.BTCPP_PREFIX
+needs_btcpp = es.needs_btcpp
 
 TICKED = sorted(es.hand_trees())
 

@@ -6,12 +6,11 @@ from __future__ import annotations
 
 import ctypes
 import importlib.util
-import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import export_support as es
 import gymnasium as gym
 import minigrid  # noqa: F401  (registers the environments)
 import numpy as np
@@ -321,7 +320,7 @@ def test_python_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
     assert [policy.act(obs) for obs, _ in steps] == [a for _, a in steps]
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
+@es.needs_gcc
 def test_c_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
     files = export(hand, hand.trees[0], "c", name="mg")
     for name, text in files.items():
@@ -382,15 +381,6 @@ def test_synth_minigrid_empty_reaches_the_goal(tmp_path):
     assert bigger.success_rate is not None and bigger.success_rate > 0.9
 
 
-BTCPP_PREFIX = next(
-    (
-        p
-        for p in ("/tmp/btcpp", "/usr/local", "/usr")
-        if (Path(os.environ.get("BTCPP_PREFIX") or p) / "include/behaviortree_cpp/bt_factory.h").exists()
-    ),
-    None,
-)
-
 BTCPP_DRIVER = """#include <behaviortree_cpp/bt_factory.h>
 #include <cstdio>
 #include "mg_nodes.hpp"
@@ -419,9 +409,10 @@ int main(int argc, char** argv)
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(BTCPP_PREFIX is None or shutil.which("g++") is None, reason="BehaviorTree.CPP v4 is not installed (set BTCPP_PREFIX)")
+@es.needs_btcpp
 def test_btcpp_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
-    prefix = Path(os.environ.get("BTCPP_PREFIX") or str(BTCPP_PREFIX))
+    prefix = es.BTCPP_PREFIX
+    assert prefix is not None  # needs_btcpp
     for name, text in export(hand, hand.trees[0], "btcpp", name="mg").items():
         (tmp_path / name).write_text(text, encoding="utf-8")
     (tmp_path / "driver.cpp").write_text(BTCPP_DRIVER, encoding="utf-8")
