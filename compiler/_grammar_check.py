@@ -156,11 +156,7 @@ def graph_sizes(grammar: Grammar):
         return
 
     def height(p) -> int:
-        if isinstance(p, PCall):
-            return 1
-        if isinstance(p, PSymbol):
-            return heights[p.name]
-        return 1 + max(height(c) for c in p.children)
+        return tree_height(p, heights)
 
     def offset(p) -> int:  # how many levels below its position a production reaches
         return max((1 + offset(c) for c in p.children), default=0) if isinstance(p, PControl) else 0
@@ -288,23 +284,32 @@ def min_heights(grammar: Grammar) -> dict:
     Depth counts levels of nodes: a leaf is 1, a control node is one more than its
     deepest child, and a bare nonterminal (``BT := Act``) adds nothing.
     """
-    h: dict = {name: None for name in grammar.rules}
+    return least_fixed_point(grammar, tree_height)
 
-    def height(p):
-        if isinstance(p, PCall):
-            return 1
-        if isinstance(p, PSymbol):
-            return h[p.name]
-        hs = [height(c) for c in p.children]
-        return None if any(x is None for x in hs) else 1 + max(hs)
 
+def tree_height(p, h: dict):
+    """The least height of a complete tree that production body ``p`` derives, given
+    each nonterminal's least height ``h`` (None: none finishes)."""
+    if isinstance(p, PCall):
+        return 1
+    if isinstance(p, PSymbol):
+        return h[p.name]
+    hs = [tree_height(c, h) for c in p.children]
+    return None if any(x is None for x in hs) else 1 + max(hs)
+
+
+def least_fixed_point(grammar: Grammar, measure) -> dict:
+    """Each nonterminal's least ``measure(production, values)`` over its productions,
+    iterated from "none" (None) until no value shrinks: the least depths at which the
+    grammar's rules, recursive ones included, derive what ``measure`` asks for."""
+    values: dict = {name: None for name in grammar.rules}
     changed = True
     while changed:
         changed = False
         for name, prods in grammar.rules.items():
-            options = [x for x in (height(p) for p in prods) if x is not None]
+            options = [x for x in (measure(p, values) for p in prods) if x is not None]
             best = min(options) if options else None
-            if best is not None and (h[name] is None or best < h[name]):
-                h[name] = best
+            if best is not None and (values[name] is None or best < values[name]):
+                values[name] = best
                 changed = True
-    return h
+    return values

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from btc.runtime.graph import DerivationGraph, GControl, GRef, GSite, Position, Production
 
-from ._check import Grammar, PCall, PSymbol, min_heights
+from ._grammar_check import Grammar, PCall, PSymbol, min_heights, tree_height
 from ._print import expr_text
 
 
@@ -22,11 +22,7 @@ def lower(grammar: Grammar, depth: int) -> DerivationGraph:
         return pos.index
 
     def height(p) -> int:
-        if isinstance(p, PCall):
-            return 1
-        if isinstance(p, PSymbol):
-            return heights[p.name]
-        return 1 + max(height(c) for c in p.children)
+        return tree_height(p, heights)
 
     new_position(grammar.start, 1, None)
     while queue:

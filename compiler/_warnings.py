@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from btc.runtime.train.config import SynthConfig
 
-from ._grammar_check import Grammar, PCall, PControl, PSymbol, min_heights
+from ._grammar_check import Grammar, PCall, PControl, PSymbol, least_fixed_point, min_heights, tree_height
 from ._source import CompileWarning
 
 
@@ -56,17 +56,8 @@ def action_heights(grammar: Grammar) -> dict:
     an action node (None: never).  Like :func:`min_heights`: a control node needs one
     child with an action and the others complete."""
     h = min_heights(grammar)
-    a: dict = {name: None for name in grammar.rules}
 
-    def complete(p):
-        if isinstance(p, PCall):
-            return 1
-        if isinstance(p, PSymbol):
-            return h[p.name]
-        hs = [complete(c) for c in p.children]
-        return None if any(x is None for x in hs) else 1 + max(hs)
-
-    def acting(p):
+    def acting(p, a: dict):
         if isinstance(p, PCall):
             return 1 if p.node.kind == "action" else None
         if isinstance(p, PSymbol):
@@ -74,24 +65,15 @@ def action_heights(grammar: Grammar) -> dict:
         assert isinstance(p, PControl)
         best = None
         for i, c in enumerate(p.children):
-            own = acting(c)
-            rest = [complete(d) for j, d in enumerate(p.children) if j != i]
+            own = acting(c, a)
+            rest = [tree_height(d, h) for j, d in enumerate(p.children) if j != i]
             if own is None or any(x is None for x in rest):
                 continue
             need = 1 + max([own, *rest])
             best = need if best is None else min(best, need)
         return best
 
-    changed = True
-    while changed:
-        changed = False
-        for name, prods in grammar.rules.items():
-            options = [x for x in (acting(p) for p in prods) if x is not None]
-            best = min(options) if options else None
-            if best is not None and (a[name] is None or best < a[name]):
-                a[name] = best
-                changed = True
-    return a
+    return least_fixed_point(grammar, acting)
 
 
 def _reachable(grammar: Grammar) -> list:

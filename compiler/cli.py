@@ -288,9 +288,8 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
     overrides = _setting_values(sets)
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
     overrides.update({k: v for k, v in named.items() if v is not None})
-    if seed is None:  # --set seed=N works like --seed N (--seed wins)
-        seed = overrides.pop("seed", None)
-    overrides.pop("seed", None)
+    set_seed = overrides.pop("seed", None)  # --set seed=N works like --seed N (--seed wins)
+    seed = set_seed if seed is None else seed
     config = btc.configure(program, seed=seed, **overrides)
     from ._warnings import program_warnings
 

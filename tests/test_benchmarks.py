@@ -1,24 +1,9 @@
 """The README's figures are the committed result files, rendered: no table is typed in by
 hand or left behind when a result file changes."""
 
-import importlib.util
-import sys
-
-from conftest import ROOT
+from conftest import ROOT, load_script
 
 RESULTS = ROOT / "benchmarks" / "results"
-
-
-def load_script(name):
-    sys.path.insert(0, str(ROOT / "benchmarks"))  # the scripts import their helper _machine.py
-    try:
-        spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module  # its dataclasses look their module up
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
 
 
 def test_the_readmes_classic_control_tables_are_the_result_files_rendered():

@@ -8,7 +8,6 @@ import ctypes
 import importlib.util
 import subprocess
 import sys
-from pathlib import Path
 
 import export_support as es
 import gymnasium as gym
@@ -17,6 +16,7 @@ import numpy as np
 import pytest
 import torch
 from click.testing import CliRunner
+from conftest import ROOT, load_script
 
 import btc
 from btc.compiler import CompileError, load, load_text, program_text
@@ -445,22 +445,11 @@ def test_btcpp_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
 
 # ---- the generalisation benchmark (benchmarks/minigrid.py) ---------------------------
 
-ROOT = Path(__file__).resolve().parent.parent
 HAND_FILE = ROOT / "examples" / "minigrid_hand.bt"
 
 
 def minigrid_benchmark():
-    name = "minigrid_benchmark"
-    sys.path.insert(0, str(ROOT / "benchmarks"))  # it imports its helper _machine.py
-    try:
-        spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / "minigrid.py")
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module  # its dataclasses look their module up
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
+    return load_script("minigrid", "minigrid_benchmark")
 
 
 def test_minigrid_benchmark_renders_a_tiny_result_and_the_docs_table_is_the_result_file():
