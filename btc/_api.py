@@ -5,6 +5,7 @@ Everything the CLI does goes through these functions; the benchmarks use nothing
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -56,6 +57,7 @@ class Synthesis:
     program: Program
     config: SynthConfig
     run: Any  # btc.runtime.train.pipeline.Run
+    checkpoint: str | None = None  # the checkpoint file the run wrote, if any
 
     @property
     def tree(self) -> Tree:
@@ -100,12 +102,17 @@ class Synthesis:
     def save(self, directory: str | os.PathLike, *, force: bool = False, command: str | None = None) -> list:
         """Write what ``btc synth -o DIR`` writes; returns the paths.  A directory that
         holds other files is refused unless ``force``.  ``command`` goes in the tree's
-        header (default: the equivalent ``btc synth`` command)."""
+        header (default: the equivalent ``btc synth`` command).  A run that ended is
+        done with its checkpoint: once the outputs are written it is removed; an
+        interrupted run's stays, to be resumed."""
         from btc.compiler._outputs import write_outputs
 
         directory = os.fspath(directory)
         refuse_nonempty(directory, force)
-        return write_outputs(directory, self, command or self.command())
+        paths = write_outputs(directory, self, command or self.command())
+        if self.checkpoint is not None and not self.interrupted and os.path.exists(self.checkpoint):
+            os.remove(self.checkpoint)
+        return paths
 
     def command(self) -> str:
         """A ``btc synth`` command line that reproduces this run."""
@@ -127,6 +134,8 @@ def synthesize(
     seed: int | None = None,
     progress: Callable[[str, dict], None] | None = None,
     on_stage: Callable[[Any], None] | None = None,
+    checkpoint: str | os.PathLike | None = None,
+    resume: bool = False,
     **settings: Any,
 ) -> Synthesis:
     """Search, extract, fine-tune, polish, prune and score a tree for ``program``'s task.
@@ -134,16 +143,41 @@ def synthesize(
     is called as ``progress(stage, row)`` after every update, ``on_stage(report)`` as each
     stage ends (``report.stage``, ``.soft``, ``.hard``, ``.note``, ``.line()``; the same
     reports are ``result.stages``).  Ctrl-C ends the running stage and the result holds
-    the best tree so far (``.interrupted``)."""
+    the best tree so far (``.interrupted``).
+
+    ``checkpoint``: a file the search and fine-tuning save to every ``checkpoint_every``
+    updates; with ``resume=True`` the run goes on from it — it must have been written by
+    a run of the same program and settings — and ends with the tree that run would have
+    ended with.  :meth:`Synthesis.save` removes it once a run that ended is written."""
     from btc.compiler import lower
+    from btc.compiler._outputs import btc_version
+    from btc.runtime.train.checkpoint import Checkpoint, CheckpointError, identity
     from btc.runtime.train.pipeline import run
 
     if not isinstance(program, Program):
         program = load(program)
     config = configure(program, seed=seed, **settings)
     assert program.grammar is not None and program.task is not None  # configure checked both
+    if resume and checkpoint is None:
+        raise CompileError(None, "resume=True needs the checkpoint to resume from: checkpoint=PATH")
+    saver = None
+    if checkpoint is not None:
+        checkpoint = os.fspath(checkpoint)
+        digest = hashlib.sha256(program.source.text.encode()).hexdigest()
+        ident = identity(digest, config, btc_version())
+        try:
+            saver = (
+                Checkpoint.load(checkpoint, ident, config.checkpoint_every)
+                if resume
+                else Checkpoint(checkpoint, ident, config.checkpoint_every)
+            )
+        except CheckpointError as e:
+            raise CompileError(None, str(e)) from None
     graph = lower(program.grammar, config.depth)
-    return Synthesis(program, config, run(graph, program.task, config, progress, on_stage))
+    try:
+        return Synthesis(program, config, run(graph, program.task, config, progress, on_stage, saver), checkpoint)
+    except CheckpointError as e:
+        raise CompileError(None, str(e)) from None
 
 
 Treelike = Union[Program, Synthesis, str, "os.PathLike[str]"]

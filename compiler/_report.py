@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 
 
@@ -63,7 +64,9 @@ class ProgressLine:
             self.stream.flush()
 
 
-def summary_text(synthesis, paths: list) -> str:
+def summary_text(synthesis, paths: list, resume: str | None = None) -> str:
+    """What a run did, for people; ``resume``: the command that resumes an interrupted
+    run from its checkpoint."""
     from btc.runtime.tree import count_nodes, count_params
 
     run = synthesis.run
@@ -93,7 +96,8 @@ def summary_text(synthesis, paths: list) -> str:
         tree = next((p for p in paths if p.endswith(f"{synthesis.program.task.name}.bt")), f"{synthesis.program.task.name}.bt")
         if run.score is None:
             lines.append(f"to score the tree: btc eval {tree} --episodes {run.config.eval_episodes}")
-        lines.append(
-            "to continue: btc cannot resume a run; run the same command again with --force to start over (the same seed gives the same run)"
-        )
+        if resume is not None and synthesis.checkpoint is not None and os.path.exists(synthesis.checkpoint):
+            lines.append(f"to go on from the last checkpoint: {resume}")
+        else:
+            lines.append("to start over: the same command with --force (the same seed gives the same run)")
     return "\n".join(lines)

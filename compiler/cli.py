@@ -217,11 +217,20 @@ def _reproducible_command(argv: list) -> str:
             skip = False
         elif arg in ("-o", "--out"):
             skip = True
-        elif arg == "--force" or arg.startswith("-o") and len(arg) > 2 or arg.startswith("--out="):
+        elif arg in ("--force", "--resume") or arg.startswith("-o") and len(arg) > 2 or arg.startswith("--out="):
             continue
         else:
             out.append(arg)
     return shlex.join([*out, "-o", "OUT"])
+
+
+CHECKPOINT = "checkpoint.pt"  # in btc synth's output directory
+
+
+def _resume_command(argv: list) -> str:
+    """This command with --resume (and without --force): what goes on from its checkpoint."""
+    args = [a for a in argv if a not in ("--force", "--resume")]
+    return shlex.join(["btc", *args, "--resume"])
 
 
 @main.command()
@@ -230,6 +239,7 @@ def _reproducible_command(argv: list) -> str:
     "-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force)."
 )
 @click.option("--force", is_flag=True, help="Write into a non-empty output directory, replacing btc's files there.")
+@click.option("--resume", is_flag=True, help="Go on from DIR/checkpoint.pt, left by a killed or interrupted run of the same command.")
 @click.option("--seed", default=None, type=click.IntRange(min=0), help="Random seed (default: the synth block's).")
 @click.option("--search", default=None, type=click.IntRange(min=0), help="Budget of the search stage, in environment steps.")
 @click.option("--finetune", default=None, type=click.IntRange(min=0), help="Budget of fine-tuning, in environment steps; 0 skips it.")
@@ -252,7 +262,7 @@ def _reproducible_command(argv: list) -> str:
     help="Any synth setting (repeatable), e.g. --set lr=0.003; `btc settings` lists them.",
 )
 @reports_errors
-def synth(file, out, force, seed, search, finetune, polish, depth, extract, episodes, sets):
+def synth(file, out, force, resume, seed, search, finetune, polish, depth, extract, episodes, sets):
     """Synthesize a behavior tree for FILE's task from its grammar: search the derivation
     graph with PPO (architecture weights and node parameters), extract a discrete tree
     (the paper's Algorithm 1, or greedy), fine-tune its parameters while the gates anneal
@@ -271,19 +281,26 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
     status 130, or 143 for SIGTERM).  The same file and seed give the same tree, byte for
     byte.
 
+    While it runs, the search and fine-tuning save DIR/checkpoint.pt every
+    checkpoint_every updates; a run killed at any moment (or stopped by Ctrl-C) goes on
+    from there with the same command and --resume, and ends with the same tree as a run
+    that never stopped.  A run that ends removes its checkpoint.
+
     \b
     Examples:
       btc synth examples/cartpole.bt -o out
       btc synth examples/cartpole.bt -o out --search 20000 --finetune 5000
       btc synth examples/pendulum.bt -o out --seed 1 --extract fallback:0.2
       btc synth examples/mountaincar.bt -o out --set polish_sigma=0.3 --force
+      btc synth examples/mountaincar.bt -o out --set polish_sigma=0.3 --resume
       btc eval out/cartpole.bt --episodes 1000
     """
     import btc
 
     from ._report import ProgressLine, summary_text
 
-    btc._api.refuse_nonempty(out, force, "--force")
+    if not resume:
+        btc._api.refuse_nonempty(out, force, "--force")
     program = btc.load(file)
     overrides = _setting_values(sets)
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
@@ -302,11 +319,19 @@ def synth(file, out, force, seed, search, finetune, polish, depth, extract, epis
     line = ProgressLine(config)
     with sigterm_as_interrupt() as got:
         try:
-            result = btc.synthesize(program, seed=seed, progress=line, on_stage=line.stage_ended, **overrides)
+            result = btc.synthesize(
+                program,
+                seed=seed,
+                progress=line,
+                on_stage=line.stage_ended,
+                checkpoint=os.path.join(out, CHECKPOINT),
+                resume=resume,
+                **overrides,
+            )
         finally:
             line.close()
     paths = result.save(out, force=True, command=_reproducible_command(sys.argv[1:]))
-    click.echo(summary_text(result, paths))
+    click.echo(summary_text(result, paths, _resume_command(sys.argv[1:])))
     if result.interrupted:
         sys.exit(EXIT_SIGTERM if got else EXIT_SIGINT)
 

@@ -132,6 +132,8 @@ def test_a_signal_ends_the_running_stage_and_writes_the_best_tree(tmp_path, sig,
         str(out),
         "--search",
         "10000000",
+        "--set",
+        "checkpoint_every=1",
     ]
     err = tmp_path / "stderr"
     with open(err, "w") as stderr:
@@ -158,7 +160,8 @@ def test_a_signal_ends_the_running_stage_and_writes_the_best_tree(tmp_path, sig,
     assert lines[0] == "interrupted during the search: kept the best tree found so far"
     assert "hard tree: not scored (interrupted before the final evaluation)" in lines
     assert f"to score the tree: btc eval {out / 'cartpole.bt'} --episodes 1000" in lines
-    assert lines[-1].startswith("to continue: btc cannot resume a run; run the same command again with --force")
+    assert lines[-1] == f"to go on from the last checkpoint: btc {' '.join(cmd[3:])} --resume"
+    assert (out / "checkpoint.pt").exists()
     assert "search: soft policy" in err.read_text() and "— interrupted" in err.read_text()
 
 

@@ -102,6 +102,12 @@ class SynthConfig:
     )
     seed: int = setting(0, "random seed: the same file and seed give the same tree", 0)
     eval_episodes: int = setting(1000, "episodes of the final hard-tree evaluation", 1)
+    checkpoint_every: int = setting(
+        10,
+        "PPO updates between checkpoints of the search and of fine-tuning (btc synth -o DIR writes DIR/checkpoint.pt;"
+        " --resume goes on from it); 0: only at each stage's end",
+        0,
+    )
     # search: PPO over ω and θ
     temperature: float = setting(1.0, "gate temperature of the soft semantics during search", above=0)
     search_anneal: float = setting(

@@ -19,6 +19,8 @@ is dropped unfinished and its tree is not judged (when that is the input tree's,
 no room to train and the input tree is returned).  Selection episodes start from seeds ``eval_seed + i``, by default far
 from the seeds a final 1000-episode evaluation uses (0, 1, …), so the final score is not
 the one the selection was made on.  Ctrl-C stops training and returns the best tree so far.
+With a checkpoint, the trainer and the selection so far are saved every ``checkpoint.every``
+updates and the result when it ends; a checkpoint that holds them is resumed from.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from dataclasses import dataclass, field
 
 from ..evaluate import Score, run_episodes
 from ..tick import TreePolicy
+from .checkpoint import Checkpoint, score_of, score_state
 from .ppo import PPOConfig, PPOTrainer
 from .soft import SoftGraph, graph_from_tree, tree_of
 
@@ -59,6 +62,7 @@ def finetune(
     default_scale: float = 1.0,
     progress=None,
     initial: Score | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> FinetuneResult:
     """Fine-tune ``root``'s parameters for ``config.steps`` environment steps.
     ``progress(row)`` is called after every update with that update's history row.
@@ -80,18 +84,41 @@ def finetune(
         selection += cost
         return score
 
-    if initial is None:
+    saved = checkpoint.saved.get("finetune") if checkpoint is not None else None
+    best_state = None  # the parameters of the best tree so far (None: the input tree)
+    if saved is not None:
+        initial, best = score_of(saved["initial"]), score_of(saved["best"])
+        selection, cost, steps = saved["selection"], saved["cost"], saved["steps"]
+        history = list(saved["history"])
+        best_state = saved["best_state"]
+    elif initial is None:
         initial = evaluate(root, 0)
     else:
         cost = initial.steps  # what an evaluation costs, for the budget checks below
-    best_root, best = root, initial
-    history: list = []
-    steps, interrupted = 0, False
+    if saved is None:
+        best, history, steps = initial, [], 0
+    interrupted = False
     batch = config.envs * config.rollout
+
+    def state(trainer_state: dict | None) -> dict:
+        return {
+            "trainer": trainer_state,
+            "initial": score_state(initial),
+            "best": score_state(best),
+            "best_state": best_state,
+            "selection": selection,
+            "cost": cost,
+            "steps": steps,
+            "history": history,
+        }
+
     try:
         # the budget must hold the input tree's evaluation, then an update and its evaluation
-        if initial.episodes == eval_episodes and selection + batch + cost <= config.steps:
-            for update in trainer.run():
+        go = initial.episodes == eval_episodes and selection + batch + cost <= config.steps
+        if saved is not None:
+            go = saved["trainer"] is not None  # None: fine-tuning had ended
+        if go:
+            for update in trainer.run(resume=None if saved is None else saved["trainer"]):
                 steps = update.step
                 room = steps + selection + cost <= config.steps  # for an evaluation now, if it costs what the last did
                 more = room and steps + selection + batch + cost <= config.steps  # for another update and one
@@ -105,13 +132,21 @@ def finetune(
                     else:
                         row["hard_mean"] = score.mean
                         if score.mean > best.mean:
-                            best_root, best = candidate, score
+                            best, best_state = score, {k: v.detach().clone() for k, v in model.state_dict().items()}
                 model.temperature = temperature_at(update.update / n_updates, config.temperature, final_temperature)
                 history.append(row)
                 if progress is not None:
                     progress(row)
                 if not more:
                     break
+                if checkpoint is not None and checkpoint.due(update.update):
+                    checkpoint.save("finetune", state(trainer.state_dict()))
     except KeyboardInterrupt:
         interrupted = True
+    if checkpoint is not None and not interrupted:
+        checkpoint.save("finetune", state(None))
+    best_root = root
+    if best_state is not None:
+        model.load_state_dict(best_state)
+        best_root = tree_of(graph, model)
     return FinetuneResult(best_root, best, initial, steps + selection, history, interrupted, selection)

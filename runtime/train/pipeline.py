@@ -10,7 +10,9 @@ extraction (:mod:`.extract`) turns ω and θ into one tree; fine-tuning (:mod:`.
 trains its parameters while the gate temperature anneals; polishing (:mod:`.polish`)
 searches them without gradients; pruning (:mod:`.prune`) drops what never ran.  The final
 score is the hard tree's, ticked by the interpreter.  Ctrl-C during a training stage ends
-it, and the pipeline goes straight to the end with the best tree so far.
+it, and the pipeline goes straight to the end with the best tree so far.  With a
+:class:`~.checkpoint.Checkpoint` the search and fine-tuning save where they are as they go,
+and a run given a loaded one goes on from there (:mod:`.checkpoint`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from ..graph import DerivationGraph
 from ..task import Task
 from ..tick import TreePolicy
 from ..tree import Tree, structure
+from .checkpoint import Checkpoint
 from .config import Extract, SynthConfig
 from .extract import extract, weights_of
 from .finetune import FinetuneResult, finetune
@@ -112,19 +115,29 @@ class Run:
         return self.stopped or any(stage.interrupted for stage in stages if stage)
 
 
-def search(graph: DerivationGraph, task: Task, config: SynthConfig, progress: Callable[[dict], None] | None = None) -> SearchResult:
+def search(
+    graph: DerivationGraph,
+    task: Task,
+    config: SynthConfig,
+    progress: Callable[[dict], None] | None = None,
+    checkpoint: Checkpoint | None = None,
+) -> SearchResult:
     """Train the derivation graph with PPO for ``config.search`` environment steps.
     ``progress(row)`` is called after every update.  Ctrl-C stops the search; the result
-    then holds the best parameters so far (by recent mean return)."""
+    then holds the best parameters so far (by recent mean return).  ``checkpoint``: saved
+    every ``checkpoint.every`` updates, and resumed from where it holds a search."""
     ppo = PPOConfig.of(config)
-    model = SoftGraph(graph, task, ppo.temperature, seed=ppo.seed, log_std=ppo.log_std, default_scale=config.default_scale)
+    model = search_model(graph, task, config)
     perturb_nodes(model, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
     trainer = PPOTrainer(graph, task, ppo, model=model)
     result = SearchResult(graph, trainer.model)
+    saved = checkpoint.saved.get("search") if checkpoint is not None else None
+    if saved is not None:
+        result.history = list(saved["history"])
     updates = max(1, trainer.n_updates)
     start = time.time()
     try:
-        for update in trainer.run():
+        for update in trainer.run(resume=None if saved is None else saved["trainer"]):
             row = update.as_dict()
             result.history.append(row)
             result.env_steps = update.step
@@ -133,6 +146,8 @@ def search(graph: DerivationGraph, task: Task, config: SynthConfig, progress: Ca
             model.temperature = config.temperature * fraction
             if progress is not None:
                 progress(row)
+            if checkpoint is not None and checkpoint.due(update.update):
+                checkpoint.save("search", {"trainer": trainer.state_dict(), "history": result.history})
     except KeyboardInterrupt:
         result.interrupted = True
     result.states["final"] = {k: v.detach().clone() for k, v in trainer.model.state_dict().items()}
@@ -140,7 +155,22 @@ def search(graph: DerivationGraph, task: Task, config: SynthConfig, progress: Ca
         result.states["best"] = trainer.best
         trainer.model.load_state_dict(trainer.best, strict=False)
     result.seconds = time.time() - start
+    if checkpoint is not None and not result.interrupted:
+        state = {"states": result.states, "history": result.history, "env_steps": result.env_steps, "temperature": model.temperature}
+        checkpoint.save("searched", state, drop=("search",))
     return result
+
+
+def search_model(graph: DerivationGraph, task: Task, config: SynthConfig) -> SoftGraph:
+    return SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=config.default_scale)
+
+
+def searched(graph: DerivationGraph, task: Task, config: SynthConfig, saved: dict) -> SearchResult:
+    """The result of a search that a checkpoint holds, as :func:`search` returned it."""
+    model = search_model(graph, task, config)
+    model.load_state_dict(saved["states"].get("best", saved["states"]["final"]), strict=False)
+    model.temperature = saved["temperature"]
+    return SearchResult(graph, model, list(saved["history"]), saved["env_steps"], states=dict(saved["states"]))
 
 
 ANNEAL_FROM = 0.5  # the search's first half learns at the starting temperatures
@@ -224,7 +254,13 @@ def select_extraction(task: Task, config: SynthConfig, result: SearchResult, bud
 
 
 def finetune_tree(
-    task: Task, config: SynthConfig, tree: Tree, progress=None, steps: int | None = None, initial: Score | None = None
+    task: Task,
+    config: SynthConfig,
+    tree: Tree,
+    progress=None,
+    steps: int | None = None,
+    initial: Score | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> FinetuneResult:
     """PPO on the tree's parameters for ``steps`` (default ``config.finetune``) steps, gates
     annealed; ``initial`` is the tree's selection score where it is known."""
@@ -245,6 +281,7 @@ def finetune_tree(
         default_scale=config.default_scale,
         progress=progress,
         initial=initial,
+        checkpoint=checkpoint,
     )
 
 
@@ -277,16 +314,21 @@ def run(
     config: SynthConfig,
     progress: Progress | None = None,
     on_stage: Callable[[StageReport], None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> Run:
     """Every stage in order.  ``progress(stage, row)`` is called after every PPO update
     of the search and of fine-tuning, and after every polishing generation;
-    ``on_stage(report)`` as each stage ends, with its score."""
+    ``on_stage(report)`` as each stage ends, with its score.  ``checkpoint``: where the
+    search and fine-tuning save as they go; what it holds already is not done again."""
     start = time.time()
 
     def report(stage: str):
         return None if progress is None else (lambda row: progress(stage, row))
 
-    result = search(graph, task, config, report("search"))
+    if checkpoint is not None and "searched" in checkpoint.saved:
+        result = searched(graph, task, config, checkpoint.saved["searched"])
+    else:
+        result = search(graph, task, config, report("search"), checkpoint)
     if config.select_extraction and config.finetune > 0 and not result.interrupted:
         extraction = select_extraction(task, config, result, config.finetune, config.finetune // SELECTION_SHARE)
     else:
@@ -303,7 +345,7 @@ def run(
     ended(StageReport("search", soft=finite[-1] if finite else None, note="interrupted" if result.interrupted else ""))
     if not result.interrupted and config.finetune > 0:
         steps = config.finetune - extraction.env_steps
-        out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score)
+        out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint)
         out.tree = Tree(extracted.name, tuned.root)
         label = next((c for c, s in extraction.candidates if s is extraction.score), str(config.extract))
         note = f"{label}, the best of {len(extraction.candidates)} scored" if len(extraction.candidates) > 1 else label

@@ -22,6 +22,12 @@ episode ends returns the next episode's first observation, ignores the action an
 transition, so it is masked out of GAE and the loss.  The observation that step was taken
 from is the previous episode's final one, and its critic value is what a truncated episode
 bootstraps from.
+
+A trainer can be stopped between updates and resumed exactly (:meth:`PPOTrainer.state_dict`,
+``run(resume=...)``): the weights, optimizers, RNG and counters are saved as they are; the
+environments, which gymnasium gives no state of, are rebuilt by replaying each one's
+current episode — its reset (seed, or the generator state it was reset from) and the
+actions since — and checked against the observation they had.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ import torch
 from torch import nn
 
 from ..features import HistoryFeatures
+from .checkpoint import CheckpointError
 from .config import SynthConfig
 from .soft import SoftGraph
 from .torch_ops import torch_ops
@@ -149,9 +156,10 @@ class PPOTrainer:
         self.opt_omega = adam(self.model.arch_parameters(), config.arch_lr)
         self.opt_critic = adam(self.critic.parameters(), config.critic_lr)
         self.features = HistoryFeatures([(s.node, s.args) for s in graph.sites])
-        self.best = None
+        self.best: dict | None = None
         self.best_return = -np.inf
         self.returns: list = []  # every finished episode's return, in order
+        self._at: tuple | None = None  # (update, envs' state, seconds) between two updates of run()
 
     # ---- the policy on a batch ------------------------------------------------------
     def _value(self, obs: torch.Tensor, hist: dict) -> torch.Tensor:
@@ -171,16 +179,20 @@ class PPOTrainer:
         return self.cfg.steps // (self.cfg.envs * self.cfg.rollout)
 
     # ---- the loop -------------------------------------------------------------------
-    def run(self):
+    def run(self, resume: dict | None = None):
+        """Train, yielding after every update.  ``resume``: a :meth:`state_dict` taken
+        between two updates of a run with the same settings; training goes on from it as
+        if it had never stopped."""
         cfg = self.cfg
         n_updates = self.n_updates
-        reported = 0  # episodes already reported in an Update
         envs = make_envs(self.task, cfg.envs)
         dtype = torch.get_default_dtype()
         try:
-            state = self.start(envs)
-            start = time.time()
-            for update in range(1, n_updates + 1):
+            state = self.start(envs) if resume is None else self._restore(envs, resume)
+            first = 1 if resume is None else resume["update"] + 1
+            start = time.time() - (0.0 if resume is None else resume["seconds"])
+            reported = len(self.returns)  # episodes already reported in an Update
+            for update in range(first, n_updates + 1):
                 if cfg.anneal:
                     frac = 1.0 - (update - 1) / n_updates
                     for opt, lr in ((self.opt_theta, cfg.lr), (self.opt_omega, cfg.arch_lr), (self.opt_critic, cfg.critic_lr)):
@@ -197,6 +209,7 @@ class PPOTrainer:
                 if recent and mean_return >= self.best_return:
                     self.best_return = mean_return
                     self.best = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+                self._at = (update, state, time.time() - start)
                 yield Update(
                     update=update,
                     step=state.steps,
@@ -207,13 +220,51 @@ class PPOTrainer:
                     finished=finished,
                     **stats,
                 )
+                self._at = None
         finally:
             envs.close()
+
+    def state_dict(self) -> dict:
+        """Where training stands after the update just yielded by :meth:`run` — every
+        weight, optimizer state, RNG state and counter, and what rebuilds the
+        environments — as tensors and plain values (``torch.load(weights_only=True)``
+        reads it back)."""
+        if self._at is None:
+            raise RuntimeError("state_dict() is taken between two updates of run()")
+        update, state, seconds = self._at
+        return {
+            "update": update,
+            "seconds": seconds,
+            "model": self.model.state_dict(),
+            "temperature": self.model.temperature,
+            "critic": self.critic.state_dict(),
+            "opt_theta": self.opt_theta.state_dict(),
+            "opt_omega": self.opt_omega.state_dict(),
+            "opt_critic": self.opt_critic.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+            "returns": list(self.returns),
+            "best": self.best,
+            "best_return": float(self.best_return),
+            "features": [None if v is None else torch.from_numpy(np.array(v)) for v in self.features.state],
+            "envs": state.snapshot(),
+        }
+
+    def _restore(self, envs, saved: dict) -> _EnvState:
+        self.model.load_state_dict(saved["model"])
+        self.model.temperature = saved["temperature"]
+        self.critic.load_state_dict(saved["critic"])
+        for opt, key in ((self.opt_theta, "opt_theta"), (self.opt_omega, "opt_omega"), (self.opt_critic, "opt_critic")):
+            opt.load_state_dict(saved[key])
+        torch.set_rng_state(saved["torch_rng"])
+        self.returns = list(saved["returns"])
+        self.best, self.best_return = saved["best"], saved["best_return"]
+        self.features.state = [None if v is None else v.numpy().copy() for v in saved["features"]]
+        return _EnvState.restore(envs, saved["envs"], self.cfg.seed, self.task)
 
     def start(self, envs) -> _EnvState:
         obs, _ = envs.reset(seed=self.cfg.seed)
         self.features.reset()
-        return _EnvState(obs, envs.num_envs)
+        return _EnvState(obs, envs.num_envs, self.cfg.seed)
 
     def collect(self, envs, state: _EnvState) -> _Buffer:
         """``cfg.rollout`` steps of every env with the current policy.  A row is *valid*
@@ -231,7 +282,9 @@ class PPOTrainer:
                 logp = self._log_prob(dist, action)
                 value = self.critic(obs_t).squeeze(-1)
             a = action.numpy()
-            next_obs, reward, term, trunc, _ = envs.step(a if task.action.discrete else task.action.to_env(a))
+            env_action = a if task.action.discrete else task.action.to_env(a)
+            state.record(envs, env_action)
+            next_obs, reward, term, trunc, _ = envs.step(env_action)
             valid = ~state.autoreset
             done = (term | trunc) & valid
             buf.put(t, state.obs, hist, a, logp.numpy(), value.numpy(), reward * valid, term & valid, done, valid)
@@ -351,15 +404,94 @@ class PPOTrainer:
 
 
 class _EnvState:
-    """Where the vector env is between rollouts."""
+    """Where the vector env is between rollouts, and what replays it: how each env's
+    current episode began and the actions it has taken since."""
 
-    def __init__(self, obs, n: int):
+    def __init__(self, obs, n: int, seed: int):
         self.obs = obs
         self.autoreset = np.zeros(n, dtype=bool)  # the next step only resets (NEXT_STEP)
         self.first = np.ones(n, dtype=bool)  # obs is an episode's first observation
         self.ep_return = np.zeros(n)
         self.steps = 0  # valid environment steps so far
         self.noise: torch.Tensor | None = None  # the correlated exploration noise, per env
+        self.began: list = [{"seed": seed + i} for i in range(n)]  # each episode's reset: a seed, or the generator's state
+        self.episode: list = [[] for _ in range(n)]  # each env's actions since its episode began
+
+    def record(self, envs, env_action) -> None:
+        """Before a vector step: an env it resets begins an episode from its generator's
+        state now; the others take their actions."""
+        env_action = np.array(env_action, copy=True)
+        for i, resets in enumerate(self.autoreset):
+            if resets:
+                self.began[i] = {"rng": envs.envs[i].np_random.bit_generator.state}
+                self.episode[i] = []
+            else:
+                self.episode[i].append(env_action[i])
+
+    def snapshot(self) -> dict:
+        return {
+            "obs": _saved(self.obs),
+            "autoreset": torch.from_numpy(self.autoreset.copy()),
+            "first": torch.from_numpy(self.first.copy()),
+            "ep_return": torch.from_numpy(self.ep_return.copy()),
+            "steps": self.steps,
+            "noise": self.noise,
+            "began": list(self.began),
+            "episode": [torch.from_numpy(np.array(actions)) if actions else None for actions in self.episode],
+        }
+
+    @classmethod
+    def restore(cls, envs, saved: dict, seed: int, task) -> _EnvState:
+        """Each env reset as its episode began and stepped through the actions since;
+        its observation must be the one saved, or the environment is not deterministic."""
+        envs.reset(seed=seed)
+        obs = _loaded(saved["obs"])
+        state = cls(obs, envs.num_envs, seed)
+        for i, env in enumerate(envs.envs):
+            began = state.began[i] = saved["began"][i]
+            if "rng" in began:
+                env.np_random.bit_generator.state = began["rng"]
+                now, _ = env.reset()
+            else:
+                now, _ = env.reset(seed=began["seed"])
+            actions = [] if saved["episode"][i] is None else list(saved["episode"][i].numpy())
+            for action in actions:
+                now, *_ = env.step(action)
+            state.episode[i] = actions
+            if not _same(now, _row(obs, i)):
+                raise CheckpointError(
+                    f"{task.env_id} did not come back to its saved state when replayed, so this run cannot be resumed: "
+                    "its resets and steps are not determined by its seed and actions alone"
+                )
+        state.autoreset = saved["autoreset"].numpy().copy()
+        envs._autoreset_envs = state.autoreset.copy()  # SyncVectorEnv's NEXT_STEP flags: these envs reset on their next step
+        state.first = saved["first"].numpy().copy()
+        state.ep_return = saved["ep_return"].numpy().copy()
+        state.steps, state.noise = saved["steps"], saved["noise"]
+        return state
+
+
+def _saved(obs):
+    """An observation batch as tensors (dict observations key by key)."""
+    if isinstance(obs, dict):
+        return {k: _saved(v) for k, v in obs.items()}
+    return torch.from_numpy(np.array(obs))
+
+
+def _loaded(obs):
+    if isinstance(obs, dict):
+        return {k: _loaded(v) for k, v in obs.items()}
+    return obs.numpy().copy()
+
+
+def _row(obs, i: int):
+    return {k: _row(v, i) for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    return np.array_equal(np.asarray(a), np.asarray(b))
 
 
 class _Buffer:
