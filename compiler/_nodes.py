@@ -96,7 +96,7 @@ class NodeTemplate:
                 d.body.span,
                 f"an action returns the task's action type act = vec[{action.n}], but this is {describe(body.shape)}",
             )
-        return NodeInstance(self.name, self.kind, tuple(shapes.items()), tuple(params), body, tuple(scope.slots))
+        return NodeInstance(self.name, self.kind, tuple(shapes.items()), tuple(params), body, tuple(scope.slots), d.name.span)
 
     def type_shape(self, t: ast.TypeExpr, shapes: dict, action: ActionSpace, what: str, formal: bool = False):
         """The shape a type denotes; ``None`` for a formal's open size (``vec``, ``mat``)."""

@@ -92,7 +92,9 @@ def summary_lines(run, name: str = "TREE.bt") -> list:
         lines.append(f"# Hard tree over {s.episodes} episodes (btc eval --episodes {s.episodes}): {s.mean:.2f} ± {s.std:.2f}.")
     if run.pruned is not None and run.pruned.dropped:
         lines += ["# " + line for line in run.pruned.lines()]
-    if run.interrupted:
+    if run.failure is not None:
+        lines.append(f"# Stopped: {run.failure.message()}. This is the best tree found before it.")
+    elif run.interrupted:
         lines.append(f"# Interrupted during {interrupted_stage(run)}: this is the best tree found before the stop.")
         if run.score is None:
             episodes = run.config.eval_episodes

@@ -75,7 +75,10 @@ def summary_text(synthesis, paths: list, resume: str | None = None) -> str:
     if run.interrupted:
         from ._outputs import interrupted_stage
 
-        lines.append(f"interrupted during {interrupted_stage(run)}: kept the best tree found so far")
+        if run.failure is not None:
+            lines.append(f"stopped during {run.failure.stage}: kept the best tree found so far")
+        else:
+            lines.append(f"interrupted during {interrupted_stage(run)}: kept the best tree found so far")
     lines.append(
         f"trained {run.env_steps:,} environment steps in {run.seconds:.0f}s "
         f"(search {run.search.env_steps:,}, extraction {run.extraction.env_steps if run.extraction else 0:,}, "
@@ -90,13 +93,16 @@ def summary_text(synthesis, paths: list, resume: str | None = None) -> str:
             f"hard tree: {s.mean:.2f} ± {s.std:.2f} over {s.episodes} episodes; {count_nodes(root)} nodes, {count_params(root)} parameters"
         )
     else:
-        lines.append("hard tree: not scored (interrupted before the final evaluation)")
+        how = "stopped" if run.failure is not None else "interrupted"
+        lines.append(f"hard tree: not scored ({how} before the final evaluation)")
     lines.append("wrote " + ", ".join(paths))
     if run.interrupted:
         tree = next((p for p in paths if p.endswith(f"{synthesis.program.task.name}.bt")), f"{synthesis.program.task.name}.bt")
         if run.score is None:
             lines.append(f"to score the tree: btc eval {tree} --episodes {run.config.eval_episodes}")
-        if resume is not None and synthesis.checkpoint is not None and os.path.exists(synthesis.checkpoint):
+        if run.failure is not None:
+            pass  # the error that follows says what to fix; resuming would meet it again
+        elif resume is not None and synthesis.checkpoint is not None and os.path.exists(synthesis.checkpoint):
             lines.append(f"to go on from the last checkpoint: {resume}")
         else:
             lines.append("to start over: the same command with --force (the same seed gives the same run)")

@@ -227,6 +227,16 @@ def _reproducible_command(argv: list) -> str:
 CHECKPOINT = "checkpoint.pt"  # in btc synth's output directory
 
 
+def _non_finite_error(failure, path: str) -> CompileError:
+    """A stage stopped by a non-finite value, as a user error at the node to blame (the
+    definition; a stdlib node's is in the stdlib) or at the file."""
+    node = failure.node
+    hint = "; check the node's body for a division, log, sqrt or exp that the states reach, or bound its parameters"
+    if node is None:
+        hint = "; check the task's inputs and the environment"
+    return CompileError(None if node is None else node.where, failure.message() + hint, path=path)
+
+
 def _resume_command(argv: list) -> str:
     """This command with --resume (and without --force): what goes on from its checkpoint."""
     args = [a for a in argv if a not in ("--force", "--resume")]
@@ -332,6 +342,8 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
             line.close()
     paths = result.save(out, force=True, command=_reproducible_command(sys.argv[1:]))
     click.echo(summary_text(result, paths, _resume_command(sys.argv[1:])))
+    if result.run.failure is not None:
+        raise _non_finite_error(result.run.failure, program.path)
     if result.interrupted:
         sys.exit(EXIT_SIGTERM if got else EXIT_SIGINT)
 

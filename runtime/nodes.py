@@ -57,6 +57,7 @@ class NodeInstance:
     params: tuple  # (ParamSpec, ...)
     body: Expr
     histories: tuple  # (History, ...) in slot order
+    where: object = None  # the definition's place in the source (a compiler Span), for reports
 
     @property
     def arg_names(self) -> tuple:

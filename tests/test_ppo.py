@@ -238,3 +238,88 @@ def test_without_an_architecture_rate_theta_steps_every_minibatch():
     omega0 = tr.model.omega.detach().clone()
     list(tr.run())
     assert len(steps) == 2 and torch.equal(tr.model.omega, omega0)
+
+
+# ---- non-finite values stop training, naming the step and the node ------------------------
+
+SHAKY = (
+    TASKS["cartpole"]
+    + """condition shaky(x: vec) {
+    param b: real = 0
+    return sqrt(x[0] + 0.05) + b
+}
+condition kink(x: vec) {
+    param w: real = 0
+    return sqrt(abs(w)) * x[0] - 0.01
+}
+"""
+)
+
+
+def nonfinite_trainer(cond: str, **overrides):
+    grammar = f"grammar {{\n    BT := seq(Cond, BT) | Act\n    Cond := {cond}(x)\n    Act := constant()\n}}\n"
+    return trainer(SHAKY + grammar, envs=2, rollout=16, steps=160, **overrides)
+
+
+def test_a_node_whose_output_goes_nan_stops_training_at_that_node():
+    from btc.runtime.train.finite import NonFinite
+
+    _, tr = nonfinite_trainer("shaky")
+    try:
+        list(tr.run())
+    except NonFinite as e:
+        assert e.what == "condition 'shaky' gave nan on these states"
+        assert e.node.name == "shaky" and (e.node.where.line, e.node.where.col) == (6, 11)
+        assert e.step == 24  # carts start within ±0.05: the first steps are finite, until one drifts left of -0.05
+    else:
+        raise AssertionError("no NonFinite")
+
+
+def test_a_non_finite_gradient_stops_training_before_any_step():
+    from btc.runtime.train.finite import NonFinite
+
+    _, tr = nonfinite_trainer("kink")
+    before = {k: v.clone() for k, v in tr.model.state_dict().items()}
+    try:
+        list(tr.run())
+    except NonFinite as e:
+        assert e.what == "the gradient of parameter 'w' of condition 'kink' is nan" and e.node.name == "kink"
+        assert e.step == 31  # the first update's rollout: 2 envs × 16 steps, one of them a reset step
+    else:
+        raise AssertionError("no NonFinite")
+    after = tr.model.state_dict()
+    assert all(torch.equal(before[k], after[k]) for k in before)  # no optimizer step was taken
+    assert all(torch.isfinite(v).all() for v in after.values())
+
+
+class NaNAfterTen(gym.Env):
+    """An environment whose eleventh step's observation is NaN."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(2, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        obs = np.full(2, np.nan if self.t > 10 else 0.0, dtype=np.float32)
+        return obs, 1.0, False, self.t >= 50, {}
+
+
+def test_an_environment_that_returns_nan_stops_training_at_that_step():
+    from btc.runtime.train.finite import NonFinite
+
+    gym.register("BtcTestNaNAfterTen-v0", entry_point=NaNAfterTen)
+    text = 'task t {\n    env = gym("BtcTestNaNAfterTen-v0")\n    input x = obs\n    actions = [a, b]\n}\n'
+    text += "grammar {\n    BT := seq(Cond, BT) | Act\n    Cond := affine(x)\n    Act := constant()\n}\n"
+    _, tr = trainer(text, envs=2, rollout=16, steps=160)
+    try:
+        list(tr.run())
+    except NonFinite as e:
+        assert e.what == "the environment returned nan in its observation" and e.node is None
+        assert e.step == 20  # each env's first ten steps were finite
+    else:
+        raise AssertionError("no NonFinite")

@@ -198,3 +198,24 @@ def test_ctrl_c_keeps_the_best_parameters_so_far():
     best = max(r["mean_return"] for r in seen)
     assert best == max(r["mean_return"] for r in result.history)
     assert result.model.omega.requires_grad  # usable for fine-tuning as it is
+
+
+def test_a_node_that_goes_nan_stops_synth_with_a_located_error_and_keeps_the_best_tree(tmp_path):
+    from test_ppo import SHAKY
+
+    source = tmp_path / "shaky.bt"
+    source.write_text(SHAKY + "grammar {\n    BT := seq(Cond, BT) | Act\n    Cond := shaky(x)\n    Act := constant()\n}\n")
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["synth", str(source), "-o", str(out), "--search", "2000", "--finetune", "1000", "--episodes", "5"])
+    assert r.exit_code == 1
+    assert r.stderr.endswith(
+        f"{source}:6:11: error: the search stopped at environment step 24: condition 'shaky' gave nan on these states; "
+        "check the node's body for a division, log, sqrt or exp that the states reach, or bound its parameters\n"
+        "    condition shaky(x: vec) {\n"
+        "              ^~~~~\n"
+    )
+    assert "  search: — stopped at step 24: condition 'shaky' gave nan on these states\n" in r.stderr
+    assert r.stdout.startswith("stopped during the search: kept the best tree found so far\n")
+    text = (out / "cartpole.bt").read_text()
+    assert "# Stopped: the search stopped at environment step 24: condition 'shaky' gave nan on these states." in text
+    assert load(str(out / "cartpole.bt")).trees

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from ..evaluate import Score, run_episodes
 from ..tick import TreePolicy
 from .checkpoint import Checkpoint, score_of, score_state
+from .finite import NonFinite
 from .ppo import PPOConfig, PPOTrainer
 from .soft import SoftGraph, graph_from_tree, tree_of
 
@@ -44,6 +45,7 @@ class FinetuneResult:
     history: list = field(default_factory=list)  # one dict per update
     interrupted: bool = False
     selection_steps: int = 0
+    failure: NonFinite | None = None  # what stopped it, when a value went non-finite
 
 
 def temperature_at(frac: float, start: float, end: float) -> float:
@@ -97,7 +99,7 @@ def finetune(
         cost = initial.steps  # what an evaluation costs, for the budget checks below
     if saved is None:
         best, history, steps = initial, [], 0
-    interrupted = False
+    interrupted, failure = False, None
     batch = config.envs * config.rollout
 
     def state(trainer_state: dict | None) -> dict:
@@ -143,10 +145,13 @@ def finetune(
                     checkpoint.save("finetune", state(trainer.state_dict()))
     except KeyboardInterrupt:
         interrupted = True
+    except NonFinite as e:
+        e.stage, e.step = "fine-tuning", e.step + selection
+        interrupted, failure = True, e
     if checkpoint is not None and not interrupted:
         checkpoint.save("finetune", state(None))
     best_root = root
     if best_state is not None:
         model.load_state_dict(best_state)
         best_root = tree_of(graph, model)
-    return FinetuneResult(best_root, best, initial, steps + selection, history, interrupted, selection)
+    return FinetuneResult(best_root, best, initial, steps + selection, history, interrupted, selection, failure)

@@ -33,6 +33,7 @@ from .checkpoint import Checkpoint
 from .config import Extract, SynthConfig
 from .extract import extract, weights_of
 from .finetune import FinetuneResult, finetune
+from .finite import NonFinite
 from .polish import PolishResult, polish
 from .ppo import PPOConfig, PPOTrainer
 from .prune import PruneReport, prune
@@ -73,6 +74,7 @@ class SearchResult:
     interrupted: bool = False
     # the parameters the search ended with, and the best by recent training return
     states: dict = field(default_factory=dict)
+    failure: NonFinite | None = None  # what stopped it, when a value went non-finite
 
 
 @dataclass
@@ -111,8 +113,14 @@ class Run:
 
     @property
     def interrupted(self) -> bool:
+        """Ctrl-C, SIGTERM or a non-finite value stopped a stage: the tree is the best so far."""
         stages = (self.search, self.finetuned, self.polished)
         return self.stopped or any(stage.interrupted for stage in stages if stage)
+
+    @property
+    def failure(self) -> NonFinite | None:
+        """The non-finite value that stopped a stage, if one did."""
+        return self.search.failure or (self.finetuned.failure if self.finetuned else None)
 
 
 def search(
@@ -150,6 +158,9 @@ def search(
                 checkpoint.save("search", {"trainer": trainer.state_dict(), "history": result.history})
     except KeyboardInterrupt:
         result.interrupted = True
+    except NonFinite as e:
+        e.stage = "the search"
+        result.interrupted, result.failure = True, e
     result.states["final"] = {k: v.detach().clone() for k, v in trainer.model.state_dict().items()}
     if trainer.best is not None:
         result.states["best"] = trainer.best
@@ -308,6 +319,14 @@ def prune_and_evaluate(task: Task, config: SynthConfig, tree: Tree) -> tuple[Tre
     return Tree(tree.name, root), report, score
 
 
+def stop_note(stage) -> str:
+    """What a stage's report says of how it stopped, when something stopped it."""
+    failure = getattr(stage, "failure", None)
+    if failure is not None:
+        return f"stopped at step {failure.step:,}: {failure.what}"
+    return "interrupted" if stage.interrupted else ""
+
+
 def run(
     graph: DerivationGraph,
     task: Task,
@@ -342,7 +361,7 @@ def run(
             on_stage(stage)
 
     finite = [r["mean_return"] for r in result.history if r["mean_return"] == r["mean_return"]]
-    ended(StageReport("search", soft=finite[-1] if finite else None, note="interrupted" if result.interrupted else ""))
+    ended(StageReport("search", soft=finite[-1] if finite else None, note=stop_note(result)))
     if not result.interrupted and config.finetune > 0:
         steps = config.finetune - extraction.env_steps
         out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint)
@@ -355,7 +374,7 @@ def run(
             kept = "kept the extracted tree: the budget held no update and its evaluation"
         elif tuned.root is extracted.root:
             kept = "kept the extracted tree: no evaluation beat it"
-        ended(StageReport("finetune", hard=tuned.score, note=kept or ("interrupted" if tuned.interrupted else "")))
+        ended(StageReport("finetune", hard=tuned.score, note=kept or stop_note(tuned)))
     if not out.interrupted and config.polish > 0:
         before = out.tree.root
         out.polished = polished = polish_tree(task, config, out.tree, report("polish"))

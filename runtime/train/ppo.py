@@ -42,6 +42,7 @@ from torch import nn
 from ..features import HistoryFeatures
 from .checkpoint import CheckpointError
 from .config import SynthConfig
+from .finite import NonFinite, culprit, finite, gradient_culprit, kinds
 from .soft import SoftGraph
 from .torch_ops import torch_ops
 
@@ -201,7 +202,7 @@ class PPOTrainer:
                 with torch.no_grad():
                     next_value = self.critic(torch.as_tensor(state.obs, dtype=dtype)).squeeze(-1).numpy()
                 adv, ret = gae(buf.rewards, buf.values, next_value, buf.terminated, buf.dones, buf.valid, cfg.gamma, cfg.gae_lambda)
-                stats = self._learn(buf, adv, ret, update)
+                stats = self._learn(buf, adv, ret, update, state.steps)
                 finished = tuple(self.returns[reported:])
                 reported = len(self.returns)
                 recent = self.returns[-max(10, 2 * cfg.envs) :]
@@ -276,8 +277,13 @@ class PPOTrainer:
             self.features.reset(state.first)
             hist = self.features.step(task.input_values(state.obs))
             obs_t = torch.as_tensor(state.obs, dtype=dtype)
+            inputs, hist_t = task.input_values(obs_t, torch_ops()), {k: torch.as_tensor(v, dtype=dtype) for k, v in hist.items()}
             with torch.inference_mode():
-                dist = self.model.distribution(self._value(obs_t, {k: torch.as_tensor(v, dtype=dtype) for k, v in hist.items()}))
+                policy = self.model(inputs, hist_t)
+                if not torch.isfinite(policy).all():
+                    what, node = culprit(self.model, inputs, hist_t)
+                    raise NonFinite(what, state.steps, node)
+                dist = self.model.distribution(policy)
                 action = self._sample(dist, state)
                 logp = self._log_prob(dist, action)
                 value = self.critic(obs_t).squeeze(-1)
@@ -285,6 +291,9 @@ class PPOTrainer:
             env_action = a if task.action.discrete else task.action.to_env(a)
             state.record(envs, env_action)
             next_obs, reward, term, trunc, _ = envs.step(env_action)
+            if not (finite(reward) and finite(next_obs)):
+                bad = "reward" if not finite(reward) else "observation"
+                raise NonFinite(f"the environment returned {kinds(reward if bad == 'reward' else next_obs)} in its {bad}", state.steps)
             valid = ~state.autoreset
             done = (term | trunc) & valid
             buf.put(t, state.obs, hist, a, logp.numpy(), value.numpy(), reward * valid, term & valid, done, valid)
@@ -308,7 +317,7 @@ class PPOTrainer:
         state.noise = torch.where(going, rho * state.noise + (1 - rho**2) ** 0.5 * fresh, fresh)
         return dist.mean + dist.stddev * state.noise
 
-    def _learn(self, buf: _Buffer, adv, ret, update: int) -> dict:
+    def _learn(self, buf: _Buffer, adv, ret, update: int, step: int) -> dict:
         cfg, task = self.cfg, self.task
         dtype = torch.get_default_dtype()
         idx = np.flatnonzero(buf.valid.reshape(-1))
@@ -357,6 +366,10 @@ class PPOTrainer:
                         loss = loss + v_loss
                     if cfg.arch_entropy and phase != 0:
                         loss = loss - cfg.arch_entropy * self.model.arch_entropy()
+                    if not torch.isfinite(loss):
+                        mb_inputs = {name: v[b] for name, v in inputs.items()}
+                        what, node = culprit(self.model, mb_inputs, {key: v[b] for key, v in hist.items()})
+                        raise NonFinite(f"the PPO loss is {kinds(loss.detach())} ({what})", step, node)
                     for opt in (self.opt_theta, self.opt_omega, self.opt_critic):
                         opt.zero_grad(set_to_none=True)
                     loss.backward()
@@ -365,8 +378,11 @@ class PPOTrainer:
                         groups.append((self.opt_theta, theta))
                     if phase != 0:
                         groups.append((self.opt_omega, omega))
-                    for opt, params in groups:
-                        nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True)
+                    norms = [nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True) for _, params in groups]
+                    if not all(torch.isfinite(n) for n in norms):  # before any step: the parameters stay finite
+                        what, node = gradient_culprit(self.model)
+                        raise NonFinite(what, step, node)
+                    for opt, _ in groups:
                         opt.step()
                     k += 1
                     with torch.no_grad():
@@ -380,10 +396,10 @@ class PPOTrainer:
                 p.requires_grad_(True)
         stats = {key: v / max(count, 1) for key, v in sums.items()}
         if cfg.critic_minibatches:
-            stats["value_loss"] = self._fit_critic(obs, b_ret, gen)
+            stats["value_loss"] = self._fit_critic(obs, b_ret, gen, step)
         return stats
 
-    def _fit_critic(self, obs, returns, gen) -> float:
+    def _fit_critic(self, obs, returns, gen, step: int) -> float:
         """``epochs`` passes over the rollout, ``critic_minibatches`` shuffled minibatches
         each; returns the mean loss."""
         cfg, size = self.cfg, len(obs)
@@ -397,7 +413,10 @@ class PPOTrainer:
                 loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - returns[b]) ** 2).mean()
                 self.opt_critic.zero_grad(set_to_none=True)
                 loss.backward()
-                nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True)
+                if not torch.isfinite(nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True)):
+                    raise NonFinite(
+                        f"the critic's loss or gradient is {kinds(loss.detach())} (returns up to {float(returns.abs().max()):.3g})", step
+                    )
                 self.opt_critic.step()
                 total, count = total + float(loss.detach()), count + 1
         return total / max(count, 1)
@@ -430,7 +449,7 @@ class _EnvState:
 
     def snapshot(self) -> dict:
         return {
-            "obs": _saved(self.obs),
+            "obs": torch.from_numpy(np.array(self.obs)),
             "autoreset": torch.from_numpy(self.autoreset.copy()),
             "first": torch.from_numpy(self.first.copy()),
             "ep_return": torch.from_numpy(self.ep_return.copy()),
@@ -445,7 +464,7 @@ class _EnvState:
         """Each env reset as its episode began and stepped through the actions since;
         its observation must be the one saved, or the environment is not deterministic."""
         envs.reset(seed=seed)
-        obs = _loaded(saved["obs"])
+        obs = saved["obs"].numpy().copy()  # the runtime sees every observation as one array (dicts flattened)
         state = cls(obs, envs.num_envs, seed)
         for i, env in enumerate(envs.envs):
             began = state.began[i] = saved["began"][i]
@@ -458,7 +477,7 @@ class _EnvState:
             for action in actions:
                 now, *_ = env.step(action)
             state.episode[i] = actions
-            if not _same(now, _row(obs, i)):
+            if not np.array_equal(now, obs[i]):
                 raise CheckpointError(
                     f"{task.env_id} did not come back to its saved state when replayed, so this run cannot be resumed: "
                     "its resets and steps are not determined by its seed and actions alone"
@@ -469,29 +488,6 @@ class _EnvState:
         state.ep_return = saved["ep_return"].numpy().copy()
         state.steps, state.noise = saved["steps"], saved["noise"]
         return state
-
-
-def _saved(obs):
-    """An observation batch as tensors (dict observations key by key)."""
-    if isinstance(obs, dict):
-        return {k: _saved(v) for k, v in obs.items()}
-    return torch.from_numpy(np.array(obs))
-
-
-def _loaded(obs):
-    if isinstance(obs, dict):
-        return {k: _loaded(v) for k, v in obs.items()}
-    return obs.numpy().copy()
-
-
-def _row(obs, i: int):
-    return {k: _row(v, i) for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
-
-
-def _same(a, b) -> bool:
-    if isinstance(a, dict):
-        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
-    return np.array_equal(np.asarray(a), np.asarray(b))
 
 
 class _Buffer:
