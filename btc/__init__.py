@@ -32,6 +32,8 @@ from btc._api import (
     show,
     soft_inputs,
     soft_model,
+    sweep,
+    sweep_table,
     synthesize,
 )
 from btc.compiler import CompileError, Program
@@ -64,5 +66,7 @@ __all__ = [
     "show",
     "soft_inputs",
     "soft_model",
+    "sweep",
+    "sweep_table",
     "synthesize",
 ]

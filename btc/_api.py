@@ -180,6 +180,59 @@ def synthesize(
         raise CompileError(None, str(e)) from None
 
 
+def sweep(
+    program: Program | str | os.PathLike,
+    seeds: list | range | str,
+    out: str | os.PathLike,
+    *,
+    grid: dict | None = None,
+    workers: int | None = None,
+    ray: str | None = None,
+    validation_episodes: int = 100,
+    on_trial: Callable[[Any, Any], None] | None = None,
+    force: bool = False,
+    **settings: Any,
+) -> Any:
+    """Synthesize a tree for every seed (a list, a range, or text like ``"0-9"``) and every
+    combination of ``grid``'s values (``{"lr": [0.01, 0.003]}``), with ``settings`` fixed,
+    each trial in a worker of its own: a local process pool of ``workers`` (default: the
+    machine's cores) or, with ``ray="local"`` or a cluster's address, Ray Tune trials of
+    one CPU each (``pip install 'btc[ray]'``).  ``out`` gets one folder per trial (what
+    ``btc synth -o`` writes), ``summary.csv`` (rewritten as each trial ends) and
+    ``best.bt``, the best tree by its score on ``validation_episodes`` episodes from seed
+    10,000,000 — never by the final episodes.  ``on_trial(trial, sweep)`` is called as
+    each trial ends.  Returns a ``Sweep``: ``.trials`` (``.status``, ``.score``,
+    ``.validation``, ``.folder``), ``.best``, ``.groups()``; ``btc.sweep_table(result)``
+    is the table ``btc sweep`` prints."""
+    from btc._sweep import parse_seeds
+    from btc._sweep import sweep as run_sweep
+
+    if not isinstance(program, Program):
+        program = load(program)
+    directory = os.fspath(out)
+    refuse_nonempty(directory, force)
+    if isinstance(seeds, str):
+        seeds = parse_seeds(seeds)
+    seeds = list(seeds)
+    if not seeds:
+        raise CompileError(None, "a sweep needs at least one seed")
+    grid = {k: list(v) for k, v in (grid or {}).items()}
+    for key, values in grid.items():
+        if not values:
+            raise CompileError(None, f"the sweep's values of '{key}' are empty: give at least one")
+    return run_sweep(
+        program, seeds, grid, directory, workers=workers, ray=ray, validation_episodes=validation_episodes, on_trial=on_trial, **settings
+    )
+
+
+def sweep_table(result: Any) -> str:
+    """A sweep's table for people: per combination of settings, the final score's mean ±
+    std over its seeds, the validation mean, the failed trials; then the best trial."""
+    from btc._sweep import table
+
+    return table(result)
+
+
 Treelike = Union[Program, Synthesis, str, "os.PathLike[str]"]
 
 

@@ -348,6 +348,102 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
         sys.exit(EXIT_SIGTERM if got else EXIT_SIGINT)
 
 
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--seeds", required=True, metavar="SEEDS", help="Seeds to run: 0-9, 0,3,5 or 0-2,7.")
+@click.option(
+    "-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force)."
+)
+@click.option("--force", is_flag=True, help="Write into a non-empty output directory.")
+@click.option(
+    "--set",
+    "sets",
+    multiple=True,
+    callback=_set_option,
+    metavar="KEY=V1,V2",
+    help="A synth setting, repeatable: one value fixes it, several are swept (every combination is a trial).",
+)
+@click.option("--workers", default=None, type=click.IntRange(min=1), help="Trials at a time on the local pool (default: the cores).")
+@click.option(
+    "--ray",
+    "ray_address",
+    is_flag=False,
+    flag_value="local",
+    default=None,
+    metavar="[ADDRESS]",
+    help="Run the trials as Ray Tune trials, one CPU each: on a local Ray, or the cluster at ADDRESS (pip install 'btc[ray]').",
+)
+@click.option(
+    "--validation-episodes",
+    default=100,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Episodes (from seed 10,000,000) that choose the best tree.",
+)
+@reports_errors
+def sweep(file, seeds, out, force, sets, workers, ray_address, validation_episodes):
+    """Synthesize FILE's tree for every seed and every combination of the swept settings,
+    each trial in a process of its own (or a Ray Tune trial with --ray), and gather them in
+    DIR: one folder per trial (what `btc synth -o` writes), summary.csv (a row per trial,
+    rewritten as each ends) and best.bt, the tree that did best on validation episodes —
+    never on the final ones.  Prints a line per trial as it ends and a table at the end:
+    the final score's mean ± std over seeds per setting.  Exit status 1 when a trial
+    failed, 130 on Ctrl-C (the finished trials are kept).
+
+    \b
+    Examples:
+      btc sweep examples/cartpole.bt --seeds 0-7 -o sweep/
+      btc sweep examples/acrobot.bt --seeds 0-2 --set lr=0.01,0.003 --set search=50000 -o sweep/
+      btc sweep examples/cartpole.bt --seeds 0-9 --ray -o sweep/
+      btc sweep examples/cartpole.bt --seeds 0-99 --ray 10.0.0.5:6379 -o sweep/
+    """
+    import math
+
+    import btc
+    from btc._sweep import parse_seeds
+
+    program = btc.load(file)
+    fixed, grid = {}, {}
+    for key, text in sets.items():
+        values = [_setting_values({key: part})[key] for part in text.split(",")]
+        if len(values) == 1:
+            fixed[key] = values[0]
+        else:
+            grid[key] = values
+    seed_list = parse_seeds(seeds)
+    total = len(seed_list) * math.prod(len(v) for v in grid.values())
+    done = [0]
+
+    def ended(trial, result):
+        done[0] += 1
+        if trial.score is not None:
+            s, v = trial.score, trial.validation
+            how = f"{s['mean']:.2f} ± {s['std']:.2f}" + (f", validation {v['mean']:.2f}" if v else "")
+        else:
+            how = "not scored"
+        note = "" if trial.status == "ok" else f" — {trial.status}"
+        click.echo(f"trial {done[0]}/{total} ({trial.label}): {how}, {trial.seconds:.0f}s{note}", err=True)
+
+    result = btc.sweep(
+        program,
+        seed_list,
+        out,
+        grid=grid,
+        workers=workers,
+        ray=ray_address,
+        validation_episodes=validation_episodes,
+        on_trial=ended,
+        force=force,
+        **fixed,
+    )
+    click.echo(btc.sweep_table(result))
+    click.echo(f"{len(result.trials)} trials in {result.seconds:.0f}s; wrote {os.path.join(out, 'summary.csv')}")
+    if result.interrupted:
+        sys.exit(EXIT_SIGINT)
+    if any(t.status != "ok" for t in result.trials):
+        sys.exit(EXIT_USER)
+
+
 @main.command("eval")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--episodes", "-n", default=100, show_default=True, type=click.IntRange(min=1), help="Episodes to run.")

@@ -1,0 +1,91 @@
+"""``btc sweep`` (btc/_sweep.py): seeds × settings as trials on the local process pool and
+on a local Ray, gathered into one directory — a folder per trial with the tree a plain
+``btc synth`` of that seed and those settings gives, summary.csv, best.bt chosen by
+validation episodes; a failing trial is reported and the others go on.  Budget: about 90 s."""
+
+import csv
+
+import pytest
+from click.testing import CliRunner
+from conftest import EXAMPLES
+
+import btc
+from btc._sweep import VALIDATION_SEED, parse_seeds
+from btc.compiler import CompileError
+from btc.compiler.cli import main
+
+TINY = {"search": 2048, "finetune": 1024, "eval_episodes": 10}
+
+
+def test_seeds_are_numbers_and_ranges():
+    assert parse_seeds("0-3") == [0, 1, 2, 3]
+    assert parse_seeds("0,3,5") == [0, 3, 5]
+    assert parse_seeds("0-2, 7, 1") == [0, 1, 2, 7]
+    with pytest.raises(CompileError, match="--seeds takes numbers and ranges like 0-9 or 0,3,5, not 'a'"):
+        parse_seeds("0,a")
+    with pytest.raises(CompileError, match="the seed range 5-2 is empty: write it low-high"):
+        parse_seeds("5-2")
+
+
+def rows(directory):
+    with open(directory / "summary.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_pool_sweep_gathers_every_trial_and_picks_the_best_by_validation(tmp_path):
+    out = tmp_path / "sweep"
+    result = btc.sweep(EXAMPLES / "cartpole.bt", "0-1", out, grid={"lr": [0.01, 0.003]}, workers=2, validation_episodes=5, **TINY)
+    assert [t.status for t in result.trials] == ["ok"] * 4
+    table = rows(out)
+    assert [(r["seed"], r["lr"]) for r in table] == [("0", "0.01"), ("1", "0.01"), ("0", "0.003"), ("1", "0.003")]
+    best = max(result.trials, key=lambda t: t.validation["mean"])
+    assert result.best is best and result.best.validation["seed"] == VALIDATION_SEED
+    assert (out / "best.bt").read_text().startswith(f"# The best of 4 trials by validation (5 episodes from seed {VALIDATION_SEED}")
+    # a trial is the run `btc synth` makes with its seed and settings
+    alone = btc.synthesize(EXAMPLES / "cartpole.bt", seed=1, lr=0.003, **TINY)
+    trial = result.trials[3]
+    assert btc.show(out / trial.folder / "cartpole.bt") == btc.show(alone)
+    assert trial.score["returns"] == alone.score.returns
+    assert (
+        "btc synth cartpole.bt --seed 1 --set search=2048 --set finetune=1024 --set eval_episodes=10 --set lr=0.003 -o OUT"
+        in (out / trial.folder / "cartpole.bt").read_text()
+    )
+    text = btc.sweep_table(result)
+    assert text.splitlines()[0].split("  ")[0] == "settings" and "final score (mean of seeds ± std)" in text.splitlines()[0]
+    assert f"best tree by validation: trial {best.index} ({best.label})" in text
+
+
+def test_a_failing_trial_is_reported_and_the_sweep_exits_1(tmp_path):
+    from test_ppo import SHAKY
+
+    source = tmp_path / "shaky.bt"
+    source.write_text(SHAKY + "grammar {\n    BT := seq(Cond, BT) | Act\n    Cond := shaky(x)\n    Act := constant()\n}\n")
+    r = CliRunner().invoke(main, ["sweep", str(source), "--seeds", "0", "-o", str(tmp_path / "s"), "--set", "search=2000"])
+    assert r.exit_code == 1, r.output
+    assert "trial 1/1 (seed = 0): not scored" in r.stderr
+    assert "stopped: the search stopped at environment step 24: condition 'shaky' gave nan on these states" in r.stderr
+    assert rows(tmp_path / "s")[0]["status"].startswith("stopped: the search stopped at environment step 24")
+
+
+def test_cli_sweep_mistakes_are_reported(tmp_path):
+    runner = CliRunner()
+    r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "x", "-o", str(tmp_path / "a")])
+    assert r.exit_code == 1 and "--seeds takes numbers and ranges" in r.stderr
+    r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0", "--set", "gamma=0.9,1.5", "-o", str(tmp_path / "b")])
+    assert r.exit_code == 1 and "synth setting 'gamma' must be between 0 and 1" in r.stderr
+    (tmp_path / "c").mkdir()
+    (tmp_path / "c" / "x").write_text("")
+    r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0", "-o", str(tmp_path / "c")])
+    assert r.exit_code == 1 and "is not empty" in r.stderr
+
+
+def test_a_ray_sweep_runs_tune_trials_and_gathers_the_same_trees(tmp_path):
+    pytest.importorskip("ray.tune")
+    pool, ray = tmp_path / "pool", tmp_path / "ray"
+    btc.sweep(EXAMPLES / "cartpole.bt", [0, 1], pool, validation_episodes=5, **TINY)
+    result = btc.sweep(EXAMPLES / "cartpole.bt", [0, 1], ray, ray="local", validation_episodes=5, **TINY)
+    assert [t.status for t in result.trials] == ["ok", "ok"]
+    for t in result.trials:
+        for name in ("cartpole.bt", "extracted.bt", "graph.pt"):
+            assert (ray / t.folder / name).read_bytes() == (pool / t.folder / name).read_bytes(), name
+    assert [r["validation_mean"] for r in rows(ray)] == [r["validation_mean"] for r in rows(pool)]
