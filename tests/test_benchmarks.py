@@ -52,3 +52,13 @@ def test_every_suite_task_is_task_grammar_and_budget_only():
     for path in sorted((ROOT / "benchmarks" / "new_tasks").glob("*.bt")):
         overrides = btc.load(path).synth.overrides()
         assert set(overrides) <= {"search", "finetune", "polish", "depth"}, (path.name, overrides)
+
+
+def test_the_readmes_fuzz_figures_are_the_result_file_rendered():
+    import json
+
+    bench = load_script("fuzz")
+    data = json.loads((RESULTS / "fuzz.json").read_text())
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert bench.render(data) in readme, "re-render the figures: python benchmarks/fuzz.py --render benchmarks/results/fuzz.json"
+    assert data["fuzz"]["examples"] >= 100_000 and data["command"] in readme

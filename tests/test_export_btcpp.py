@@ -4,6 +4,7 @@ header is compiled with the library and the tree, ticked by BT.CPP, must act as 
 tick interpreter does."""
 
 import math
+import shutil
 import subprocess
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -16,10 +17,12 @@ from conftest import GOLDEN, golden
 
 from btc.compiler import CompileError
 from btc.compiler.backends import export
+from btc.compiler.backends._cpp_names import CPP_GLOBAL_NAMES
 from btc.compiler.backends.btcpp import BUILTIN_IDS, FACTORY_IDS, RESERVED_PORTS, port_name, type_id
 from btc.compiler.cli import main
 
 CONTROLS = {"ReactiveSequence", "ReactiveFallback"}
+PREFIX_INCLUDE = es.BTCPP_PREFIX / "include" if es.BTCPP_PREFIX else None
 FORBIDDEN = set(" \t\n\r<>&\"'/\\:*?|.")
 
 
@@ -140,6 +143,80 @@ def test_a_tree_named_root_or_std_is_refused(name, why):
     with pytest.raises(CompileError) as info:
         export(prog, tree, "btcpp", name)
     assert info.value.message == f"'{name}' cannot name the BehaviorTree.CPP tree: {why}; pass --name NAME with another name"
+
+
+GLOBAL_CLASH = (
+    "the header's namespace would clash with a name that the C and C++ standard headers or BehaviorTree.CPP's "
+    "declare at global scope (a function, type, variable, macro or namespace)"
+)
+
+
+@pytest.mark.parametrize(
+    ("name", "why"),
+    [
+        *[(n, GLOBAL_CLASH) for n in ("sin", "exp", "abs", "printf", "time", "index", "size_t", "EOF", "NULL", "linux", "nlohmann")],
+        ("BT", "the header's namespace would reopen BehaviorTree.CPP's namespace BT"),
+    ],
+)
+def test_a_tree_named_like_a_global_of_the_headers_is_refused(name, why):
+    """``namespace sin`` after <cmath> is 'redeclared as different kind of entity': refused
+    with the way out, not written as a header that does not compile."""
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    with pytest.raises(CompileError) as info:
+        export(prog, tree, "btcpp", name)
+    assert info.value.message == f"'{name}' cannot name the BehaviorTree.CPP tree: {why}; pass --name NAME with another name"
+    assert export(prog, tree, "c", name)  # the C export's identifiers are NAME_act, NAME_state, …: no clash
+
+
+def test_cli_refuses_a_tree_name_that_would_clash_in_cpp(tmp_path):
+    hand = Path(__file__).resolve().parent.parent / "examples" / "cartpole_hand.bt"
+    result = CliRunner().invoke(main, ["export", str(hand), "-t", "btcpp", "--name", "exp", "-o", str(tmp_path)])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert result.output == f"btc: error: 'exp' cannot name the BehaviorTree.CPP tree: {GLOBAL_CLASH}; pass --name NAME with another name\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["cartpole", "Context", "vector", "string", "assert", "policy"])
+def test_names_only_std_declares_or_function_like_macros_are_fine(name):
+    prog, tree = es.hand_trees()["cartpole_hand"]
+    assert f"namespace {name}\n" in export(prog, tree, "btcpp", name)[f"{name}_nodes.hpp"]
+
+
+@pytest.mark.parametrize(("node", "expected"), [("BT", "BTNode"), ("EOF", "EOFNode"), ("NULL", "NULLNode"), ("exp", "Exp")])
+def test_a_node_type_is_never_named_like_a_macro_or_bt(node, expected):
+    assert type_id(node, set()) == expected
+
+
+needs_gxx = pytest.mark.skipif(shutil.which("g++") is None, reason="needs g++")
+
+
+@needs_gxx
+def test_the_list_of_global_names_holds_every_clash_this_compiler_finds():
+    """compiler/backends/_cpp_names.py against this g++: every name that cannot be a global
+    namespace after the standard headers BT.CPP includes is refused (with BT.CPP installed,
+    after its bt_factory.h too)."""
+    import cpp_names
+
+    found = cpp_names.clashes("g++", str(PREFIX_INCLUDE) if PREFIX_INCLUDE else None)
+    assert {"sin", "exp", "printf", "abs", "EOF"} <= found
+    missing = sorted(found - CPP_GLOBAL_NAMES)
+    assert not missing, (
+        f"refresh the list: python tests/cpp_names.py{' -I ' + str(PREFIX_INCLUDE) if PREFIX_INCLUDE else ''} ({missing[:20]})"
+    )
+
+
+@needs_gxx
+def test_a_header_namespace_of_every_other_name_compiles(tmp_path):
+    """The refusal is no wider than it needs: the example trees' names and a few more open
+    a namespace beside the headers without complaint."""
+    import cpp_names
+
+    names = ["cartpole", "pendulum", "acrobot", "mountaincar", "Context", "vector", "assert", "policy", "tree"]
+    assert not set(names) & CPP_GLOBAL_NAMES
+    source = "".join(f"#include <{h}>\n" for h in cpp_names.HEADERS) + "".join(f"namespace {n} {{ int x; }}\n" for n in names)
+    (tmp_path / "ok.cpp").write_text(source)
+    done = subprocess.run(["g++", "-std=gnu++17", "-fsyntax-only", str(tmp_path / "ok.cpp")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
 
 
 def test_cli_refuses_a_tree_name_that_btcpp_refuses(tmp_path):

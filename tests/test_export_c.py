@@ -103,11 +103,47 @@ def test_parameters_are_printed_exactly(tmp_path):
     assert "static const double p1_b[3] = {0.1, 0.3333333333333333, 5e-324};" in source
 
 
-@pytest.mark.parametrize("bad, why", [("int", "is a C keyword"), ("my-tree", "is not an identifier"), ("__x", "is reserved")])
+@pytest.mark.parametrize(
+    "bad, why",
+    [("int", "is a C keyword"), ("my-tree", "is not an identifier"), ("__x", "is reserved"), ("_x", "is reserved"), ("_", "is reserved")],
+)
 def test_names_that_cannot_prefix_c_identifiers_are_refused(bad, why):
     prog, tree = es.hand_trees()["cartpole_hand"]
     with pytest.raises(CompileError, match=f"'{re.escape(bad)}' cannot name the generated C code: it {why}"):
         export(prog, tree, "c", bad)
+
+
+# Names that the C library declares (functions, variables, types) or defines as macros,
+# and `linux`, a macro in GNU mode: the export's identifiers are NAME_act, NAME_state,
+# NAME_OBS_DIM, …, so none of them clashes.
+LIBC_NAMES = {
+    "exp": "pendulum_pid",
+    "sin": "acrobot_linear",
+    "printf": "cartpole_hand",
+    "time": "pendulum_every",
+    "index": "mountaincar_pump",
+    "abs": "cartpole_every",
+    "errno": "condition_only",
+    "stdin": "cartpole_hand",
+    "EOF": "pendulum_pid",
+    "NULL": "acrobot_linear",
+    "linux": "cartpole_hand",
+    "size_t": "mountaincar_pump",
+}
+
+
+@pytest.mark.parametrize("std", ["-std=c99", "-std=gnu11"])
+def test_a_tree_named_like_a_c_library_name_compiles_and_acts_the_same(tmp_path, std):
+    exports = {}
+    for name, tree_name in LIBC_NAMES.items():
+        prog, tree = es.hand_trees()[tree_name]
+        exports[name] = (prog.task, export(prog, tree, "c", name))
+    driver = es.CDriver(tmp_path, exports, flags=[std])
+    for name, tree_name in LIBC_NAMES.items():
+        prog, tree = es.hand_trees()[tree_name]
+        states = es.random_states(prog.task, 200, seed=1)
+        expected = es.reference_actions(prog.task, tree, states, reset_every=50)
+        es.assert_same_actions(prog.task, expected, driver.actions(name, states, 50))
 
 
 def test_golden_cartpole():

@@ -25,6 +25,7 @@ from btc.runtime.tree import CONTROL, Fallback, leaves, structure
 from .._format import c_double, exact
 from .._print import expr_text
 from .._source import CompileError
+from ._cpp_names import CPP_GLOBAL_NAMES
 from ._ops import Act, Cond, Lowered, lower_inputs, lower_leaf, size
 from ._templates import render
 from .c import CWriter, check_identifier, obs_fill, obs_params
@@ -62,7 +63,7 @@ def port_name(param: str, taken: set) -> str:
 def type_id(node_name: str, taken: set) -> str:
     """CamelCase of the node's name (``const_`` → ``Const``), made unique."""
     base = "".join(part[:1].upper() + part[1:] for part in node_name.split("_") if part) or "Node"
-    if base in BUILTIN_IDS:
+    if base in BUILTIN_IDS or base in CPP_GLOBAL_NAMES:  # a class ``EOF`` or ``BT`` would not compile
         base += "Node"
     name, k = base, 2
     while name in taken:
@@ -73,7 +74,9 @@ def type_id(node_name: str, taken: set) -> str:
 def check_tree_id(name: str, types: list) -> None:
     """Refuse (rather than silently rename) a tree name that BT.CPP refuses as the ID of
     a ``<BehaviorTree>`` when it loads the XML: ``Root``, or the ID of a registered node
-    type — its own built-ins and the types that this export registers."""
+    type — its own built-ins and the types that this export registers; and one that
+    cannot be the header's global namespace: ``std``, or a name that the headers declare
+    at global scope (``sin``, ``printf``, ``time``, ``EOF``, ``BT``: _cpp_names.py)."""
     reason = None
     if name in RESERVED_TREE_IDS:
         reason = f"BehaviorTree.CPP reserves '{name}'"
@@ -81,6 +84,13 @@ def check_tree_id(name: str, types: list) -> None:
         reason = "BT.CPP refuses a tree whose ID is a registered node type, and BT.CPP registers this one itself"
     elif name == "std":
         reason = "the header's namespace would reopen namespace std, which C++ forbids"
+    elif name == "BT":
+        reason = "the header's namespace would reopen BehaviorTree.CPP's namespace BT"
+    elif name in CPP_GLOBAL_NAMES:
+        reason = (
+            "the header's namespace would clash with a name that the C and C++ standard headers or BehaviorTree.CPP's "
+            "declare at global scope (a function, type, variable, macro or namespace)"
+        )
     else:
         for t in types:
             if t.id == name:

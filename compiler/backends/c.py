@@ -41,8 +41,8 @@ def check_identifier(name: str, language: str = "C") -> None:
         reason = "is not an identifier (letters, digits and _, not starting with a digit)"
     elif name in C_KEYWORDS or (language == "C++" and name in CPP_KEYWORDS):
         reason = f"is a {language} keyword"
-    elif name.startswith("__") or re.match(r"_[A-Z]", name):
-        reason = f"is reserved in {language} (it starts with __ or _ and a capital)"
+    elif name.startswith("_"):
+        reason = f"is reserved in {language} (names that start with _ are the implementation's at global scope)"
     if reason:
         raise CompileError(None, f"'{name}' cannot name the generated {language} code: it {reason}; pass --name NAME")
 
