@@ -62,3 +62,13 @@ def test_the_readmes_fuzz_figures_are_the_result_file_rendered():
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert bench.render(data) in readme, "re-render the figures: python benchmarks/fuzz.py --render benchmarks/results/fuzz.json"
     assert data["fuzz"]["examples"] >= 100_000 and data["command"] in readme
+
+
+def test_the_readmes_sweep_table_is_the_result_file_rendered():
+    import json
+
+    bench = load_script("sweep")
+    data = json.loads((RESULTS / "sweep.json").read_text())
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert bench.render(data) in readme, "re-render the table: python benchmarks/sweep.py --render benchmarks/results/sweep.json"
+    assert all(row["same_trees"] for row in data["rows"]) and data["rows"][0]["seeds"] >= 8
