@@ -245,14 +245,24 @@ def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> Non
 
 def _on_ray(specs: list, address: str, gathered: Callable[[dict], None]) -> None:
     """Ray Tune trials, one CPU each, on the cluster at ``address`` ("local": start one
-    on this machine).  Each trial reports its scores and hands its files back as a Tune
-    checkpoint, which the driver unpacks."""
+    on this machine).  Each trial reports its scores and its files (base64, in the result
+    itself, so no storage shared between the machines is needed), gathered as each
+    trial reports."""
     try:
         os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # Tune's older reporter, which verbose=0 silences
         import ray
         from ray import tune
     except ImportError:
         raise CompileError(None, "--ray needs Ray Tune: pip install 'btc[ray]'") from None
+
+    done: set = set()
+
+    class Gather(tune.Callback):
+        def on_trial_result(self, iteration, trials, trial, result, **info):
+            if "btc_trial" in result:
+                out = _decoded(result["btc_trial"])
+                done.add(out["index"])
+                gathered(out)
 
     started = not ray.is_initialized()
     if started:
@@ -265,15 +275,13 @@ def _on_ray(specs: list, address: str, gathered: Callable[[dict], None]) -> None
             tuner = tune.Tuner(
                 tune.with_resources(_ray_trainable, {"cpu": 1}),
                 param_space={"spec": tune.grid_search(specs)},
-                run_config=tune.RunConfig(storage_path=storage, name="btc-sweep", verbose=0),
+                run_config=tune.RunConfig(storage_path=storage, name="btc-sweep", verbose=0, callbacks=[Gather()]),
             )
             results = tuner.fit()
             for r in (results[i] for i in range(len(results))):
-                if r.checkpoint is None:
-                    gathered(_lost((r.config or {})["spec"], r.error))
-                    continue
-                with r.checkpoint.as_directory() as folder:
-                    gathered(_unpacked(folder))
+                spec = (r.config or {}).get("spec")
+                if spec is not None and spec["index"] not in done:
+                    gathered(_lost(spec, r.error))
     finally:
         if started:
             ray.shutdown()
@@ -282,14 +290,29 @@ def _on_ray(specs: list, address: str, gathered: Callable[[dict], None]) -> None
 def _ray_trainable(config: dict) -> None:
     from ray import tune
 
-    with tempfile.TemporaryDirectory() as folder:
-        out = _pack(run_trial(config["spec"]), folder)
-        metrics = {"validation_mean": out["validation"]["mean"] if out["validation"] else float("nan")}
-        tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(folder))
+    out = run_trial(config["spec"])
+    tune.report({"validation_mean": out["validation"]["mean"] if out["validation"] else float("nan"), "btc_trial": _encoded(out)})
+
+
+def _encoded(out: dict) -> str:
+    import base64
+    import json
+
+    files = {name: base64.b64encode(data).decode() for name, data in out["files"].items()}
+    return json.dumps({**out, "files": files})
+
+
+def _decoded(text: str) -> dict:
+    import base64
+    import json
+
+    out = json.loads(text)
+    out["files"] = {name: base64.b64decode(data) for name, data in out["files"].items()}
+    return out
 
 
 def _pack(out: dict, folder: str) -> dict:
-    """A trial's result as a folder: its files under files/, the rest in trial.json."""
+    """A pool worker's result as a folder: its files under files/, the rest in trial.json."""
     import json
 
     os.makedirs(os.path.join(folder, "files"), exist_ok=True)
