@@ -69,31 +69,33 @@ def test_an_environment_that_does_not_replay_is_refused():
         next(second.run(resume=state))
 
 
-SMALL = {"search": 4096, "finetune": 2048, "polish": 600, "eval_episodes": 10, "checkpoint_every": 2}
+SMALL = {"search": 4096, "finetune": 2048, "polish": 3000, "eval_episodes": 10, "checkpoint_every": 2}
 
 
 def stop_at(stage: str, update: int):
     def progress(name, row):
-        if name == stage and row.get("update") == update:
+        if name == stage and row.get("update", row.get("generation")) == update:
             raise KeyboardInterrupt
 
     return progress
 
 
-@pytest.mark.parametrize("stage", ["search", "finetune"])
-def test_a_run_stopped_by_ctrl_c_resumes_to_the_tree_of_a_run_that_never_stopped(tmp_path, stage):
+@pytest.mark.parametrize("stage, at", [("search", 5), ("finetune", 5), ("polish", 0)])
+def test_a_run_stopped_by_ctrl_c_resumes_to_the_tree_of_a_run_that_never_stopped(tmp_path, stage, at):
     program = btc.load(EXAMPLES / "cartpole.bt")
     whole = btc.synthesize(program, **SMALL)
     path = tmp_path / "checkpoint.pt"
-    stopped = btc.synthesize(program, progress=stop_at(stage, 5), checkpoint=path, **SMALL)
+    stopped = btc.synthesize(program, progress=stop_at(stage, at), checkpoint=path, **SMALL)
     assert stopped.interrupted and path.exists()
     seen = []
     resumed = btc.synthesize(
         program, progress=lambda name, row: seen.append((name, row.get("update"))), checkpoint=path, resume=True, **SMALL
     )
     assert not resumed.interrupted
-    # it went on from the last checkpoint (update 4 of the stage), not from the start
-    assert seen[0] == (stage, 5) and ("search" not in dict(seen) or stage == "search")
+    if stage == "polish":  # polishing has no checkpoint of its own: it starts again from fine-tuning's tree
+        assert {name for name, _ in seen} == {"polish"}
+    else:  # it went on from the last checkpoint (update 4 of the stage), not from the start
+        assert seen[0] == (stage, 5) and ("search" not in dict(seen) or stage == "search")
     assert btc.show(resumed) == btc.show(whole)
     assert resumed.score.returns == whole.score.returns
     (tmp_path / "a").mkdir()
