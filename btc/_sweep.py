@@ -311,17 +311,16 @@ def _decoded(text: str) -> dict:
     return out
 
 
-def _pack(out: dict, folder: str) -> dict:
+def _pack(out: dict, folder: str) -> None:
     """A pool worker's result as a folder: its files under files/, the rest in trial.json."""
     import json
 
     os.makedirs(os.path.join(folder, "files"), exist_ok=True)
-    for name, data in out.pop("files").items():
+    for name, data in out["files"].items():
         with open(os.path.join(folder, "files", name), "wb") as f:
             f.write(data)
     with open(os.path.join(folder, "trial.json"), "w") as f:
-        json.dump(out, f)
-    return out
+        json.dump({k: v for k, v in out.items() if k != "files"}, f)
 
 
 def _unpacked(folder: str) -> dict:
