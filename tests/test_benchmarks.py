@@ -72,3 +72,12 @@ def test_the_readmes_sweep_table_is_the_result_file_rendered():
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert bench.render(data) in readme, "re-render the table: python benchmarks/sweep.py --render benchmarks/results/sweep.json"
     assert all(row["same_trees"] for row in data["rows"]) and data["rows"][0]["seeds"] >= 8
+
+
+def test_the_readmes_speed_tables_are_the_result_file_rendered():
+    import json
+
+    bench = load_script("speed")
+    data = json.loads((RESULTS / "speed.json").read_text())
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert bench.render(data) in readme, "re-render the tables: python benchmarks/speed.py --render benchmarks/results/speed.json"
