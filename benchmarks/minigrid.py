@@ -3,7 +3,9 @@ synthesized on the small instance only (Empty 5×5 with random starts,
 examples/minigrid_empty.bt; SimpleCrossing N9S1, examples/minigrid_crossing.bt) and the same
 tree, unchanged, is scored on every cell: Empty 5×5 … 100×100, Crossing N9S1 … N21S9 and
 LavaCrossing N9S1 … N11S5 (zero-shot, with the Crossing tree).  The hand-written tree of
-examples/minigrid_hand.bt is scored on the same cells as a check of what the inputs allow.
+examples/minigrid_hand.bt is scored on the same cells as a check of what the inputs allow,
+and ``--methods optimum`` finds the ceiling: the best return any policy over left, right and
+forward can reach from each episode's start (breadth-first search over cell and heading).
 
 Every cell is scored by ``btc.evaluate(tree, env='gym(...)')``: episode i starts from
 ``reset(seed=i)``; mean ± std of the return and the success rate (the fraction of episodes
@@ -61,13 +63,19 @@ class Cell:
     task: str  # the table's row group
     instance: str  # the table's column
     tree: str  # which trained tree runs here: "empty" or "crossing"
-    env: str  # the env expression given to btc.evaluate
+    env_id: str
+    kwargs: tuple  # ((keyword, value), ...) given to gym.make
     paper: tuple | None  # (ours, PPO, PPO-abs): each (mean, std, success rate)
 
+    @property
+    def env(self) -> str:
+        """The env expression given to btc.evaluate: ``gym("ID", size = 16)``."""
+        args = "".join(f", {k} = {'none' if v is None else v}" for k, v in self.kwargs)
+        return f'gym("{self.env_id}"{args})'
 
-def empty(size: int, random_start: bool = True) -> str:
-    start = ", agent_start_pos = none" if random_start else ""
-    return f'gym("MiniGrid-Empty-5x5-v0", size = {size}{start})'
+
+def empty(size: int, random_start: bool = True) -> tuple:
+    return ("MiniGrid-Empty-5x5-v0", (("size", size),) + ((("agent_start_pos", None),) if random_start else ()))
 
 
 # The paper's Table 3 ("Table 3: Performance and success rate (in parentheses) comparison
@@ -91,12 +99,10 @@ P = {
 }
 
 CELLS = [
-    *[Cell(f"empty-{n}", "Empty", f"{n}×{n}", "empty", empty(n), P[f"empty-{n}"]) for n in (5, 6, 8, 16, 100)],
-    *[Cell(f"empty-fixed-{n}", "Empty, fixed start", f"{n}×{n}", "empty", empty(n, False), None) for n in (5, 6, 8, 16, 100)],
+    *[Cell(f"empty-{n}", "Empty", f"{n}×{n}", "empty", *empty(n), P[f"empty-{n}"]) for n in (5, 6, 8, 16, 100)],
+    *[Cell(f"empty-fixed-{n}", "Empty, fixed start", f"{n}×{n}", "empty", *empty(n, False), None) for n in (5, 6, 8, 16, 100)],
     *[
-        Cell(
-            f"crossing-N{s}S{k}", "Crossing", f"N{s}S{k}", "crossing", f'gym("MiniGrid-SimpleCrossingS{s}N{k}-v0")', P[f"crossing-N{s}S{k}"]
-        )
+        Cell(f"crossing-N{s}S{k}", "Crossing", f"N{s}S{k}", "crossing", f"MiniGrid-SimpleCrossingS{s}N{k}-v0", (), P[f"crossing-N{s}S{k}"])
         for s, k in ((9, 1), (9, 2), (9, 3), (11, 5))
     ],
     Cell(
@@ -104,11 +110,12 @@ CELLS = [
         "Crossing",
         "N21S9",
         "crossing",
-        'gym("MiniGrid-SimpleCrossingS9N1-v0", size = 21, num_crossings = 9)',
+        "MiniGrid-SimpleCrossingS9N1-v0",
+        (("size", 21), ("num_crossings", 9)),
         P["crossing-N21S9"],
     ),
     *[
-        Cell(f"lava-N{s}S{k}", "LavaCrossing", f"N{s}S{k}", "crossing", f'gym("MiniGrid-LavaCrossingS{s}N{k}-v0")', P[f"lava-N{s}S{k}"])
+        Cell(f"lava-N{s}S{k}", "LavaCrossing", f"N{s}S{k}", "crossing", f"MiniGrid-LavaCrossingS{s}N{k}-v0", (), P[f"lava-N{s}S{k}"])
         for s, k in ((9, 1), (9, 2), (9, 3), (11, 5))
     ],
 ]
@@ -151,6 +158,48 @@ def score_cell(tree, cell: Cell, episodes: int, seconds: float | None) -> dict:
     )
 
 
+def optimal_return(cell: Cell, seed: int) -> float:
+    """The best return any policy over left, right and forward can reach from
+    ``reset(seed=seed)`` of the cell's environment: a breadth-first search over (cell,
+    heading) from the start, walls and lava closed, to the nearest goal; minigrid's reward
+    ``1 − 0.9 · steps / max_steps`` for the fewest steps, 0 where the goal cannot be
+    reached within ``max_steps``.  The table's ceiling."""
+    from collections import deque
+
+    import gymnasium as gym
+    from minigrid.core.constants import DIR_TO_VEC
+
+    env = gym.make(cell.env_id, **dict(cell.kwargs))
+    env.reset(seed=seed)
+    u = env.unwrapped
+    start = (int(u.agent_pos[0]), int(u.agent_pos[1]), int(u.agent_dir))
+    steps = {start: 0}
+    queue = deque([start])
+    while queue:
+        x, y, d = state = queue.popleft()
+        if steps[state] >= u.max_steps:
+            break
+        dx, dy = DIR_TO_VEC[d]
+        ahead = u.grid.get(x + dx, y + dy)
+        if ahead is not None and ahead.type == "goal":
+            env.close()
+            return 1 - 0.9 * (steps[state] + 1) / u.max_steps
+        moves = [(x, y, (d - 1) % 4), (x, y, (d + 1) % 4)]
+        if ahead is None or (ahead.can_overlap() and ahead.type != "lava"):
+            moves.append((x + int(dx), y + int(dy), d))
+        for nxt in moves:
+            if nxt not in steps:
+                steps[nxt] = steps[state] + 1
+                queue.append(nxt)
+    env.close()
+    return 0.0
+
+
+def score_optimum(cell: Cell, episodes: int) -> dict:
+    returns = [optimal_return(cell, seed) for seed in range(episodes)]
+    return dict(mean=float(np.mean(returns)), episodes=len(returns))
+
+
 def train(family: str, seed: int, settings: dict) -> dict:
     start = time.perf_counter()
     result = btc.synthesize(EXAMPLES[family], seed=seed, **settings)
@@ -190,16 +239,19 @@ def render(data: dict) -> str:
     rows = data["rows"]
     ours = [r for r in rows if r["method"] == "ours"]
     hand = [r for r in rows if r["method"] == "hand"]
+    optimum = data.get("optimum", {})
     lines = [
         f"MiniGrid generalisation (the paper's Table 3), {data['machine']}; {data['date']}"
         + (f", btc at {data['commit']}" if data.get("commit") else "")
         + ". "
         "Mean return ± std (success rate); ours pooled over its seeds' episodes; "
         "each tree trained on the instance marked * only, then run unchanged on every cell; "
+        "the optimum is the best return any policy over left/right/forward reaches, found by breadth-first search, "
+        "on episodes 0, 1, … of each cell; "
         "the paper's columns copied from its Table 3.",
         "",
-        "| task | instance | ours (synthesized) | episodes (seeds) | hand-written tree | paper: ours | paper: PPO | paper: PPO-abs |",
-        "|---|---|---|---:|---|---|---|---|",
+        "| task | instance | ours (synthesized) | episodes (seeds) | hand-written tree | optimum (BFS) | paper: ours | paper: PPO | paper: PPO-abs |",
+        "|---|---|---|---:|---|---:|---|---|---|",
     ]
     for cell in CELLS:
         mine, theirs = pooled([r for r in ours], cell.label), pooled(hand, cell.label)
@@ -216,6 +268,7 @@ def render(data: dict) -> str:
                     fmt(*mine[:3]) if mine else "",
                     f"{mine[3]:,} ({mine[4]})" if mine else "",
                     fmt(*theirs[:3]) if theirs else "",
+                    f"{optimum[cell.label]['mean']:.3f}" if cell.label in optimum else "",
                     *paper,
                 ]
             )
@@ -226,7 +279,7 @@ def render(data: dict) -> str:
         lines.append(f"- {r['tree']}, seed {r['seed']}: {r['env_steps']:,} steps, {r['train_s']:.0f} s, {r['nodes']} nodes")
         if r.get("shown"):
             lines += ["", "  ```", *[f"  {line}" for line in r["shown"].rstrip("\n").split("\n")], "  ```", ""]
-    commands = sorted({r["command"] for r in rows if r.get("command")})
+    commands = sorted({r["command"] for r in [*rows, *optimum.values()] if r.get("command")})
     lines += ["", "Commands (each row records its own):", "", *[f"    {c}" for c in commands]]
     return "\n".join(lines) + "\n"
 
@@ -253,7 +306,10 @@ def main(argv=None) -> None:
     ap.add_argument("--cells", type=lambda s: s.split(","), default=None, help="comma-separated cell labels or families (default: all)")
     ap.add_argument("--cell-seconds", type=float, default=None, help="stop a cell's evaluation after this many seconds")
     ap.add_argument(
-        "--methods", type=lambda s: s.split(","), default=["ours", "hand"], help="ours (synthesized), hand (examples/minigrid_hand.bt)"
+        "--methods",
+        type=lambda s: s.split(","),
+        default=["ours", "hand", "optimum"],
+        help="ours (synthesized), hand (examples/minigrid_hand.bt), optimum (breadth-first search: the ceiling)",
     )
     ap.add_argument("--search", type=int, default=None, help="search steps (default: the example file's)")
     ap.add_argument("--finetune", type=int, default=None, help="fine-tuning steps (default: the example file's)")
@@ -275,7 +331,8 @@ def main(argv=None) -> None:
     data: dict = {"rows": []}
     if args.out and args.out.exists():
         data = json.loads(args.out.read_text())
-    data.update(machine=f"{cpu()}, Python {platform.python_version()}", date=datetime.date.today().isoformat(), commit=commit())
+    if set(args.methods) - {"optimum"}:  # the caption's machine, date and commit are the trained rows'
+        data.update(machine=f"{cpu()}, Python {platform.python_version()}", date=datetime.date.today().isoformat(), commit=commit())
     command = "python benchmarks/minigrid.py " + " ".join(argv if argv is not None else sys.argv[1:])
     cells = select(args.cells)
     settings: dict = {k: float(v) for k, v in (item.split("=", 1) for item in args.sets)}
@@ -300,6 +357,13 @@ def main(argv=None) -> None:
             )
             save(row)
 
+    if "optimum" in args.methods:
+        optimum = data.setdefault("optimum", {})
+        for cell in cells:
+            optimum[cell.label] = {**score_optimum(cell, args.episodes), "command": command}
+            print(f"  optimum {cell.label}: {optimum[cell.label]['mean']:.3f} over {args.episodes} episodes", flush=True)
+            if args.out:
+                args.out.write_text(json.dumps(data, indent=1) + "\n")
     if "hand" in args.methods:
         row = dict(method="hand", tree="hand", seed=0, file=str(HAND.relative_to(ROOT)), shown=btc.show(HAND), cells={}, command=command)
         old = next((r for r in data["rows"] if r["method"] == "hand"), None)

@@ -470,14 +470,15 @@ def test_minigrid_benchmark_renders_a_tiny_result_and_the_docs_table_is_the_resu
             ),
             dict(method="hand", tree="hand", seed=0, cells={"empty-5": cell([1.0, 1.0]), "lava-N9S1": cell([0.0])}),
         ],
+        "optimum": {"empty-5": {"mean": 0.96875, "episodes": 2}},
     }
     table = bench.render(data)
     assert (
-        "| Empty | 5×5* | 0.45 ± 0.45 (0.500) | 2 (1) | 1.00 ± 0.00 (1.000) | 0.94 ± 0.03 (1.000) | 0.81 ± 0.18 (0.992) | 0.75 ± 0.23 (0.974) |"
+        "| Empty | 5×5* | 0.45 ± 0.45 (0.500) | 2 (1) | 1.00 ± 0.00 (1.000) | 0.969 | 0.94 ± 0.03 (1.000) | 0.81 ± 0.18 (0.992) | 0.75 ± 0.23 (0.974) |"
         in table
     )
-    assert "| Empty | 100×100 | 0.50 ± 0.00 (1.000) | 1 (1) |  |" in table
-    assert "| LavaCrossing | N9S1 |  |  | 0.00 ± 0.00 (0.000) | 0.68 ± 0.31 (0.757)" in table
+    assert "| Empty | 100×100 | 0.50 ± 0.00 (1.000) | 1 (1) |  |  |" in table
+    assert "| LavaCrossing | N9S1 |  |  | 0.00 ± 0.00 (0.000) |  | 0.68 ± 0.31 (0.757)" in table
     assert "Crossing | N9S2" not in table  # cells nobody scored are left out
     assert {c.label for c in bench.select(["lava", "empty-16"])} == {"lava-N9S1", "lava-N9S2", "lava-N9S3", "lava-N11S5", "empty-16"}
     result = ROOT / "benchmarks" / "results" / "minigrid.json"
@@ -488,6 +489,17 @@ def test_minigrid_benchmark_renders_a_tiny_result_and_the_docs_table_is_the_resu
         assert bench.render(json.loads(result.read_text())) in docs, (
             "re-render: python benchmarks/minigrid.py --render benchmarks/results/minigrid.json"
         )
+
+
+def test_the_optimum_is_the_fewest_steps_to_the_goal():
+    """Empty 5×5 from its fixed start, (1, 1) facing east, goal at (3, 3): forward, forward,
+    right, forward, forward — 5 steps of at most 100; the tree that walks there scores it."""
+    bench = minigrid_benchmark()
+    fixed = next(c for c in bench.CELLS if c.label == "empty-fixed-5")
+    assert bench.optimal_return(fixed, 0) == 1 - 0.9 * 5 / 100
+    crossing = next(c for c in bench.CELLS if c.label == "crossing-N9S1")
+    hand = btc.evaluate(str(HAND_FILE), episodes=5, env=crossing.env)
+    assert all(h <= bench.optimal_return(crossing, i) + 1e-12 for i, h in enumerate(hand.returns))
 
 
 @pytest.mark.slow
