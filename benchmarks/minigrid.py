@@ -235,7 +235,8 @@ def pooled(rows: list, label: str) -> tuple | None:
     return float(r.mean()), float(r.std()), float((r > 0).mean()), len(r), len(scored)
 
 
-def render(data: dict) -> str:
+def render(data: dict, trees: bool = True) -> str:
+    """The markdown table of a result file; with ``trees``, the trees and commands after it."""
     rows = data["rows"]
     ours = [r for r in rows if r["method"] == "ours"]
     hand = [r for r in rows if r["method"] == "hand"]
@@ -274,6 +275,8 @@ def render(data: dict) -> str:
             )
             + " |"
         )
+    if not trees:
+        return "\n".join(lines) + "\n"
     lines += ["", "The trees (training environment steps; wall time of `btc.synthesize`, its final evaluation included):", ""]
     for r in sorted(ours, key=lambda r: (list(EXAMPLES).index(r["tree"]), r["seed"])):
         lines.append(f"- {r['tree']}, seed {r['seed']}: {r['env_steps']:,} steps, {r['train_s']:.0f} s, {r['nodes']} nodes")
@@ -324,9 +327,10 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--out", type=Path, default=None, help="result file; rows are added to it (same method, tree and seed replaced)")
     ap.add_argument("--render", type=Path, default=None, help="print the markdown table of a result file and exit")
+    ap.add_argument("--table-only", action="store_true", help="with --render: the table alone, without the trees (the README's)")
     args = ap.parse_args(argv)
     if args.render:
-        print(render(json.loads(args.render.read_text())), end="")
+        print(render(json.loads(args.render.read_text()), trees=not args.table_only), end="")
         return
     data: dict = {"rows": []}
     if args.out and args.out.exists():

@@ -489,6 +489,10 @@ def test_minigrid_benchmark_renders_a_tiny_result_and_the_docs_table_is_the_resu
         assert bench.render(json.loads(result.read_text())) in docs, (
             "re-render: python benchmarks/minigrid.py --render benchmarks/results/minigrid.json"
         )
+        readme = (ROOT / "README.md").read_text(encoding="utf-8")
+        assert bench.render(json.loads(result.read_text()), trees=False) in readme, (
+            "re-render: python benchmarks/minigrid.py --render benchmarks/results/minigrid.json --table-only"
+        )
 
 
 def test_the_optimum_is_the_fewest_steps_to_the_goal():
