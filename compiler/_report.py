@@ -100,10 +100,9 @@ def summary_text(synthesis, paths: list, resume: str | None = None) -> str:
         tree = next((p for p in paths if p.endswith(f"{synthesis.program.task.name}.bt")), f"{synthesis.program.task.name}.bt")
         if run.score is None:
             lines.append(f"to score the tree: btc eval {tree} --episodes {run.config.eval_episodes}")
-        if run.failure is not None:
-            pass  # the error that follows says what to fix; resuming would meet it again
-        elif resume is not None and synthesis.checkpoint is not None and os.path.exists(synthesis.checkpoint):
+        resumable = resume is not None and synthesis.checkpoint is not None and os.path.exists(synthesis.checkpoint)
+        if resumable and run.failure is None:  # after a failure the error says what to fix; resuming would meet it again
             lines.append(f"to go on from the last checkpoint: {resume}")
-        else:
+        elif run.failure is None:
             lines.append("to start over: the same command with --force (the same seed gives the same run)")
     return "\n".join(lines)

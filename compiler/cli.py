@@ -226,6 +226,10 @@ def _reproducible_command(argv: list) -> str:
 
 CHECKPOINT = "checkpoint.pt"  # in btc synth's output directory
 
+out_option = click.option(
+    "-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force)."
+)  # btc synth's and btc sweep's
+
 
 def _non_finite_error(failure, path: str) -> CompileError:
     """A stage stopped by a non-finite value, as a user error at the node to blame (the
@@ -245,9 +249,7 @@ def _resume_command(argv: list) -> str:
 
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option(
-    "-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force)."
-)
+@out_option
 @click.option("--force", is_flag=True, help="Write into a non-empty output directory, replacing btc's files there.")
 @click.option("--resume", is_flag=True, help="Go on from DIR/checkpoint.pt, left by a killed or interrupted run of the same command.")
 @click.option("--seed", default=None, type=click.IntRange(min=0), help="Random seed (default: the synth block's).")
@@ -351,9 +353,7 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--seeds", required=True, metavar="SEEDS", help="Seeds to run: 0-9, 0,3,5 or 0-2,7.")
-@click.option(
-    "-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force)."
-)
+@out_option
 @click.option("--force", is_flag=True, help="Write into a non-empty output directory.")
 @click.option(
     "--set",

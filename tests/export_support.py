@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import os
+import shutil
 import subprocess
 import types
 from pathlib import Path
@@ -352,6 +353,7 @@ def btcpp_prefix() -> Path | None:
 
 BTCPP_PREFIX = btcpp_prefix()
 needs_gcc = pytest.mark.skipif(not have_gcc(), reason="needs gcc")
+needs_gxx = pytest.mark.skipif(shutil.which("g++") is None, reason="needs g++")
 needs_btcpp = pytest.mark.skipif(BTCPP_PREFIX is None, reason="BehaviorTree.CPP v4 is not installed (set BTCPP_PREFIX)")
 
 

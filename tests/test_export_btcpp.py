@@ -4,7 +4,6 @@ header is compiled with the library and the tree, ticked by BT.CPP, must act as 
 tick interpreter does."""
 
 import math
-import shutil
 import subprocess
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -187,7 +186,7 @@ def test_a_node_type_is_never_named_like_a_macro_or_bt(node, expected):
     assert type_id(node, set()) == expected
 
 
-needs_gxx = pytest.mark.skipif(shutil.which("g++") is None, reason="needs g++")
+needs_gxx = es.needs_gxx
 
 
 @needs_gxx

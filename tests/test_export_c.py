@@ -18,7 +18,7 @@ from btc.compiler._format import c_double
 from btc.compiler.backends import export
 from btc.compiler.cli import main
 
-pytestmark = pytest.mark.skipif(not es.have_gcc(), reason="needs gcc")
+pytestmark = es.needs_gcc
 
 N_RANDOM = 30
 RANDOM = es.sample_trees(N_RANDOM, seed=0)
