@@ -36,6 +36,7 @@ from btc._api import (
     sweep_table,
     synthesize,
 )
+from btc._skills import TrainedSkill, train_skills
 from btc.compiler import CompileError, Program
 from btc.compiler.backends import TARGETS
 from btc.runtime.evaluate import Score
@@ -52,6 +53,7 @@ __all__ = [
     "Score",
     "SynthConfig",
     "Synthesis",
+    "TrainedSkill",
     "Tree",
     "__version__",
     "configure",
@@ -69,4 +71,5 @@ __all__ = [
     "sweep",
     "sweep_table",
     "synthesize",
+    "train_skills",
 ]

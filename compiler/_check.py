@@ -19,13 +19,14 @@ from ._grammar_check import Grammar, PCall, PControl, PSymbol, check_grammar, mi
 from ._nodes import NodeTemplate
 from ._parse import parse_bytes
 from ._settings import check_synth, setting_spans
-from ._source import CompileError, Source, Span
+from ._skill_check import check_skill
+from ._source import CompileError, Source, Span, slice_text
 from ._task_check import check_env_override, check_task, unknown_env
 
 # Grammar, PCall, PControl, PSymbol, min_heights, check_env_override and unknown_env are
 # re-exported: other modules import them from here.
 __all__ = [
-    "Grammar", "PCall", "PControl", "PSymbol", "Program", "check_env_override", "load", "load_text",
+    "Grammar", "PCall", "PControl", "PSymbol", "Program", "check_env_override", "load", "load_skills", "load_text",
     "min_heights", "slice_text", "unknown_env",
 ]  # fmt: skip
 
@@ -47,6 +48,8 @@ class Program:
     synth_spans: dict = field(default_factory=dict)  # setting name -> Span of its value in the synth block
     library: Library | None = None  # named constants and functions
     library_texts: list = field(default_factory=list)  # their definitions (std imports as import lines), for output
+    skills: dict = field(default_factory=dict)  # name -> SkillSpec, in the file's order
+    skill_dirs: dict = field(default_factory=dict)  # name -> its weights' directory as written (relative to the file)
 
     @property
     def warnings(self) -> list:
@@ -92,19 +95,18 @@ def load_text(text: str, path: str = "<string>") -> Program:
     return load(path, text)
 
 
+def load_skills(path: str, text: str | None = None) -> Program:
+    """The file's skill blocks checked (with the node definitions, constants and
+    functions they may read), its task, grammar and trees not: what ``btc skills`` needs
+    before the skills it trains exist.  The program it returns has no task or grammar."""
+    data = read(path) if text is None else text.encode("utf-8")
+    module = parse_bytes(path, data)
+    return Checker(path, module).program(skills_only=True)
+
+
 def _stdlib_module() -> ast.Module:
     data = files("btc.stdlib").joinpath("nodes.bt").read_bytes()
     return parse_bytes(STDLIB, data)
-
-
-def slice_text(source: Source, span: Span) -> str:
-    lines = source.text.split("\n")
-    if span.line == span.end_line:
-        return lines[span.line - 1][span.col - 1 : span.end_col - 1]
-    out = [lines[span.line - 1][span.col - 1 :]]
-    out += lines[span.line : span.end_line - 1]
-    out.append(lines[span.end_line - 1][: span.end_col - 1])
-    return "\n".join(l.rstrip("\r") for l in out)
 
 
 class Checker:
@@ -116,19 +118,25 @@ class Checker:
         self.library = Library()
         self.library_texts: list = []
 
-    def program(self) -> Program:
+    def program(self, skills_only: bool = False) -> Program:
         token = LIBRARY.set(self.library)
         try:
-            return self._program()
+            return self._program(skills_only)
         finally:
             LIBRARY.reset(token)
 
-    def _program(self) -> Program:
+    def _program(self, skills_only: bool) -> Program:
         self._add_nodes(_stdlib_module(), from_stdlib=True)
         self._imports(self.path, self.module, seen={os.path.abspath(self.path)})
         self._add_nodes(self.module, from_stdlib=False)
-        blocks = self._blocks()
+        skill_dirs = self._skills()
         source = self._source_of(self.module)
+        if skills_only:
+            skills = dict(self.library.skills)
+            return Program(
+                self.path, source, None, self.templates, None, SynthConfig(), [], library=self.library, skills=skills, skill_dirs=skill_dirs
+            )
+        blocks = self._blocks()
         task_block = blocks.get(ast.TaskBlock)
         task = check_task(task_block, self.templates) if task_block else None
         synth_block = blocks.get(ast.SynthBlock)
@@ -153,6 +161,8 @@ class Checker:
             synth_spans=setting_spans(synth_block),
             library=self.library,
             library_texts=self.library_texts,
+            skills=dict(self.library.skills),
+            skill_dirs=skill_dirs,
         )
 
     @staticmethod
@@ -228,6 +238,20 @@ class Checker:
             self.definitions[name.id] = name.span
             text = slice_text(item.span.source, item.span)
             self.templates[name.id] = NodeTemplate(item, text, from_stdlib)
+
+    def _skills(self) -> dict:
+        """The file's skill blocks into the library; returns {name: dir as written}."""
+        dirs: dict = {}
+        for item in self.module.items:
+            if not isinstance(item, ast.SkillBlock):
+                continue
+            if item.name.id in ir.FUNCTIONS or item.name.id in CONTROL_NAMES:
+                raise CompileError(item.name.span, f"'{item.name.id}' is a built-in name; give the skill another name")
+            self._define(item.name, "skill")
+            spec, dirs[item.name.id] = check_skill(item, os.path.dirname(self.path))
+            self.library.skills[spec.name] = spec
+            self.library_texts.append(slice_text(item.span.source, item.span))
+        return dirs
 
     def _define(self, name: ast.Name, what: str) -> None:
         if name.id in self.definitions:

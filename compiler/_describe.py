@@ -31,6 +31,9 @@ def describe_program(program, graph) -> str:
         for i in task.inputs:
             comps = f"  {', '.join(i.components)}" if i.components else ""
             lines.append(f"  {i.name:<{width}}  {describe(i.expr.shape)}{comps}")
+    if program.skills:
+        lines.append("skills:")
+        lines += _skill_lines(program.skills, program.path)
     if program.grammar is not None:
         g = program.grammar
         lines.append(f"grammar (start symbol {g.start}):")
@@ -45,6 +48,25 @@ def describe_program(program, graph) -> str:
     for tree in program.trees:
         lines.append(f"tree {tree.name}: {count_nodes(tree.root)} nodes, {count_params(tree.root)} parameters")
     return "\n".join(lines)
+
+
+def _skill_lines(skills: dict, path: str) -> list:
+    """One line per skill: what it reads and acts, its policy, and its weights' state."""
+    from btc.runtime.skills import SkillError, read_manifest
+
+    width = max(len(name) for name in skills)
+    lines = []
+    for name, spec in skills.items():
+        reads = spec.input_name if spec.input_text == spec.input_name else f"{spec.input_name} = {spec.input_text}"
+        shape = f"{spec.env_id}, reads {describe(spec.in_shape)} ({reads}), acts vec[{spec.n_act}]"
+        policy = f"mlp({', '.join(str(h) for h in spec.hidden)})"
+        try:
+            score = read_manifest(spec)["score"]
+            state = f"trained: {spec.weights_path}, score {score['mean']:.2f} ± {score['std']:.2f} over {score['episodes']} episodes"
+        except SkillError as e:
+            state = f"not trained ({e}): btc skills {path}"
+        lines.append(f"  {name:<{width}}  {shape}, {policy}, {spec.steps:,} steps; {state}")
+    return lines
 
 
 def describe_settings(config) -> str:

@@ -43,20 +43,22 @@ class DictValue:
     def field(self, key: ast.String) -> ir.Expr:
         value = self.fields.get(key.value)
         if value is None:
-            keys = ", ".join(f'"{k}"' for k in self.fields)
-            raise CompileError(
-                key.span, f"'{self.name}' has no key \"{key.value}\"" + (suggest(key.value, self.fields) or f"; its keys are {keys}")
-            )
+            listed = ", ".join(f'"{k}"' for k in self.fields)
+            keys = f"its keys are {listed}" if self.fields else "it has none"
+            raise CompileError(key.span, f"'{self.name}' has no key \"{key.value}\"" + (suggest(key.value, self.fields) or f"; {keys}"))
         return value
 
 
 @dataclass(eq=False)
 class Library:
-    """Named constants (``const``) and functions (``function``) of a program: every
-    expression may read them.  A function is inlined where it is called."""
+    """Named constants (``const``), functions (``function``) and skills (``skill``) of a
+    program: every expression may read them.  A function is inlined where it is called;
+    a skill is its frozen policy, its weights loaded at the first call."""
 
     consts: dict = field(default_factory=dict)  # name -> ir.Const
     functions: dict = field(default_factory=dict)  # name -> ast.NodeDef
+    skills: dict = field(default_factory=dict)  # name -> btc.runtime.skills.SkillSpec
+    skill_nets: dict = field(default_factory=dict)  # name -> its loaded SkillNet
 
 
 LIBRARY: ContextVar = ContextVar("btc_library", default=None)  # the program being checked
@@ -257,11 +259,15 @@ class ExprChecker:
             return self._history(node)
         if self.scope.functions and fn in self.scope.library.functions and fn not in ir.FUNCTIONS:
             return self._inline(node, self.scope.library.functions[fn])
+        if self.scope.functions and fn in self.scope.library.skills:
+            from ._skill_check import skill_call
+
+            return skill_call(self, node, self.scope.library.skills[fn], self.scope.library.skill_nets)
         if fn not in ir.FUNCTIONS or not self.scope.functions:
-            known = ", ".join(sorted(ir.FUNCTIONS) + list(HISTORY_OPS) + list(self.scope.library.functions))
+            library = [*self.scope.library.functions, *self.scope.library.skills]
+            known = ", ".join(sorted(ir.FUNCTIONS) + list(HISTORY_OPS) + library)
             raise CompileError(
-                node.func.span,
-                f"unknown function '{fn}'" + (suggest(fn, [*ir.FUNCTIONS, *self.scope.library.functions]) or f" (functions: {known})"),
+                node.func.span, f"unknown function '{fn}'" + (suggest(fn, [*ir.FUNCTIONS, *library]) or f" (functions: {known})")
             )
         if node.keywords:
             raise CompileError(node.keywords[0].span, f"'{fn}' takes no keyword arguments")

@@ -55,6 +55,26 @@ def write_outputs(out_dir: str, synthesis, command: str | None = None) -> list:
     name = f"{program.task.name}.bt"
     final = program_text(program.task_text, program.user_node_texts(), run.tree, header="\n".join(header + summary_lines(run, name)))
     put(name, final.encode())
+    paths += copy_skills(program, out_dir)
+    return paths
+
+
+def copy_skills(program, out_dir: str) -> list:
+    """The trained skills a program declares, copied where the written files read them:
+    those files hold the skill blocks as written, so a relative ``dir`` is resolved
+    against ``out_dir`` (an absolute one already names the weights)."""
+    import shutil
+
+    paths = []
+    for name, spec in program.skills.items():
+        written = program.skill_dirs[name]
+        if os.path.isabs(written):
+            continue
+        target = os.path.join(out_dir, written)
+        os.makedirs(target, exist_ok=True)
+        for source in (spec.weights_path, spec.manifest_path):
+            if os.path.exists(source) and os.path.abspath(os.path.dirname(source)) != os.path.abspath(target):
+                paths.append(shutil.copy2(source, os.path.join(target, os.path.basename(source))))
     return paths
 
 

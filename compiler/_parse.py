@@ -240,12 +240,20 @@ class _ToAst(Transformer_NonRecursive):
         name, value = children
         return ast.ConstDecl(self._span(meta), self._name(name), value)
 
-    @v_args(meta=True)
-    def task_block(self, meta, children):
+    def _inputs_and_settings(self, block, meta, children):
+        """A task or skill block: its name, then input declarations and settings in any order."""
         name, *stmts = children
         inputs = [s for s in stmts if isinstance(s, ast.InputDecl)]
         settings = [s for s in stmts if isinstance(s, ast.Setting)]
-        return ast.TaskBlock(self._span(meta), self._name(name), inputs, settings)
+        return block(self._span(meta), self._name(name), inputs, settings)
+
+    @v_args(meta=True)
+    def task_block(self, meta, children):
+        return self._inputs_and_settings(ast.TaskBlock, meta, children)
+
+    @v_args(meta=True)
+    def skill_block(self, meta, children):
+        return self._inputs_and_settings(ast.SkillBlock, meta, children)
 
     @v_args(meta=True)
     def input_decl(self, meta, children):

@@ -55,6 +55,8 @@ def expr_text(e: ir.Expr) -> str:
         return f"{e.fn}(" + ", ".join(expr_text(a) for a in e.args) + ")"
     if isinstance(e, ir.History):
         return f"{e.op}({expr_text(e.operand)})"
+    if isinstance(e, ir.Skill):
+        return f"{e.name}({expr_text(e.arg)})"
     raise TypeError(type(e))
 
 

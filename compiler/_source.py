@@ -105,6 +105,16 @@ def located_report(span: Span | None, kind: str, message: str, path: str | None 
     return f"{s.source.path}:{s.line}:{s.col}: {kind}: {message}\n    {text}\n    {caret}"
 
 
+def slice_text(source: Source, span: Span) -> str:
+    lines = source.text.split("\n")
+    if span.line == span.end_line:
+        return lines[span.line - 1][span.col - 1 : span.end_col - 1]
+    out = [lines[span.line - 1][span.col - 1 :]]
+    out += lines[span.line : span.end_line - 1]
+    out.append(lines[span.end_line - 1][: span.end_col - 1])
+    return "\n".join(l.rstrip("\r") for l in out)
+
+
 @dataclass(frozen=True)
 class CompileWarning:
     """A setting or grammar that is legal but almost surely a mistake.  Reported like a

@@ -104,6 +104,15 @@ class TaskBlock(Node):
 
 
 @dataclass
+class SkillBlock(Node):
+    """``skill NAME { env = …  input x = …  reward = …  policy = mlp(64, 64)  steps = N }``."""
+
+    name: Name
+    inputs: list
+    settings: list
+
+
+@dataclass
 class Symbol(Node):
     """A bare nonterminal on a production's right side (``BT := Act``)."""
 

@@ -350,6 +350,57 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
         sys.exit(EXIT_SIGTERM if got else EXIT_SIGINT)
 
 
+@main.command("skills")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option(
+    "-o",
+    "out",
+    default=None,
+    type=click.Path(file_okay=False),
+    help="Write the weights here (default: each skill's dir, skills/ beside FILE).",
+)
+@click.option("--skill", "names", multiple=True, metavar="NAME", help="Train only this skill (repeatable).")
+@click.option("--force", is_flag=True, help="Retrain skills whose weights are up to date.")
+@reports_errors
+def skills_(file, out, names, force):
+    """Train the skills FILE declares (skill NAME { … } blocks): PPO on each skill's
+    environment with its declared reward, for its declared steps, then score it (the
+    declared reward's return over 10 episodes, acting with the policy's mean).
+
+    Writes NAME.pt (the policy's state dict: torch.load(…, weights_only=True)) and
+    NAME.json (its manifest: declaration, shapes, reward, steps, score and this command)
+    into the skill's directory, where `btc check` and `btc synth` look them up.  A skill
+    whose weights were trained for its declaration as it is now is skipped (--force
+    retrains it).
+
+    \b
+    Examples:
+      btc skills cheetah.bt
+      btc skills cheetah.bt -o skills/ --skill forward --force
+    """
+    import btc
+
+    command = shlex.join(
+        ["btc", "skills", file, *(["-o", out] if out else []), *[a for n in names for a in ("--skill", n)], *(["--force"] if force else [])]
+    )
+
+    def start(spec):
+        click.echo(f"skill {spec.name}: training budget {spec.steps:,} environment steps on {spec.env_id}", err=True)
+
+    def progress(name, steps, mean):
+        said = "no episode ended" if mean is None else f"mean return {mean:.2f}"
+        click.echo(f"  {name}: {steps:,} steps, {said}", err=True)
+
+    for result in btc.train_skills(file, out, names=list(names), force=force, progress=progress, on_start=start, command=command):
+        s = result.score
+        score = f"score {s['mean']:.2f} ± {s['std']:.2f} over {s['episodes']} episodes (environment's return {s['env_mean']:.2f} ± {s['env_std']:.2f})"
+        if result.cached:
+            click.echo(f"skill {result.name}: up to date ({result.manifest_path}), {result.steps:,} steps, {score}; --force retrains it")
+        else:
+            took = result.manifest["training"]["seconds"]
+            click.echo(f"skill {result.name}: {result.steps:,} steps in {took:.1f} s, {score} -> {result.weights}, {result.manifest_path}")
+
+
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--seeds", required=True, metavar="SEEDS", help="Seeds to run: 0-9, 0,3,5 or 0-2,7.")

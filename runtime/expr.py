@@ -108,6 +108,17 @@ class History(Expr):
     slot: int
 
 
+@dataclass(frozen=True, eq=False)
+class Skill(Expr):
+    """A call of a pre-trained skill, ``forward(x)``: its frozen policy applied to the
+    argument.  ``net`` is a :class:`btc.runtime.skills.SkillNet`; its weights are
+    constants of the expression (no parameter, no gradient into them)."""
+
+    name: str
+    arg: Expr
+    net: Any
+
+
 # Functions callable in expressions: name -> (arity, kind).  The checker uses the kind to
 # infer shapes; the evaluator below implements each one for numpy and torch.
 ELEMENTWISE = ("exp", "log", "tanh", "sin", "cos", "abs", "sqrt", "sigmoid", "relu", "sign")
@@ -194,6 +205,9 @@ class _Evaluator:
 
     def _Neg(self, e: Neg):
         return -self.eval(e.operand)
+
+    def _Skill(self, e: Skill):
+        return e.net.apply(self.eval(e.arg), self.xp)
 
     def _Index(self, e: Index):
         return self.eval(e.base)[..., e.index]
@@ -312,6 +326,8 @@ def children(e: Expr) -> tuple:
         return (e.lhs, e.rhs)
     if isinstance(e, (Neg, History)):
         return (e.operand,)
+    if isinstance(e, Skill):
+        return (e.arg,)
     if isinstance(e, (Index, Slice, Subscript, Reshape)):
         return (e.base,)
     if isinstance(e, Stack):
@@ -339,6 +355,8 @@ def substitute(expr: Expr, env: Mapping[str, Expr]) -> Expr:
         return Neg(expr.shape, substitute(expr.operand, env))
     if isinstance(expr, History):
         return History(expr.shape, expr.op, substitute(expr.operand, env), expr.slot)
+    if isinstance(expr, Skill):
+        return Skill(expr.shape, expr.name, substitute(expr.arg, env), expr.net)
     if isinstance(expr, Index):
         return Index(expr.shape, substitute(expr.base, env), expr.index)
     if isinstance(expr, Slice):
