@@ -33,6 +33,7 @@ def minigrid_trainer(**overrides):
 CASES = {
     "discrete": lambda: trainer(CARTPOLE, envs=3, rollout=64, steps=1920, seed=2),
     "continuous, correlated noise, history features": lambda: trainer(PENDULUM, envs=2, rollout=150, steps=1800, noise_correlation=0.9),
+    "precondition, normalize": lambda: trainer(PENDULUM, envs=2, rollout=150, steps=1800, precondition=1, normalize=1),
     "dict observations": lambda: minigrid_trainer(envs=3, rollout=40, search=1200),
 }
 
@@ -124,7 +125,7 @@ def test_a_checkpoint_of_another_file_or_other_settings_is_refused(tmp_path):
 
 
 def synth_command(out, *extra):
-    options = ["--search", "12288", "--finetune", "6144", "--polish", "600", "--episodes", "10", "--set", "checkpoint_every=1"]
+    options = ["--search", "12288", "--finetune", "12288", "--polish", "600", "--episodes", "10", "--set", "checkpoint_every=1"]
     return [sys.executable, "-m", "btc", "synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), *options, *extra]
 
 

@@ -209,7 +209,16 @@ def test_independent_noise_is_the_default():
 def critic_error(critic_minibatches: int, seed: int) -> float:
     """The critic's mean squared error on a fresh rollout after six PPO updates."""
     prog, tr = trainer(
-        PENDULUM, envs=4, rollout=200, steps=6 * 800, epochs=5, seed=seed, gamma=0.9, anneal=0, critic_minibatches=critic_minibatches
+        PENDULUM,
+        envs=4,
+        rollout=200,
+        steps=6 * 800,
+        epochs=5,
+        seed=seed,
+        gamma=0.9,
+        anneal=0,
+        critic_minibatches=critic_minibatches,
+        normalize=0,  # the critic's error in the returns' own units
     )
     list(tr.run())
     envs = make_envs(prog.task, 4)
@@ -238,6 +247,73 @@ def test_without_an_architecture_rate_theta_steps_every_minibatch():
     omega0 = tr.model.omega.detach().clone()
     list(tr.run())
     assert len(steps) == 2 and torch.equal(tr.model.omega, omega0)
+
+
+# ---- precondition and normalize ------------------------------------------------------------
+
+
+def test_moments_match_numpy_over_uneven_batches():
+    from btc.runtime.train.ppo import Moments
+
+    rng = np.random.default_rng(0)
+    parts = [rng.normal(3.0, 2.0, size=(n, 2)) for n in (1, 7, 50, 3)]
+    stats = Moments.of([(2,)])
+    for x in parts:
+        stats.update([x])
+    whole = np.concatenate(parts)
+    mean, std = stats.mean_std(0)
+    assert np.allclose(mean.numpy(), whole.mean(0)) and np.allclose(std.numpy(), whole.std(0), rtol=1e-6)
+    assert int(stats.count[0]) == len(whole)
+
+
+def test_preconditioned_steps_are_one_over_each_weights_input_rms():
+    """An affine condition's weight on input i steps by lr / RMS(x_i) (its output's
+    gradient is x_i), its bias and a constant action's logits by lr."""
+    prog, tr = trainer(CARTPOLE, envs=2, rollout=64, precondition=1)
+    envs = make_envs(prog.task, 2)
+    buf = tr.collect(envs, tr.start(envs))
+    envs.close()
+    obs = torch.as_tensor(buf.obs.reshape(-1, 4)[buf.valid.reshape(-1) == 1], dtype=torch.get_default_dtype())
+    scales = dict(zip([n for n, _ in tr.model.theta.named_parameters()], tr._step_scales({"x": obs}, {})))
+    rms = obs.pow(2).mean(0).sqrt()
+    conditions = [n for n in scales if n.endswith(".w")]
+    assert conditions
+    for name in conditions:
+        assert torch.allclose(scales[name], (1 / rms.clamp_min(0.01)).expand_as(scales[name]), rtol=1e-6)
+        assert torch.allclose(scales[name.replace(".w", ".b")], torch.ones(()))
+    for name in (n for n in scales if n.endswith(".a")):
+        assert torch.allclose(scales[name], torch.ones(()), rtol=0.3)  # random signs over the logits: an estimate
+
+
+def test_a_preconditioned_step_moves_a_small_inputs_weight_further():
+    """With precondition, CartPole's weights on its small inputs (cart position and pole
+    angle: RMS about 0.05 in the first episodes) move several times further than without,
+    against their weights on the velocities (RMS about 0.3–1)."""
+    moved = {}
+    for pre in (0, 1):
+        prog, tr = trainer(CARTPOLE, envs=2, rollout=64, steps=128, epochs=4, anneal=0, precondition=pre, arch_lr=0)
+        before = {n: p.detach().clone() for n, p in tr.model.theta.named_parameters() if n.endswith(".w")}
+        list(tr.run())
+        after = dict(tr.model.theta.named_parameters())
+        moved[pre] = torch.stack([(after[n] - w).abs().mean(0) for n, w in before.items()]).mean(0).detach()  # per input
+    # without it every weight moves about alike; with it the small inputs' weights move more
+    ratio = moved[1] / moved[0]
+    assert min(ratio[0], ratio[2]) > 3 * max(ratio[1], ratio[3])
+
+
+def test_normalized_rewards_leave_the_reported_returns_raw():
+    runs = {}
+    for norm in (0, 1):
+        prog, tr = trainer(PENDULUM, envs=2, rollout=200, steps=800, seed=1, normalize=norm)
+        runs[norm] = (list(tr.run()), tr)
+    raw, scaled = runs[0][0], runs[1][0]
+    assert [u.episodes for u in raw] == [u.episodes for u in scaled]
+    first = raw[0].finished + raw[1].finished
+    assert first and all(-2000 < r < 0 for r in first)  # Pendulum's returns, not rescaled ones
+    tr = runs[1][1]
+    steps = scaled[-1].step  # valid steps: the reset rows are none
+    assert float(tr.return_stats.count[0]) == steps == float(tr.obs_stats.count[0])
+    assert abs(float(tr.obs_stats.mean[0][2])) < 8  # the angular velocity's mean, in rad/s
 
 
 # ---- non-finite values stop training, naming the step and the node ------------------------

@@ -71,7 +71,7 @@ def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
             "--finetune",
             "1000",
             "--polish",
-            "6000",
+            "20000",
             "--episodes",
             "5",
             "--seed",
@@ -88,7 +88,7 @@ def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
     ]
     assert stages == ["search", "extract", "finetune", "polish", "final"], result.stderr
     polished = re.search(r"polishing ([\d,]+)\)", result.output)
-    assert polished and 0 < int(polished.group(1).replace(",", "")) <= 6000
+    assert polished and 0 < int(polished.group(1).replace(",", "")) <= 20000
     with open(tmp_path / "b" / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
     assert [r["stage"] for r in rows][-1] == "polish" and {"generation", "best_return", "spread"} <= set(rows[0])

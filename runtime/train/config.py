@@ -147,6 +147,18 @@ class SynthConfig:
         0,
         1,
     )
+    precondition: int = setting(
+        1,
+        "1: each node parameter's Adam step is divided by its measured effect on the node's output (RMS of the output's gradient over the states seen), so a step moves every output by about the learning rate whatever the inputs' scales; 0: equal steps per parameter",
+        0,
+        1,
+    )
+    normalize: int = setting(
+        1,
+        "1: the critic reads observations standardised by running statistics and learns returns of rewards divided by the running std of the discounted return (the tree and the reported returns are unchanged); 0: raw",
+        0,
+        1,
+    )
     action_noise: float = setting(0.0, "std of seeded Gaussian noise added to action nodes' initial parameters at the start of search", 0)
     condition_noise: float = setting(
         0.0, "std of seeded Gaussian noise added to condition nodes' initial parameters at the start of search", 0

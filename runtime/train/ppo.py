@@ -5,10 +5,17 @@ It is in-house because the policy has two parameter groups: the architecture wei
 and the node parameters θ (with the log-std), each with its own Adam, stepped in
 alternating phases (``alternate`` minibatch steps each; 0 steps both together; with
 ``arch_lr = 0`` there is no ω to train and θ steps every minibatch).  The critic is a
-small MLP on the raw observation; it steps with every policy minibatch, or, with
+small MLP on the observation; it steps with every policy minibatch, or, with
 ``critic_minibatches = N``, is fitted on its own after the policy's epochs, N minibatches
 an epoch — the policy's full-batch steps are few (10–20 an update), too few for a critic
-to track returns in the hundreds (Pendulum).
+to track returns in the hundreds (Pendulum).  With ``normalize`` the critic reads the
+observation standardised by running statistics and learns returns of rewards scaled by
+the discounted return's running std (SB3's VecNormalize); the reported returns stay raw.
+
+With ``precondition`` every node parameter's Adam step is multiplied, elementwise, by
+1 / RMS of its node output's gradient with respect to it over the states seen so far
+(:meth:`PPOTrainer._step_scales`): a step moves every node's output by about the learning
+rate, whatever the scales of the inputs the node reads.
 
 Exploration noise on continuous actions can be correlated in time
 (``noise_correlation`` ρ): ε_t = ρ ε_{t−1} + √(1−ρ²) η_t, restarted each episode, so
@@ -43,7 +50,7 @@ from ..features import HistoryFeatures
 from .checkpoint import CheckpointError
 from .config import SynthConfig
 from .finite import NonFinite, culprit, finite, gradient_culprit, kinds
-from .soft import SoftGraph
+from .soft import SoftGraph, _batch_size
 from .torch_ops import torch_ops
 
 
@@ -75,6 +82,8 @@ class PPOConfig:
     critic_hidden: int
     critic_minibatches: int
     noise_correlation: float
+    precondition: int
+    normalize: int
 
     @classmethod
     def of(cls, config: SynthConfig, steps: int | None = None, **overrides) -> PPOConfig:
@@ -159,6 +168,10 @@ class PPOTrainer:
         self.features = HistoryFeatures([(s.node, s.args) for s in graph.sites])
         self.best: dict | None = None
         self.best_return = -np.inf
+        n_theta = len(self.model.node_parameters()) - (1 if self.model.log_std.numel() else 0)
+        self.effect = Moments.of([p.shape for p in self.model.node_parameters()[:n_theta]])  # E[(∂out/∂θ)²], elementwise
+        self.obs_stats = Moments.of([task.obs_shape])  # the critic's input standardisation
+        self.return_stats = Moments.of([()])  # the discounted return's variance: the reward scale
         self.returns: list = []  # every finished episode's return, in order
         self._at: tuple | None = None  # (update, envs' state, seconds) between two updates of run()
 
@@ -199,8 +212,10 @@ class PPOTrainer:
                     for opt, lr in ((self.opt_theta, cfg.lr), (self.opt_omega, cfg.arch_lr), (self.opt_critic, cfg.critic_lr)):
                         opt.param_groups[0]["lr"] = frac * lr
                 buf = self.collect(envs, state)
+                if cfg.normalize:
+                    self._normalize(buf, state)
                 with torch.no_grad():
-                    next_value = self.critic(torch.as_tensor(state.obs, dtype=dtype)).squeeze(-1).numpy()
+                    next_value = self._critic(torch.as_tensor(state.obs, dtype=dtype)).squeeze(-1).numpy()
                 adv, ret = gae(buf.rewards, buf.values, next_value, buf.terminated, buf.dones, buf.valid, cfg.gamma, cfg.gae_lambda)
                 stats = self._learn(buf, adv, ret, update, state.steps)
                 finished = tuple(self.returns[reported:])
@@ -246,6 +261,9 @@ class PPOTrainer:
             "returns": list(self.returns),
             "best": self.best,
             "best_return": float(self.best_return),
+            "effect": self.effect.state_dict(),
+            "obs_stats": self.obs_stats.state_dict(),
+            "return_stats": self.return_stats.state_dict(),
             "features": [None if v is None else torch.from_numpy(np.array(v)) for v in self.features.state],
             "envs": state.snapshot(),
         }
@@ -259,6 +277,8 @@ class PPOTrainer:
         torch.set_rng_state(saved["torch_rng"])
         self.returns = list(saved["returns"])
         self.best, self.best_return = saved["best"], saved["best_return"]
+        for stats in ("effect", "obs_stats", "return_stats"):
+            getattr(self, stats).load_state_dict(saved[stats])
         self.features.state = [None if v is None else v.numpy().copy() for v in saved["features"]]
         return _EnvState.restore(envs, saved["envs"], self.cfg.seed, self.task)
 
@@ -286,7 +306,7 @@ class PPOTrainer:
                 dist = self.model.distribution(policy)
                 action = self._sample(dist, state)
                 logp = self._log_prob(dist, action)
-                value = self.critic(obs_t).squeeze(-1)
+                value = self._critic(obs_t).squeeze(-1)
             a = action.numpy()
             env_action = a if task.action.discrete else task.action.to_env(a)
             state.record(envs, env_action)
@@ -297,6 +317,7 @@ class PPOTrainer:
             valid = ~state.autoreset
             done = (term | trunc) & valid
             buf.put(t, state.obs, hist, a, logp.numpy(), value.numpy(), reward * valid, term & valid, done, valid)
+            buf.raw_rewards[t] = reward * valid
             state.ep_return += reward * valid
             for i in np.flatnonzero(done):
                 self.returns.append(float(state.ep_return[i]))
@@ -339,6 +360,7 @@ class PPOTrainer:
         sums = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "approx_kl": 0.0}
         count = 0
         theta, omega = self.model.node_parameters(), self.model.arch_parameters()
+        steps = self._step_scales(inputs, hist) if cfg.precondition else None
         try:
             for _ in range(cfg.epochs):
                 # one minibatch: the whole rollout, in any order; several: a fresh shuffle per epoch
@@ -362,7 +384,7 @@ class PPOTrainer:
                     ent = self._entropy(dist).mean()
                     loss = pg - cfg.entropy * ent
                     if not cfg.critic_minibatches:  # the critic has its own optimizer
-                        v_loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
+                        v_loss = 0.5 * ((self._critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()
                         loss = loss + v_loss
                     if cfg.arch_entropy and phase != 0:
                         loss = loss - cfg.arch_entropy * self.model.arch_entropy()
@@ -382,8 +404,13 @@ class PPOTrainer:
                     if not all(torch.isfinite(n) for n in norms):  # before any step: the parameters stay finite
                         what, node = gradient_culprit(self.model)
                         raise NonFinite(what, step, node)
+                    before = [p.detach().clone() for p in theta[: len(steps)]] if steps and phase != 1 else []
                     for opt, _ in groups:
                         opt.step()
+                    if before and steps:
+                        with torch.no_grad():
+                            for p, old, scale in zip(theta, before, steps):
+                                p.copy_(torch.addcmul(old, p - old, scale))
                     k += 1
                     with torch.no_grad():
                         sums["policy_loss"] += float(pg)
@@ -399,6 +426,53 @@ class PPOTrainer:
             stats["value_loss"] = self._fit_critic(obs, b_ret, gen, step)
         return stats
 
+    def _critic(self, obs: torch.Tensor) -> torch.Tensor:
+        """The critic's value of raw observations (standardised first with ``normalize``)."""
+        if self.cfg.normalize and self.obs_stats.count:
+            mean, std = self.obs_stats.mean_std(0)
+            obs = ((obs - mean) / std).clamp(-10.0, 10.0)
+        return self.critic(obs)
+
+    def _normalize(self, buf: _Buffer, state: _EnvState) -> None:
+        """Update the running statistics with this rollout and rescale its rewards by the
+        discounted return's std (SB3's VecNormalize, with its clip at 10)."""
+        valid = buf.valid.astype(bool)
+        self.obs_stats.update([buf.obs[valid]])
+        for t in range(buf.T):
+            state.discounted = np.where(buf.valid[t] > 0, state.discounted * self.cfg.gamma + buf.raw_rewards[t], state.discounted)
+            self.return_stats.update([state.discounted[valid[t]]])
+            state.discounted = np.where(buf.dones[t] > 0, 0.0, state.discounted)
+        _, std = self.return_stats.mean_std(0)
+        buf.rewards = np.clip(buf.raw_rewards / float(std), -10.0, 10.0) * buf.valid
+
+    def _step_scales(self, inputs: dict, hist: dict) -> list:
+        """Per-element step scales of the node parameters: 1 / RMS of the node output's
+        gradient with respect to each element, averaged over every state seen so far
+        (up to :data:`EFFECT_SAMPLES` a rollout, each sample's own gradient)."""
+        model = self.model
+        size = _batch_size(inputs)
+        take = slice(None) if size <= EFFECT_SAMPLES else torch.arange(0, size, size // EFFECT_SAMPLES)[:EFFECT_SAMPLES]
+        ins = {k: v[take] for k, v in inputs.items()}
+        his = {k: v[take] for k, v in hist.items()}
+        n = _batch_size(ins)
+        gen = torch.Generator().manual_seed(int(self.effect.count[0]) + 1)
+        squares = []
+        for g in range(len(model.site_groups)):
+            group = model.theta_group(g)
+            expanded = {
+                name: p.detach().reshape(p.shape[0], 1, *p.shape[1:]).expand(p.shape[0], n, *p.shape[1:]).clone().requires_grad_(True)
+                for name, p in group.items()
+            }
+            value = model.site_value(g, ins, his, expanded)
+            value = value.expand(value.shape[0], n, *value.shape[2:])
+            signs = (
+                torch.randint(0, 2, value.shape, generator=gen, dtype=value.dtype) * 2 - 1 if value.dim() > 2 else torch.ones_like(value)
+            )
+            grads = torch.autograd.grad((value * signs).sum(), list(expanded.values()), allow_unused=True)
+            squares += [torch.zeros_like(p) if gr is None else (gr**2).mean(1) for p, gr in zip(group.values(), grads)]
+        self.effect.update_means(squares, n)
+        return [1.0 / m.clamp_min(MIN_EFFECT**2).sqrt() for m in self.effect.mean]
+
     def _fit_critic(self, obs, returns, gen, step: int) -> float:
         """``epochs`` passes over the rollout, ``critic_minibatches`` shuffled minibatches
         each; returns the mean loss."""
@@ -410,7 +484,7 @@ class PPOTrainer:
             perm = torch.randperm(size, generator=gen)
             for j in range(0, size - mb + 1, mb):
                 b = perm[j : j + mb]
-                loss = 0.5 * ((self.critic(obs[b]).squeeze(-1) - returns[b]) ** 2).mean()
+                loss = 0.5 * ((self._critic(obs[b]).squeeze(-1) - returns[b]) ** 2).mean()
                 self.opt_critic.zero_grad(set_to_none=True)
                 loss.backward()
                 if not torch.isfinite(nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True)):
@@ -420,6 +494,55 @@ class PPOTrainer:
                 self.opt_critic.step()
                 total, count = total + float(loss.detach()), count + 1
         return total / max(count, 1)
+
+
+EFFECT_SAMPLES = 256  # states per rollout for measuring the parameters' effect
+MIN_EFFECT = 0.01  # an element whose effect is below this steps as if it were this (at most 100× the learning rate)
+
+
+class Moments:
+    """Running elementwise mean and variance of several arrays (Chan et al.'s parallel
+    update), as tensors: what ``normalize`` and ``precondition`` keep between updates."""
+
+    def __init__(self, mean: list, var: list, count: torch.Tensor):
+        self.mean, self.var, self.count = mean, var, count
+
+    @classmethod
+    def of(cls, shapes: list) -> Moments:
+        dtype = torch.get_default_dtype()
+        return cls(
+            [torch.zeros(s, dtype=dtype) for s in shapes], [torch.ones(s, dtype=dtype) for s in shapes], torch.zeros(1, dtype=torch.float64)
+        )
+
+    def update(self, batches: list) -> None:
+        """Fold in samples: ``batches[i]`` is [n, *shape_i] (numpy or torch)."""
+        n = len(batches[0])
+        if n == 0:
+            return
+        total = float(self.count[0]) + n
+        for i, x in enumerate(batches):
+            x = torch.as_tensor(np.asarray(x), dtype=self.mean[i].dtype)
+            mean, var = x.mean(0), x.var(0, unbiased=False)
+            delta = mean - self.mean[i]
+            m2 = self.var[i] * float(self.count[0]) + var * n + delta**2 * float(self.count[0]) * n / total
+            self.mean[i] = self.mean[i] + delta * n / total
+            self.var[i] = m2 / total
+        self.count[0] = total
+
+    def update_means(self, means: list, n: int) -> None:
+        """Fold in ``n`` samples given only their means (the variance is not kept)."""
+        total = float(self.count[0]) + n
+        self.mean = [m + (x.detach() - m) * n / total for m, x in zip(self.mean, means)]
+        self.count[0] = total
+
+    def mean_std(self, i: int) -> tuple:
+        return self.mean[i], (self.var[i] + 1e-8).sqrt()
+
+    def state_dict(self) -> dict:
+        return {"mean": [m.clone() for m in self.mean], "var": [v.clone() for v in self.var], "count": self.count.clone()}
+
+    def load_state_dict(self, saved: dict) -> None:
+        self.mean, self.var, self.count = [m.clone() for m in saved["mean"]], [v.clone() for v in saved["var"]], saved["count"].clone()
 
 
 class _EnvState:
@@ -433,6 +556,7 @@ class _EnvState:
         self.ep_return = np.zeros(n)
         self.steps = 0  # valid environment steps so far
         self.noise: torch.Tensor | None = None  # the correlated exploration noise, per env
+        self.discounted = np.zeros(n)  # each env's discounted return so far (normalize's reward scale)
         self.began: list = [{"seed": seed + i} for i in range(n)]  # each episode's reset: a seed, or the generator's state
         self.episode: list = [[] for _ in range(n)]  # each env's actions since its episode began
 
@@ -455,6 +579,7 @@ class _EnvState:
             "ep_return": torch.from_numpy(self.ep_return.copy()),
             "steps": self.steps,
             "noise": self.noise,
+            "discounted": torch.from_numpy(self.discounted.copy()),
             "began": list(self.began),
             "episode": [torch.from_numpy(np.array(actions)) if actions else None for actions in self.episode],
         }
@@ -487,6 +612,7 @@ class _EnvState:
         state.first = saved["first"].numpy().copy()
         state.ep_return = saved["ep_return"].numpy().copy()
         state.steps, state.noise = saved["steps"], saved["noise"]
+        state.discounted = saved["discounted"].numpy().copy()
         return state
 
 
@@ -498,6 +624,7 @@ class _Buffer:
         self.obs = np.zeros((T, n, *task.obs_shape))
         self.actions = np.zeros((T, n, *act_shape), dtype=np.int64 if task.action.discrete else np.float64)
         self.logp, self.values, self.rewards = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
+        self.raw_rewards = np.zeros((T, n))  # the environment's rewards (``rewards`` may be rescaled)
         self.terminated, self.dones, self.valid = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
         self.hist: dict = {}
         self.T, self.n = T, n

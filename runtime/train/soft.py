@@ -218,15 +218,24 @@ class SoftGraph(nn.Module):
         ran = root[:, SA] + root[:, FA]
         return root[:, N_STATUS:] + (1.0 - ran)[:, None] * self.default
 
-    def _site_outcomes(self, g: int, sites: list, inputs: dict, history: dict, batch: int) -> torch.Tensor:
-        """Packed outcomes [S, B, K] of one site group, its body evaluated once for all."""
+    def site_value(self, g: int, inputs: dict, history: dict, params: dict | None = None) -> torch.Tensor:
+        """Site group ``g``'s node outputs [S, B] (conditions' scores) or [S, B, act_n]
+        (actions' values), possibly broadcast over B; ``params`` replaces the group's
+        parameters ({name: [S, 1 or B, ...]})."""
         xp = torch_ops()
+        sites = self.site_groups[g]
         node = sites[0].node
         env = {name: evaluate(e, inputs, xp) for name, e in sites[0].args.items()}
         for name, p in self.theta_group(g).items():
             env[name] = p.reshape(p.shape[0], 1, *p.shape[1:])  # [S, 1, ...] broadcasts over B
+        env.update(params or {})
         hist = {h.slot: torch.stack([history[s.index, h.slot] for s in sites]) for h in node.histories}
-        value = evaluate(node.body, env, xp, hist)
+        return evaluate(node.body, env, xp, hist)
+
+    def _site_outcomes(self, g: int, sites: list, inputs: dict, history: dict, batch: int) -> torch.Tensor:
+        """Packed outcomes [S, B, K] of one site group, its body evaluated once for all."""
+        node = sites[0].node
+        value = self.site_value(g, inputs, history)
         n = len(sites)
         if node.kind == "condition":
             p = torch.sigmoid(value.expand(n, batch) / self.temperature)
