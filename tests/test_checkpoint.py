@@ -70,7 +70,15 @@ def test_an_environment_that_does_not_replay_is_refused():
         next(second.run(resume=state))
 
 
-SMALL = {"search": 4096, "finetune": 8192, "polish": 30000, "polish_population": 4, "polish_episodes": 1, "eval_episodes": 10, "checkpoint_every": 2}
+SMALL = {
+    "search": 4096,
+    "finetune": 8192,
+    "polish": 30000,
+    "polish_population": 4,
+    "polish_episodes": 1,
+    "eval_episodes": 10,
+    "checkpoint_every": 2,
+}
 
 
 def stop_at(stage: str, update: int):
