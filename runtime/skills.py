@@ -154,11 +154,16 @@ class SkillNet:
         layers = tuple((state[f"layers.{i}.weight"], state[f"layers.{i}.bias"]) for i in range(n))
         return SkillNet(spec.in_shape, state["obs_mean"], state["obs_var"], layers, spec.low, spec.high)
 
+    def std(self) -> np.ndarray:
+        """The normaliser's divisor, sqrt(obs_var + OBS_EPS): the exports print these very
+        numbers, so they divide by what the interpreter divides by."""
+        return np.sqrt(np.asarray(self.obs_var, dtype=np.float64) + OBS_EPS)
+
     def _arrays(self, xp) -> tuple:
         """The weights converted once per operations table: (mean, std, [(Wᵀ, b)], low, high)."""
         arrays = self._cache.get(xp)
         if arrays is None:
-            std = np.sqrt(np.asarray(self.obs_var, dtype=np.float64) + OBS_EPS)
+            std = self.std()
             layers = [(xp.asarray(np.asarray(w, dtype=np.float64).T.copy()), xp.asarray(b)) for w, b in self.layers]
             arrays = (xp.asarray(self.obs_mean), xp.asarray(std), layers, xp.asarray(self.low), xp.asarray(self.high))
             self._cache[xp] = arrays

@@ -212,23 +212,23 @@ def episode_states(task, tree, episodes: int, seed: int = 0, max_steps: int = 30
     return out
 
 
-def assert_acts_as_the_interpreter(task, tree, actions) -> None:
+def assert_acts_as_the_interpreter(task, tree, actions, rtol: float = 1e-5) -> None:
     """``actions(states, reset_every)`` — a backend's actions — agree with the tick
     interpreter on 10k random states (history reset every 200) and on two real episodes."""
     states = random_states(task, 10_000, seed=1)
-    assert_same_actions(task, reference_actions(task, tree, states, reset_every=200), actions(states, 200))
+    assert_same_actions(task, reference_actions(task, tree, states, reset_every=200), actions(states, 200), rtol)
     for episode in episode_states(task, tree, episodes=2, max_steps=200):
         expected = reference_actions(task, tree, episode, reset_every=len(episode))
-        assert_same_actions(task, expected, actions(episode, len(episode)))
+        assert_same_actions(task, expected, actions(episode, len(episode)), rtol)
 
 
-def assert_same_actions(task, expected, actual) -> None:
+def assert_same_actions(task, expected, actual, rtol: float = 1e-5) -> None:
     expected, actual = np.asarray(expected), np.asarray(actual)
     if task.action.discrete:
         mismatch = np.flatnonzero(expected != actual)
         assert mismatch.size == 0, f"{mismatch.size} of {len(expected)} actions differ, first at tick {mismatch[:1]}"
     else:
-        np.testing.assert_allclose(actual, expected, rtol=1e-5, atol=1e-30, equal_nan=True)
+        np.testing.assert_allclose(actual, expected, rtol=rtol, atol=1e-30, equal_nan=True)
 
 
 # ---- the Python export -----------------------------------------------------------------
@@ -455,3 +455,83 @@ def hand_trees() -> dict:
     for name, text in HAND.items():
         out[name] = load_tree(text, f"{name}.bt")
     return out
+
+
+# ---- trees that call skills --------------------------------------------------------------
+
+# Two skills trained for a few steps (enough to move the weights and the normaliser off
+# their initial values): swing an mlp(8, 8) on the observation, spin an mlp(4) on a real.
+# The tree calls them in a task input, in a mix, in another node and in a history
+# feature: each one's weights must be written once.
+SKILL_TREE = """
+skill swing {
+    env     = gym("Pendulum-v1")
+    input x = obs
+    reward  = reward
+    policy  = mlp(8, 8)
+    steps   = 64
+}
+
+skill spin {
+    env     = gym("Pendulum-v1")
+    input v = obs[2]
+    reward  = obs[2] * 0.1 - 0.001 * sum(act * act)
+    policy  = mlp(4)
+    steps   = 64
+    seed    = 1
+}
+
+task pendulum {
+    env     = gym("Pendulum-v1")
+    input s = obs as [cos_theta, sin_theta, theta_dot]
+    input a = 2 * swing(obs)
+}
+
+action half(s: vec) {
+    return 0.5 * swing(s) + 0.01 * integral(spin(s[2]))
+}
+
+tree skilled {
+    fallback {
+        seq {
+            affine(s, w = [0, 0, 1], b = 0)
+            mix([swing(s), spin(s[2])], logits = [0.5, -0.25])
+        }
+        seq {
+            affine(s, w = [1, 0, 0], b = 0)
+            linear(a, W = [[0.5]], b = [0])
+        }
+        half(s)
+    }
+}
+"""
+SKILL_RTOL = 1e-9  # a skill's MLP in C is plain loops: only its sums' order may differ from numpy's
+
+
+def trained_skill_tree(folder: Path):
+    """SKILL_TREE's program and tree, its skills trained into ``folder``/skills."""
+    import btc
+
+    path = folder / "skilled.bt"
+    path.write_text(SKILL_TREE)
+    btc.train_skills(path)
+    prog = btc.load(path)
+    return prog, prog.trees[0]
+
+
+def handmade_skill_tree():
+    """A tree (named ``skills``) that mixes two skills whose weights are a few short
+    decimals, for golden files: swing an mlp(2) on the observation, spin a linear policy
+    on a real."""
+    from btc.runtime import expr as ir
+    from btc.runtime.skills import SkillNet
+
+    prog = load_text(task_text("pendulum"), "skills.bt")
+    bounds = (np.array([-2.0]), np.array([2.0]))
+    swing_layers = ((np.array([[1.0, -0.5, 0.25], [0.0, 2.0, -1.0]]), np.array([0.1, -0.1])), (np.array([[1.5, -3.0]]), np.array([0.2])))
+    swing = SkillNet((3,), np.array([0.5, 0.0, -1.0]), np.array([1.0, 0.25, 4.0]), swing_layers, *bounds)
+    spin = SkillNet((), np.array([0.0]), np.array([16.0]), ((np.array([[2.0]]), np.array([-0.5])),), *bounds)
+    s = ir.Ref((3,), "s", "input")
+    p = ir.Stack((2, 1), (ir.Skill((1,), "swing", s, swing), ir.Skill((1,), "spin", ir.Index((), s, 2), spin)))
+    mix = prog.templates["mix"].instantiate(((2, 1),), prog.task.action)
+    return prog, Tree("skills", Leaf(mix, {"p": p}, {"logits": np.array([0.5, -0.25])}))

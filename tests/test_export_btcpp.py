@@ -301,14 +301,18 @@ def _driver(names: list, discrete: dict) -> str:
 
 @pytest.fixture(scope="module")
 def btcpp_driver(tmp_path_factory):
-    d = tmp_path_factory.mktemp("btcpp")
+    return _compile(tmp_path_factory.mktemp("btcpp"), {name: es.hand_trees()[name] for name in TICKED})
+
+
+def _compile(d: Path, trees: dict) -> tuple:
+    """The trees (name -> (program, tree)) exported into ``d`` with a driver that ticks
+    them, compiled with BT.CPP: (d, the driver)."""
     discrete = {}
-    for name in TICKED:
-        prog, tree = es.hand_trees()[name]
+    for name, (prog, tree) in trees.items():
         discrete[name] = prog.task.action.discrete
         for fname, text in export(prog, tree, "btcpp", name).items():
             (d / fname).write_text(text)
-    (d / "driver.cpp").write_text(_driver(TICKED, discrete))
+    (d / "driver.cpp").write_text(_driver(list(trees), discrete))
     exe = d / "driver"
     cmd = [
         "g++",
@@ -333,10 +337,14 @@ def btcpp_driver(tmp_path_factory):
 @needs_btcpp
 @pytest.mark.parametrize("name", TICKED)
 def test_btcpp_ticks_the_tree_as_the_interpreter_does(btcpp_driver, name):
-    d, exe = btcpp_driver
-    prog, tree = es.hand_trees()[name]
+    _assert_ticks_as_the_interpreter(*btcpp_driver, name, *es.hand_trees()[name])
+
+
+def _assert_ticks_as_the_interpreter(d: Path, exe: Path, name: str, prog, tree, rtol: float = 1e-5, n: int = 2000) -> None:
+    """BT.CPP ticking tree ``name`` of the driver acts as the interpreter on ``n`` random
+    states and a real episode."""
     for states, every in [
-        (es.random_states(prog.task, 2000, seed=4), 100),
+        (es.random_states(prog.task, n, seed=4), 100),
         *[(e, len(e)) for e in es.episode_states(prog.task, tree, 1, max_steps=200)],
     ]:
         inp, out = d / f"{name}.in", d / f"{name}.out"
@@ -347,7 +355,42 @@ def test_btcpp_ticks_the_tree_as_the_interpreter_does(btcpp_driver, name):
         assert done.returncode == 0, done.stderr[-4000:]
         raw = np.fromfile(out, dtype=np.int32 if prog.task.action.discrete else np.float32)
         got = raw if prog.task.action.discrete else raw.reshape(len(states), -1)
-        es.assert_same_actions(prog.task, es.reference_actions(prog.task, tree, states, every), got)
+        es.assert_same_actions(prog.task, es.reference_actions(prog.task, tree, states, every), got, rtol)
+
+
+@pytest.fixture(scope="module")
+def skill_trees(tmp_path_factory):
+    """The trained and the handmade skill trees, name -> (program, tree)."""
+    return {"skilled": es.trained_skill_tree(tmp_path_factory.mktemp("skills")), "skills": es.handmade_skill_tree()}
+
+
+def test_a_skill_tree_follows_the_v4_rules_and_its_header_holds_each_skill_once(skill_trees):
+    prog, tree = skill_trees["skilled"]
+    files = export(prog, tree, "btcpp", "skilled")
+    check_v4_rules(files["skilled.xml"], prog.task)
+    header = files["skilled_nodes.hpp"]
+    # swing is called by the context (the input a) and two node types (mix and half), spin
+    # by mix and by half's history update
+    assert header.count("inline constexpr double SKILL_swing_W0[24] = {") == 1
+    assert header.count("inline void btc_skill_swing(const double *x, double *out)") == 1
+    assert header.count("btc_skill_swing(") == 1 + 3 and header.count("btc_skill_spin(") == 1 + 2
+
+
+@pytest.fixture(scope="module")
+def skill_driver(tmp_path_factory, skill_trees):
+    return _compile(tmp_path_factory.mktemp("btcpp_skills"), skill_trees)
+
+
+@needs_btcpp
+@pytest.mark.parametrize("name", ["skilled", "skills"])
+def test_btcpp_ticks_a_tree_that_mixes_skills_as_the_interpreter_does(skill_driver, skill_trees, name):
+    _assert_ticks_as_the_interpreter(*skill_driver, name, *skill_trees[name], rtol=es.SKILL_RTOL, n=10_000)
+
+
+def test_golden_skills():
+    prog, tree = es.handmade_skill_tree()
+    for fname, text in export(prog, tree, "btcpp").items():
+        golden(GOLDEN / "export" / fname, text)
 
 
 LOADER = r"""

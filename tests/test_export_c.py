@@ -158,6 +158,43 @@ def test_golden_pendulum_pid_with_history():
         golden(GOLDEN / "export" / fname, text)
 
 
+@pytest.fixture(scope="module")
+def skill_drivers(tmp_path_factory):
+    """The trained and the handmade skill trees: (name -> (program, tree), name -> export,
+    a driver, the same built with ASan and UBSan)."""
+    trees = {"skilled": es.trained_skill_tree(tmp_path_factory.mktemp("skills")), "skills": es.handmade_skill_tree()}
+    exports = {name: (prog.task, export(prog, tree, "c", name)) for name, (prog, tree) in trees.items()}
+    directory = tmp_path_factory.mktemp("c_skills")
+    return trees, exports, es.CDriver(directory, exports), es.CDriver(directory, exports, sanitize=True)
+
+
+@pytest.mark.parametrize("name", ["skilled", "skills"])
+def test_trees_that_mix_skills_match_the_interpreter_and_run_clean_under_sanitizers(skill_drivers, name):
+    trees, _, driver, sanitized = skill_drivers
+    prog, tree = trees[name]
+    es.assert_acts_as_the_interpreter(prog.task, tree, lambda states, every: driver.actions(name, states, every), rtol=es.SKILL_RTOL)
+    states = es.random_states(prog.task, 500, seed=3)
+    np.testing.assert_array_equal(sanitized.actions(name, states, 50), driver.actions(name, states, 50))
+
+
+def test_a_skill_is_written_once_as_constant_arrays_and_a_function(skill_drivers):
+    _, exports, _, _ = skill_drivers
+    source = exports["skilled"][1]["skilled.c"]
+    # swing is called by the input a, the mix and half; spin by the mix and half's integral
+    assert source.count("static const double SKILL_swing_W0[24] = {") == 1 and source.count("SKILL_swing_W1[64]") == 1
+    assert source.count("static void btc_skill_swing(const double *x, double *out)") == 1
+    assert source.count("btc_skill_swing(") == 1 + 3 and source.count("btc_skill_spin(") == 1 + 2
+    assert "malloc" not in source
+    file_scope = [line for line in source.splitlines() if re.match(r"(static )?(const )?(double|float|int) \w+\s*(\[|=|;)", line)]
+    assert all(line.startswith("static const double ") for line in file_scope)
+
+
+def test_golden_skills():
+    prog, tree = es.handmade_skill_tree()
+    for fname, text in export(prog, tree, "c").items():
+        golden(GOLDEN / "export" / fname, text)
+
+
 def test_cli_writes_header_and_source(tmp_path):
     result = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "c", "-o", str(tmp_path / "out")])
     assert result.exit_code == 0, result.output

@@ -29,6 +29,12 @@ def test_bt_conventions():
     assert text.count(" -> ") == 7
 
 
+def test_a_tree_that_mixes_skills_shows_their_calls():
+    prog, tree = es.handmade_skill_tree()
+    text = export(prog, tree, "dot")["skills.dot"]
+    assert "swing(s)" in text and "spin(s[2])" in text
+
+
 def test_show_formats():
     assert (
         CliRunner().invoke(main, ["show", HAND, "--format", "dot"]).output

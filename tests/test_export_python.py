@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, settings
 
 from btc.compiler.backends import export
 from btc.compiler.cli import main
+from btc.runtime.tick import TreePolicy
 
 
 def write_module(tmp_path, prog, tree, name):
@@ -42,14 +43,18 @@ def test_random_trees_match_the_interpreter(tmp_path, pair):
 
 def test_module_imports_nothing_but_numpy(tmp_path):
     prog, tree = es.hand_trees()["pendulum_pid"]
-    source = write_module(tmp_path, prog, tree, "policy").read_text()
+    assert imports(write_module(tmp_path, prog, tree, "policy").read_text()) == {"numpy"}
+
+
+def imports(source: str) -> set:
+    """The top-level packages a module's source imports."""
     imported = set()
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
             imported |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             imported.add(node.module.split(".")[0])
-    assert imported == {"numpy"}
+    return imported
 
 
 def test_docstring_example_runs_an_episode(tmp_path):
@@ -72,6 +77,35 @@ def test_parameters_round_trip_exactly(tmp_path):
 def test_golden_cartpole():
     prog, tree = es.hand_trees()["cartpole_hand"]
     golden(GOLDEN / "export" / "cartpole.py", export(prog, tree, "python")["cartpole.py"])
+
+
+@pytest.fixture(scope="module")
+def skilled(tmp_path_factory):
+    return es.trained_skill_tree(tmp_path_factory.mktemp("skills"))
+
+
+@pytest.mark.parametrize("which", ["trained", "handmade"])
+def test_trees_that_mix_skills_match_the_interpreter_on_10k_states_and_episodes(tmp_path, skilled, which):
+    prog, tree = skilled if which == "trained" else es.handmade_skill_tree()
+    module = es.import_module(write_module(tmp_path, prog, tree, tree.name))
+    es.assert_acts_as_the_interpreter(prog.task, tree, lambda states, every: es.python_actions(module, states, every), rtol=es.SKILL_RTOL)
+
+
+def test_a_skill_is_written_once_in_numpy_and_computes_the_interpreters_values_bit_for_bit(tmp_path, skilled):
+    prog, tree = skilled
+    source = write_module(tmp_path, prog, tree, "skilled").read_text()
+    assert imports(source) == {"numpy"}
+    # swing is called by the input a, the mix and half; spin by the mix and half's integral
+    assert source.count("SKILL_swing_W0 = ") == source.count("def skill_swing(x):") == 1
+    assert source.count("skill_swing(") == 1 + 3 and source.count("skill_spin(") == 1 + 2
+    policy, reference = es.import_module(tmp_path / "skilled.py").Policy(), TreePolicy(prog.task, tree.root)
+    for obs in es.random_states(prog.task, 2000, seed=5):
+        assert policy.value(obs).tobytes() == np.asarray(reference.value(obs), dtype=np.float64).tobytes()
+
+
+def test_golden_skills():
+    prog, tree = es.handmade_skill_tree()
+    golden(GOLDEN / "export" / "skills.py", export(prog, tree, "python")["skills.py"])
 
 
 def test_cli_writes_a_module(tmp_path):

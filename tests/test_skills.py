@@ -313,8 +313,16 @@ def test_a_skill_in_a_node_body_and_the_tree_round_trip(trained, tmp_path):
     from btc.compiler import tree_text
 
     assert "mix([swing(x), spin(x)], logits = [0, 1])" in tree_text(program.trees[0])
-    with pytest.raises(CompileError, match="calls skills spin, swing, and no backend runs skills yet"):
-        btc.export(program, "python")
+    module = btc.export(program, "python")["t.py"]  # swing at two sites, its weights once
+    assert module.count("def skill_swing(x):") == 1 and module.count("skill_swing(") == 3
+
+
+def test_btc_export_writes_the_skills_into_the_generated_code(trained, tmp_path):
+    folder, _ = trained
+    result = CliRunner().invoke(main, ["export", str(folder / "skills.bt"), "-t", "c", "-o", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    source = (tmp_path / "hand.c").read_text()
+    assert source.count("static void btc_skill_swing(") == 1 and source.count("static void btc_skill_spin(") == 1
 
 
 def test_synth_copies_the_skills_beside_the_tree_it_writes(trained, tmp_path):

@@ -4,7 +4,8 @@ Every backend is a module with one function, ``generate(task, tree, name) -> {fi
 text}``, listed once in :data:`TARGETS` (the CLI's ``--target`` choices come from it).
 The backends read only the tree IR (runtime/tree.py) and the expression IR
 (runtime/expr.py); :mod:`._ops` lowers both into straight-line ops and a control
-skeleton that the code generators share.  docs/export.md describes each target's API.
+skeleton that the code generators share (a skill call is one op, and the skill's weights
+are written once per generated module).  docs/export.md describes each target's API.
 """
 
 from __future__ import annotations
@@ -29,37 +30,11 @@ def export(program, tree, target: str, name: str | None = None) -> dict[str, str
     the files and the generated identifiers."""
     if target not in TARGETS:
         raise CompileError(None, f"unknown export target '{target}'; the targets are " + ", ".join(TARGETS))
-    skills = sorted(_skills_called(tree))
-    if skills:
-        called = f"skill{'s' if len(skills) > 1 else ''} {', '.join(skills)}"
-        raise CompileError(
-            None, f"cannot export tree '{tree.name}' to {target}: it calls {called}, and no backend runs skills yet", path=program.path
-        )
     backend = importlib.import_module(f"{__name__}.{target}")
     try:
         return backend.generate(program.task, tree, name or tree.name)
     except ValueError as e:  # a non-finite parameter cannot be printed
         raise CompileError(None, f"cannot export tree '{tree.name}': {e}") from None
-
-
-def _skills_called(tree) -> set:
-    """The skills a tree's nodes call, in their arguments or bodies."""
-    from btc.runtime import expr as ir
-    from btc.runtime.tree import Leaf, leaves
-
-    found: set = set()
-
-    def visit(e) -> None:
-        if isinstance(e, ir.Skill):
-            found.add(e.name)
-        for child in ir.children(e):
-            visit(child)
-
-    for leaf in leaves(tree.root):
-        if isinstance(leaf, Leaf):
-            for e in [*leaf.args.values(), leaf.node.body]:
-                visit(e)
-    return found
 
 
 def write_files(files: dict[str, str], out: str, force: bool = False) -> list[str]:

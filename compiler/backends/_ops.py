@@ -23,6 +23,10 @@ hoisted into ``Lowered.consts``; a variable's name says what it is: ``obs``, ``i
 (an input that is more than a reference), ``t<k>`` (a temporary), ``f<site>_<slot>`` (a
 history feature's value this tick, kept in state slot ``h<site>_<slot>``), ``k<k>`` (a constant) and
 ``p<site>_<param>`` (a parameter of call site ``site``).
+
+A skill call (``forward(x)``) is one op like any other; the skill's frozen policy is in
+``Lowered.skills``, once per skill however many call sites call it, so each backend
+writes its weights and its MLP once per generated module and a call per op.
 """
 
 from __future__ import annotations
@@ -33,12 +37,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from btc.runtime import expr as ir
+from btc.runtime.skills import OBS_CLIP, OBS_EPS
 from btc.runtime.tree import Fallback, Leaf, Sequence
 
 from .._print import call_text
 
 if TYPE_CHECKING:
     from btc.runtime.task import Task
+
+
+def _f64(value) -> np.ndarray:
+    return np.asarray(value, dtype=np.float64)
 
 
 def size(shape: tuple) -> int:
@@ -85,6 +94,41 @@ class Control:
     children: list
 
 
+@dataclass(frozen=True, eq=False)
+class SkillWeights:
+    """A skill's frozen policy as every backend computes it (SkillNet.apply is the
+    reference): ``z = clip((x - mean) / std, -clip, clip)``, then each layer ``W z + b``
+    with tanh between the layers, the last layer's output clipped to ``[low, high]``."""
+
+    name: str
+    in_shape: tuple  # () where the skill reads a real, else (in,)
+    mean: np.ndarray  # [in]
+    std: np.ndarray  # [in]: sqrt(obs_var + eps), the interpreter's very numbers
+    layers: tuple  # ((W [out, in], b [out]), …): PyTorch's layout
+    low: np.ndarray  # [n_act]
+    high: np.ndarray
+    clip: float
+    STD_NOTE = f"sqrt(obs_var + {OBS_EPS:g})"  # for comments beside std
+
+    @staticmethod
+    def of(name: str, net) -> SkillWeights:
+        """From a :class:`btc.runtime.skills.SkillNet`."""
+        layers = tuple((_f64(w), _f64(b)) for w, b in net.layers)
+        return SkillWeights(name, tuple(net.in_shape), _f64(net.obs_mean), net.std(), layers, _f64(net.low), _f64(net.high), OBS_CLIP)
+
+    @property
+    def widths(self) -> tuple:
+        """The input's size, then each layer's output size."""
+        return (self.mean.size, *(b.size for _, b in self.layers))
+
+    @property
+    def summary(self) -> str:
+        """For comments: ``mlp(16, 16) on vec[3], acting vec[1]``."""
+        hidden = ", ".join(str(n) for n in self.widths[1:-1])
+        reads = "a real" if self.in_shape == () else f"vec[{self.widths[0]}]"
+        return f"mlp({hidden}) on {reads}, acting vec[{self.widths[-1]}]"
+
+
 @dataclass(eq=False)
 class Lowered:
     task: Task
@@ -97,6 +141,7 @@ class Lowered:
     inputs: dict  # input name -> variable
     features: list
     root: Cond | Act | Control | None  # None where no tick runs an action or reads a status
+    skills: dict  # skill name -> SkillWeights, for the skills the ops call
 
     def is_scalar_const(self, var: str) -> bool:
         return var in self.consts and self.shapes[var] == () and var not in self.params
@@ -190,6 +235,8 @@ def _rebuild(e: ir.Expr, kids: tuple) -> ir.Expr:
         return ir.Stack(e.shape, kids)
     if isinstance(e, ir.Call):
         return ir.Call(e.shape, e.fn, kids)
+    if isinstance(e, ir.Skill):
+        return ir.Skill(e.shape, e.name, kids[0], e.net)
     raise TypeError(f"cannot substitute into {type(e).__name__}")
 
 
@@ -259,6 +306,7 @@ class _Lowering:
                 kept.append((k, op))
                 used.update(op.args)
         kept.reverse()
+        steps = [op for step in walk_steps(skeleton) for op in step.ops]
         return Lowered(
             self.task,
             self.tree_name,
@@ -270,6 +318,7 @@ class _Lowering:
             inputs,
             features,
             skeleton,
+            _skills([op for _, op in kept] + steps),
         )
 
     def _node(self, node, prelude, env, first_site: int):
@@ -331,6 +380,15 @@ def _acts_always(node) -> bool:
     return _acts_always(node.children[0])
 
 
+def _skills(ops) -> dict:
+    """The skills that ``ops`` call: name -> SkillWeights, in the order of first call."""
+    out: dict = {}
+    for op in ops:
+        if isinstance(op.expr, ir.Skill) and op.expr.name not in out:
+            out[op.expr.name] = SkillWeights.of(op.expr.name, op.expr.net)
+    return out
+
+
 def _reads(ops) -> set:
     return {a for op in ops for a in op.args}
 
@@ -357,7 +415,7 @@ def lower_inputs(task) -> Lowered:
     low = _Lowering(task, task.name)
     prelude = _Block(low)
     inputs = low.inputs(prelude, {})
-    return Lowered(task, task.name, low.consts, {}, low.shapes, prelude.ops, [], inputs, [], None)
+    return Lowered(task, task.name, low.consts, {}, low.shapes, prelude.ops, [], inputs, [], None, _skills(prelude.ops))
 
 
 def walk_steps(step):
@@ -371,4 +429,17 @@ def walk_steps(step):
         yield step
 
 
-__all__ = ["Op", "Feature", "Cond", "Act", "Control", "Lowered", "lower_tree", "lower_leaf", "lower_inputs", "size", "walk_steps"]
+__all__ = [
+    "Op",
+    "Feature",
+    "Cond",
+    "Act",
+    "Control",
+    "Lowered",
+    "SkillWeights",
+    "lower_tree",
+    "lower_leaf",
+    "lower_inputs",
+    "size",
+    "walk_steps",
+]

@@ -11,6 +11,8 @@ implements its node types and registers them with ``BT::BehaviorTreeFactory``.
   feature of every node instance — all of them, ticked or not, as btc's semantics
   requires — so call it once before each ``tickOnce()``; ``action()`` then gives the
   first action node's value (or the default), like every other backend.
+- A skill that the nodes (or the task's inputs) call is the C backend's constant arrays
+  and function, ``inline`` at namespace scope: once per header.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from .._source import CompileError
 from ._cpp_names import CPP_GLOBAL_NAMES
 from ._ops import Act, Cond, Lowered, lower_inputs, lower_leaf, size
 from ._templates import render
-from .c import CWriter, check_identifier, obs_fill, obs_params
+from .c import CWriter, check_identifier, obs_fill, obs_params, skill_definitions
 
 # The node IDs that BehaviorTree.CPP 4.10's factory registers itself: the 42 calls of
 # registerNodeType in BehaviorTreeFactory's constructor (src/bt_factory.cpp), in order.
@@ -205,10 +207,13 @@ def _header(task, name: str, types: list) -> str:
     helpers |= w.helpers
     context_consts = [_member_const(w, var) for var in inputs.consts if not inputs.is_scalar_const(var) and var in w.used]
     classes = []
+    skills = dict(inputs.skills)
     for t in types:
         c = _node_class(task, t)
         helpers |= c.pop("helpers")
         classes.append(c)
+        for skill, weights in t.low.skills.items():
+            skills.setdefault(skill, weights)
     return render(
         "btcpp_nodes.hpp.j2",
         name=name,
@@ -228,6 +233,7 @@ def _header(task, name: str, types: list) -> str:
         classes=classes,
         helpers=sorted(helpers),
         storage="inline",
+        skills=skill_definitions(skills.values(), const="inline constexpr double", storage="inline"),
     )
 
 

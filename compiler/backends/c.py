@@ -4,8 +4,10 @@ Everything is computed in double from the float observation, in the same operati
 as numpy: sums, dot products, norms and means use numpy's pairwise summation (exactly
 its algorithm, so condition scores match bit for bit); matrix products are plain loops,
 which may differ from numpy's BLAS in the last bits (continuous actions agree to ~1e-15
-relative).  :class:`CWriter` is shared with the BehaviorTree.CPP backend, whose node
-bodies are the same statements."""
+relative).  A skill is constant arrays and a function, ``btc_skill_NAME``, once per
+source file however many call sites call it (:func:`skill_definitions`).
+:class:`CWriter` is shared with the BehaviorTree.CPP backend, whose node bodies are the
+same statements."""
 
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ from btc.runtime import expr as ir
 
 from .._format import c_double
 from .._source import CompileError
-from ._ops import Act, Cond, Lowered, lower_tree, size
+from ._ops import Act, Cond, Lowered, SkillWeights, lower_tree, size
 from ._templates import indent, render
 
 C_KEYWORDS = frozenset(
@@ -84,6 +86,7 @@ def c_context(low: Lowered, name: str) -> dict:
         "consts": [w.const_decl(var) for var in low.consts if not low.is_scalar_const(var) and var in w.used],
         "states": [(f.state, size(f.shape), f"{f.op} of call site {f.site}") for f in low.features],
         "helpers": sorted(w.helpers),
+        "skills": indent(skill_definitions(low.skills.values()), 0),
         "prelude": indent(prelude, 1),
         "history": indent(history, 1),
         "tree": indent(tree, 1),
@@ -96,6 +99,54 @@ def c_context(low: Lowered, name: str) -> dict:
         "env_actions": ", ".join(str(a) for a in action.env_actions),
         "action_values": [action.env_action(i) for i in range(action.n)] if action.discrete else [],
     }
+
+
+def skill_definitions(skills, const: str = "static const double", storage: str = "static") -> list:
+    """Each skill's weights as ``const`` arrays ``SKILL_NAME_…`` and its policy as the
+    function ``btc_skill_NAME(x, out)`` (``storage`` is ``static`` in C, ``inline`` in
+    C++): loops over the arrays, the layers' outputs on the stack, no heap."""
+    lines: list = []
+    for sw in skills:
+        lines += ([""] if lines else []) + _skill_arrays(sw, const) + [""] + _skill_function(sw, storage)
+    return lines
+
+
+def _skill_arrays(sw: SkillWeights, const: str) -> list:
+    """One array per tensor, a matrix one row per line, in PyTorch's ``[out, in]`` layout."""
+    p = f"SKILL_{sw.name}"
+    lines = [f"/* skill {sw.name}: {sw.summary}; its policy's mean action, clipped to its bounds */"]
+    lines.append(f"{const} {p}_MEAN[{sw.mean.size}] = {_c_list(sw.mean)};")
+    lines.append(f"{const} {p}_STD[{sw.std.size}] = {_c_list(sw.std)};  /* {sw.STD_NOTE} */")
+    for i, (w, b) in enumerate(sw.layers):
+        lines.append(f"{const} {p}_W{i}[{w.size}] = {{  /* {w.shape[0]}x{w.shape[1]}, [out, in] */")
+        lines += [f"    {', '.join(c_double(x) for x in row)}," for row in w]
+        lines += ["};", f"{const} {p}_B{i}[{b.size}] = {_c_list(b)};"]
+    return lines + [f"{const} {p}_LOW[{sw.low.size}] = {_c_list(sw.low)};", f"{const} {p}_HIGH[{sw.high.size}] = {_c_list(sw.high)};"]
+
+
+def _skill_function(sw: SkillWeights, storage: str) -> list:
+    """SkillNet.apply in C: normalise and clip the input, the layers (tanh between them),
+    the last one's output clipped to the action bounds."""
+    p, widths = f"SKILL_{sw.name}", sw.widths
+    buffers = "".join(f", h{i}[{n}]" for i, n in enumerate(widths[1:-1]))
+    lo, hi = c_double(-sw.clip), c_double(sw.clip)
+    body = [
+        f"double z[{widths[0]}]{buffers};",
+        f"for (int i = 0; i < {widths[0]}; ++i) z[i] = btc_clip((x[i] - {p}_MEAN[i]) / {p}_STD[i], {lo}, {hi});",
+    ]
+    into = "z"
+    for i, n in enumerate(widths[1:]):
+        out = "out" if i == len(sw.layers) - 1 else f"h{i}"
+        body.append(f"btc_layer({p}_W{i}, {p}_B{i}, {into}, {widths[i]}, {n}, {out});")
+        if out != "out":
+            body.append(f"for (int i = 0; i < {n}; ++i) {out}[i] = tanh({out}[i]);")
+        into = out
+    body.append(f"for (int i = 0; i < {widths[-1]}; ++i) out[i] = btc_clip(out[i], {p}_LOW[i], {p}_HIGH[i]);")
+    return [f"{storage} void btc_skill_{sw.name}(const double *x, double *out)", "{", *("    " + line for line in body), "}"]
+
+
+def _c_list(value) -> str:
+    return "{" + ", ".join(c_double(x) for x in np.asarray(value).reshape(-1)) + "}"
 
 
 def subscript_indices(e: ir.Subscript) -> list:
@@ -246,7 +297,21 @@ class CWriter:
             return self._loop(v, n, lambda i: f"{self.at(args[0], i)} {e.op} {self.at(args[1], i)}")
         if isinstance(e, ir.Call):
             return self._call(e, v, args)
+        if isinstance(e, ir.Skill):
+            return self._skill(e, v, args[0])
         raise TypeError(f"no C for {type(e).__name__}")
+
+    def _skill(self, e: ir.Skill, v: str, arg: str) -> list:
+        """A call of the skill's function (:func:`skill_definitions`), which takes its input
+        by pointer: a real is copied into a one-element array first."""
+        self.helper("clip")
+        self.helpers.add("layer")
+        lines: list = []
+        x = self.ref(arg)
+        if e.arg.shape == ():
+            lines.append(f"const double {v}_in[1] = {{{x}}};")
+            x = f"{v}_in"
+        return lines + [f"double {v}[{size(e.shape)}];", f"btc_skill_{e.name}({x}, {v});"]
 
     def _sum_of_products(self, v: str, a: str, b: str, n: int) -> list:
         """numpy's sum(a * b, -1) for two vectors: the products, then its pairwise sum."""

@@ -1,7 +1,9 @@
 """The Python backend: one standalone module (numpy only) with ``class Policy``.
 
 Each op is written with exactly the numpy calls the tick interpreter's evaluator makes
-(runtime/expr.py), so the module's actions are bit-identical to the interpreter's."""
+(runtime/expr.py), so the module's actions are bit-identical to the interpreter's.  A
+skill's weights are module constants and its policy a function, ``skill_NAME(x)``, once
+per module however many call sites call it."""
 
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ from btc.runtime import expr as ir
 
 from .._format import py_float
 from .._source import CompileError
-from ._ops import Act, Cond, Lowered, lower_tree, size
+from ._ops import Act, Cond, Lowered, SkillWeights, lower_tree, size
 from ._templates import indent, render
 
 
@@ -54,6 +56,7 @@ def _context(low: Lowered) -> dict:
         "low": _array(action.low) if not action.discrete else None,
         "high": _array(action.high) if not action.discrete else None,
         "consts": [(var, _array(value)) for var, value in low.consts.items() if not low.is_scalar_const(var)],
+        "skills": ["\n".join(_skill(sw)) for sw in low.skills.values()],
         "states": [(f.state, repr(f.shape), f"{f.op} of call site {f.site}") for f in low.features],
         "prelude": indent(body, 2),
         "history": indent(history, 2),
@@ -72,6 +75,29 @@ def _array(value) -> str:
     if value.ndim == 0:
         return f"np.float64({py_float(value)})"
     return f"np.array({_nested(value)}, dtype=np.float64)"
+
+
+def _skill(sw: SkillWeights) -> list:
+    """A skill's weights as module constants ``SKILL_NAME_…`` (a matrix one row per line)
+    and its policy as the function ``skill_NAME(x)``, written with SkillNet.apply's numpy
+    calls (its matrices transposed to ``[in, out]`` as apply multiplies them), so it acts
+    bit for bit as the interpreter's skill."""
+    p = f"SKILL_{sw.name}"
+    lines = [f"# Skill {sw.name}: {sw.summary}; its policy's mean action, clipped to its bounds.", f"{p}_MEAN = {_array(sw.mean)}"]
+    lines.append(f"{p}_STD = {_array(sw.std)}  # {sw.STD_NOTE}")
+    for i, (w, b) in enumerate(sw.layers):
+        rows = [f"    {_nested(row)}," for row in w.T]
+        lines += [f"{p}_W{i} = np.array([  # [in, out]", *rows, "], dtype=np.float64)", f"{p}_B{i} = {_array(b)}"]
+    lines += [f"{p}_LOW = {_array(sw.low)}", f"{p}_HIGH = {_array(sw.high)}", "", ""]
+    lines += [f"def skill_{sw.name}(x):", f'    """Skill {sw.name}\'s action on x."""']
+    if sw.in_shape == ():
+        lines.append("    x = np.asarray(x, dtype=np.float64)[..., None]  # the skill reads a real")
+    lo, hi = py_float(-sw.clip), py_float(sw.clip)
+    lines.append(f"    h = np.minimum(np.maximum((x - {p}_MEAN) / {p}_STD, {lo}), {hi})")
+    for i in range(len(sw.layers)):
+        layer = f"np.matmul(h, {p}_W{i}) + {p}_B{i}"
+        lines.append(f"    h = {layer}" if i == len(sw.layers) - 1 else f"    h = np.tanh({layer})")
+    return lines + [f"    return np.minimum(np.maximum(h, {p}_LOW), {p}_HIGH)"]
 
 
 def _nested(value) -> str:
@@ -140,6 +166,8 @@ class _Writer:
             if ra == 1 and rb == 1:
                 return [f"{v} = np.sum({a[0]} * {a[1]}, -1)"]
             return [f"{v} = np.matmul({a[0]}, {a[1]})"]
+        if isinstance(e, ir.Skill):
+            return [f"{v} = skill_{e.name}({a[0]})"]
         if isinstance(e, ir.Call):
             return (
                 [f"{v} = {_call(e, a)}"]
