@@ -3,7 +3,6 @@ gymnasium environment), stored as state dicts with a manifest, and called in
 expressions, where the soft semantics (torch) and the tick interpreter (numpy) compute
 the same frozen policy.  The skills' mistakes are golden files (tests/golden/errors/skill_*)."""
 
-import importlib.util
 import json
 import shutil
 
@@ -115,7 +114,6 @@ def test_the_default_policy_is_a_64_64_mlp_and_dir_is_relative_to_the_file(tmp_p
     assert spec.weights_path == str(tmp_path / "weights" / "here" / "s.pt")
 
 
-@pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="needs mujoco")
 def test_a_reward_reads_the_info_by_key_or_by_bare_name(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo may leave a MUJOCO_LOG.TXT in the working directory
     text = """
