@@ -6,6 +6,10 @@ LavaCrossing N9S1 … N11S5 (zero-shot, with the Crossing tree).  The hand-writt
 examples/minigrid_hand.bt is scored on the same cells as a check of what the inputs allow,
 and ``--methods optimum`` finds the ceiling: the best return any policy over left, right and
 forward can reach from each episode's start (breadth-first search over cell and heading).
+``--methods ppo,ppo_abs`` trains the paper's baselines with stable-baselines3 on the same
+training instance for the example's step budget: PPO on the raw 7×7×3 view (minigrid's
+``ImgObsWrapper`` and its docs' CNN) and PPO on the tree's own input vector
+(``btc.input_vector``), SB3's defaults otherwise, then scores them on the same cells.
 
 Every cell is scored by ``btc.evaluate(tree, env='gym(...)')``: episode i starts from
 ``reset(seed=i)``; mean ± std of the return and the success rate (the fraction of episodes
@@ -15,6 +19,8 @@ use random starts (``agent_start_pos = none``, as training does; the paper's ± 
 
     python benchmarks/minigrid.py --seeds 3 --out benchmarks/results/minigrid.json
     python benchmarks/minigrid.py --seeds 1 --episodes 100 --cell-seconds 120 --out benchmarks/results/minigrid.json
+    OMP_NUM_THREADS=1 python benchmarks/minigrid.py --methods ppo,ppo_abs --episodes 100 --cell-seconds 60 --out /tmp/ppo.json
+    python benchmarks/minigrid.py --merge /tmp/ppo.json --out benchmarks/results/minigrid.json
     python benchmarks/minigrid.py --render benchmarks/results/minigrid.json
 
 ``--cells`` limits the cells (comma-separated labels such as ``empty-16,crossing-N9S2``, or a
@@ -132,16 +138,22 @@ def select(cells: list | None) -> list:
     return chosen
 
 
-def score_cell(tree, cell: Cell, episodes: int, seconds: float | None) -> dict:
-    """``episodes`` episodes of ``cell`` (fewer, in whole chunks, once ``seconds`` ran out)."""
+def score_cell(tree, cell: Cell, episodes: int, seconds: float | None, run=None) -> dict:
+    """``episodes`` episodes of ``cell`` (fewer, in whole chunks, once ``seconds`` ran out).
+    ``run(n, seed)`` plays episodes ``seed … seed + n − 1`` and returns their (returns,
+    lengths); default: ``btc.evaluate`` of ``tree``."""
     returns: list = []
     lengths: list = []
     start = time.perf_counter()
     while len(returns) < episodes:
         n = min(CHUNK, episodes - len(returns), max(1, len(returns)))  # 1, 1, 2, 4, 8, 10, …: a slow cell stops early
-        score = btc.evaluate(tree, episodes=n, seed=len(returns), env=cell.env)
-        returns += [float(r) for r in score.returns]
-        lengths += [int(x) for x in score.lengths]
+        if run is None:
+            score = btc.evaluate(tree, episodes=n, seed=len(returns), env=cell.env)
+            got = score.returns, score.lengths
+        else:
+            got = run(n, len(returns))
+        returns += [float(r) for r in got[0]]
+        lengths += [int(x) for x in got[1]]
         if seconds is not None and time.perf_counter() - start > seconds:
             break
     r = np.array(returns)
@@ -223,6 +235,186 @@ def train(family: str, seed: int, settings: dict) -> dict:
     )
 
 
+# ---- the baselines: SB3 PPO on the raw view, and on the tree's own inputs -------------------
+#
+# ``ppo``: minigrid's image wrapper (``ImgObsWrapper``: the 7×7×3 egocentric view of
+# (object, colour, state)) and the small CNN of minigrid's SB3 training docs
+# (docs/content/training.md, "MinigridFeaturesExtractor", features_dim = 128), under
+# ``CnnPolicy``.  ``ppo_abs``: ``MlpPolicy`` on the input vector the example's tree reads
+# (``btc.input_vector``: the six predicates and the one-hot heading).  Both act through the
+# task's own action subset (left, right, forward), train on the example's training instance
+# (its env line) for its synth block's total steps, and are otherwise SB3's PPO defaults
+# (n_steps 2048, batch 64, 10 epochs, lr 3e-4, γ 0.99, GAE 0.95, clip 0.2, one env).  They
+# are scored like the trees: episode i from reset(seed = i), the greedy (deterministic) action.
+BASELINES = {
+    "ppo": "SB3 PPO, CnnPolicy with minigrid's docs CNN (features_dim 128) on ImgObsWrapper's 7×7×3 view",
+    "ppo_abs": "SB3 PPO, MlpPolicy on btc.input_vector of the example's task (its tree's inputs)",
+}
+
+
+def features_extractor():
+    """minigrid's docs CNN for SB3 (three 2×2 convolutions, 16/32/64 channels, then a
+    linear layer to ``features_dim``), written here (imports torch and SB3 lazily)."""
+    import torch
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+    from torch import nn
+
+    class MinigridFeaturesExtractor(BaseFeaturesExtractor):
+        def __init__(self, observation_space, features_dim: int = 512, normalized_image: bool = False) -> None:
+            super().__init__(observation_space, features_dim)
+            channels = observation_space.shape[0]  # SB3 hands the image channel-first
+            self.cnn = nn.Sequential(
+                nn.Conv2d(channels, 16, (2, 2)),
+                nn.ReLU(),
+                nn.Conv2d(16, 32, (2, 2)),
+                nn.ReLU(),
+                nn.Conv2d(32, 64, (2, 2)),
+                nn.ReLU(),
+                nn.Flatten(),
+            )
+            with torch.no_grad():
+                n_flatten = self.cnn(torch.as_tensor(observation_space.sample()[None]).float()).shape[1]
+            self.linear = nn.Sequential(nn.Linear(n_flatten, features_dim), nn.ReLU())
+
+        def forward(self, observations):
+            return self.linear(self.cnn(observations))
+
+    return MinigridFeaturesExtractor
+
+
+def baseline_env(method: str, program, env_id: str, kwargs: dict):
+    """``env_id`` (with ``kwargs``) as the baseline ``method`` sees it: the task's action
+    subset, and the raw view (``ppo``) or the tree's input vector (``ppo_abs``)."""
+    import gymnasium as gym
+    from minigrid.wrappers import ImgObsWrapper
+
+    env_actions = tuple(program.task.action.env_actions)
+
+    class TaskActions(gym.ActionWrapper):
+        """Action i is the environment's ``env_actions[i]`` (left, right, forward)."""
+
+        def __init__(self, env):
+            super().__init__(env)
+            self.action_space = gym.spaces.Discrete(len(env_actions))
+
+        def action(self, action):
+            return env_actions[int(action)]
+
+    class TaskInputs(gym.ObservationWrapper):
+        """The observation is what the tree reads: ``btc.input_vector(program, obs)``."""
+
+        def __init__(self, env):
+            super().__init__(env)
+            n = len(btc.input_vector(program, env.observation_space.sample()))
+            self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
+
+        def observation(self, observation):
+            return btc.input_vector(program, observation).astype(np.float32)
+
+    env = TaskActions(gym.make(env_id, **kwargs))
+    return ImgObsWrapper(env) if method == "ppo" else TaskInputs(env)
+
+
+def train_baseline(method: str, family: str, seed: int, steps: int | None = None, **ppo: object) -> dict:
+    """SB3 PPO (``method`` ``ppo`` or ``ppo_abs``) trained on the example's training
+    instance for ``steps`` environment steps (default: the example's synth budget,
+    ``search + finetune + polish``); ``ppo`` overrides SB3's defaults (the tests' tiny
+    runs only).  Returns the model and the result row."""
+    import stable_baselines3
+    import torch
+    from stable_baselines3 import PPO
+
+    program = btc.load(EXAMPLES[family])
+    assert program.task is not None
+    budget = program.synth.total_steps if steps is None else steps
+    env = baseline_env(method, program, program.task.env_id, dict(program.task.env_kwargs))
+    if method == "ppo":
+        policy = "CnnPolicy"
+        ppo = {
+            "policy_kwargs": dict(features_extractor_class=features_extractor(), features_extractor_kwargs=dict(features_dim=128)),
+            **ppo,
+        }
+    else:
+        policy = "MlpPolicy"
+    start = time.perf_counter()
+    model = PPO(policy, env, seed=seed, device="cpu", verbose=0, **ppo)  # type: ignore[arg-type]
+    model.learn(total_timesteps=budget)
+    wall = time.perf_counter() - start
+    recent = [float(e["r"]) for e in model.ep_info_buffer]
+    env.close()
+    settings = {k: v for k, v in ppo.items() if k != "policy_kwargs"}
+    return dict(
+        model=model,
+        program=program,
+        row=dict(
+            method=method,
+            tree=family,
+            seed=seed,
+            baseline=BASELINES[method],
+            policy=policy,
+            settings=settings,  # SB3 PPO's defaults, but for these
+            train_env=f"{program.task.env_id} {dict(program.task.env_kwargs)}",
+            budget=budget,
+            env_steps=int(model.num_timesteps),  # SB3 collects whole rollouts of n_steps: up to n_steps − 1 past the budget
+            train_s=round(wall, 2),  # PPO(...) and model.learn's wall time
+            train_return=dict(mean=float(np.mean(recent)), episodes=len(recent)) if recent else None,  # SB3's last ≤ 100 training episodes
+            sb3=stable_baselines3.__version__,
+            torch=torch.__version__,
+            torch_threads=torch.get_num_threads(),
+            machine=f"{cpu()}, Python {platform.python_version()}",
+            date=datetime.date.today().isoformat(),
+            commit=commit(),
+            cells={},
+        ),
+    )
+
+
+def baseline_runner(model, method: str, program, cell: Cell, loops: bool = True):
+    """``run(n, seed)`` for :func:`score_cell`: episodes ``seed … seed + n − 1`` of ``cell``
+    (each from ``reset(seed = i)``, its own environment), played in lock step so that one
+    batched forward pass picks every running episode's greedy action.
+
+    With ``loops``, an episode whose agent comes back to a cell and heading it stood at
+    before is ended there with what playing it out gives, return 0 and ``max_steps``
+    steps: the grids are static and the greedy policy a function of the view, which the
+    cell and heading determine, so from a repeated state it repeats the same steps until
+    the time limit (a test compares both ways)."""
+
+    def run(n: int, seed: int) -> tuple:
+        envs = [baseline_env(method, program, cell.env_id, dict(cell.kwargs)) for _ in range(n)]
+        obs = [env.reset(seed=seed + i)[0] for i, env in enumerate(envs)]
+
+        def state(i: int) -> tuple:
+            u = envs[i].unwrapped
+            return int(u.agent_pos[0]), int(u.agent_pos[1]), int(u.agent_dir)
+
+        seen = [{state(i)} for i in range(n)]
+        returns, lengths = [0.0] * n, [0] * n
+        live = list(range(n))
+        while live:
+            actions, _ = model.predict(np.stack([obs[i] for i in live]), deterministic=True)
+            still = []
+            for i, action in zip(live, actions):
+                obs[i], reward, terminated, truncated, _ = envs[i].step(int(action))
+                returns[i] += float(reward)
+                lengths[i] += 1
+                if terminated or truncated:
+                    continue
+                if loops:
+                    now = state(i)
+                    if now in seen[i]:  # a loop: no reward before the time limit
+                        lengths[i] = int(envs[i].unwrapped.max_steps)
+                        continue
+                    seen[i].add(now)
+                still.append(i)
+            live = still
+        for env in envs:
+            env.close()
+        return returns, lengths
+
+    return run
+
+
 def fmt(mean: float, std: float, success: float) -> str:
     return f"{mean:.2f} ± {std:.2f} ({success:.3f})"
 
@@ -240,23 +432,38 @@ def render(data: dict, trees: bool = True) -> str:
     rows = data["rows"]
     ours = [r for r in rows if r["method"] == "ours"]
     hand = [r for r in rows if r["method"] == "hand"]
+    base = {m: [r for r in rows if r["method"] == m] for m in BASELINES}
     optimum = data.get("optimum", {})
+    trained = [r for m in BASELINES for r in base[m]]
+    versions = sorted({(r["sb3"], r["torch"], r["date"], r.get("commit") or "") for r in trained})
     lines = [
-        f"MiniGrid generalisation (the paper's Table 3), {data['machine']}; {data['date']}"
+        "MiniGrid generalisation (the paper's Table 3)"
+        + (f", {data['machine']}; {data['date']}" if data.get("machine") else "")  # the trees' rows' (a baseline-only file has none)
         + (f", btc at {data['commit']}" if data.get("commit") else "")
+        + "".join(
+            f"; PPO and PPO-abs: stable-baselines3 {sb3}, torch {torch}, {date}" + (f", btc at {at}" if at else "")
+            for sb3, torch, date, at in versions
+        )
         + ". "
-        "Mean return ± std (success rate); ours pooled over its seeds' episodes; "
-        "each tree trained on the instance marked * only, then run unchanged on every cell; "
+        "Mean return ± std (success rate); ours and the PPO columns pooled over their seeds' episodes "
+        "(PPO's episodes (seeds) after the semicolon); "
+        "each tree or policy trained on the instance marked * only, then run unchanged on every cell; "
         "the optimum is the best return any policy over left/right/forward reaches, found by breadth-first search, "
         "on episodes 0, 1, … of each cell; "
         "the paper's columns copied from its Table 3.",
         "",
-        "| task | instance | ours (synthesized) | episodes (seeds) | hand-written tree | optimum (BFS) | paper: ours | paper: PPO | paper: PPO-abs |",
-        "|---|---|---|---:|---|---:|---|---|---|",
+        "| task | instance | ours (synthesized) | episodes (seeds) | hand-written tree | optimum (BFS) | PPO (here) | PPO-abs (here) "
+        "| paper: ours | paper: PPO | paper: PPO-abs |",
+        "|---|---|---|---:|---|---:|---|---|---|---|---|",
     ]
+
+    def baseline(method: str, label: str) -> str:
+        got = pooled(base[method], label)
+        return f"{fmt(*got[:3])}; {got[3]:,} ({got[4]})" if got else ""
+
     for cell in CELLS:
         mine, theirs = pooled([r for r in ours], cell.label), pooled(hand, cell.label)
-        if mine is None and theirs is None:
+        if mine is None and theirs is None and not any(pooled(base[m], cell.label) for m in BASELINES):
             continue
         star = "*" if TRAINED_ON.get(cell.tree) == cell.label else ""
         paper = [fmt(*p) for p in cell.paper] if cell.paper else ["", "", ""]
@@ -270,6 +477,7 @@ def render(data: dict, trees: bool = True) -> str:
                     f"{mine[3]:,} ({mine[4]})" if mine else "",
                     fmt(*theirs[:3]) if theirs else "",
                     f"{optimum[cell.label]['mean']:.3f}" if cell.label in optimum else "",
+                    *[baseline(m, cell.label) for m in BASELINES],
                     *paper,
                 ]
             )
@@ -277,11 +485,25 @@ def render(data: dict, trees: bool = True) -> str:
         )
     if not trees:
         return "\n".join(lines) + "\n"
-    lines += ["", "The trees (training environment steps; wall time of `btc.synthesize`, its final evaluation included):", ""]
+    if ours:
+        lines += ["", "The trees (training environment steps; wall time of `btc.synthesize`, its final evaluation included):", ""]
     for r in sorted(ours, key=lambda r: (list(EXAMPLES).index(r["tree"]), r["seed"])):
         lines.append(f"- {r['tree']}, seed {r['seed']}: {r['env_steps']:,} steps, {r['train_s']:.0f} s, {r['nodes']} nodes")
         if r.get("shown"):
             lines += ["", "  ```", *[f"  {line}" for line in r["shown"].rstrip("\n").split("\n")], "  ```", ""]
+    if trained:
+        lines += [
+            "",
+            "The baselines (SB3 PPO, its defaults; training environment steps, wall time of `PPO(...)` and `learn`, "
+            "mean return of SB3's last training episodes):",
+            "",
+        ]
+        for r in sorted(trained, key=lambda r: (list(BASELINES).index(r["method"]), list(EXAMPLES).index(r["tree"]), r["seed"])):
+            ret = r.get("train_return")
+            lines.append(
+                f"- {r['method']}, {r['tree']}, seed {r['seed']}: {r['env_steps']:,} steps (budget {r['budget']:,}), {r['train_s']:.0f} s"
+                + (f", training return {ret['mean']:.2f}" if ret else "")
+            )
     commands = sorted({r["command"] for r in [*rows, *optimum.values()] if r.get("command")})
     lines += ["", "Commands (each row records its own):", "", *[f"    {c}" for c in commands]]
     return "\n".join(lines) + "\n"
@@ -312,7 +534,8 @@ def main(argv=None) -> None:
         "--methods",
         type=lambda s: s.split(","),
         default=["ours", "hand", "optimum"],
-        help="ours (synthesized), hand (examples/minigrid_hand.bt), optimum (breadth-first search: the ceiling)",
+        help="ours (synthesized), hand (examples/minigrid_hand.bt), optimum (breadth-first search: the ceiling), "
+        "ppo (SB3 PPO on the raw 7×7×3 view), ppo_abs (SB3 PPO on the tree's input vector); default: ours,hand,optimum",
     )
     ap.add_argument("--search", type=int, default=None, help="search steps (default: the example file's)")
     ap.add_argument("--finetune", type=int, default=None, help="fine-tuning steps (default: the example file's)")
@@ -326,6 +549,13 @@ def main(argv=None) -> None:
         "--set", dest="sets", action="append", default=[], metavar="KEY=VALUE", help="a synth setting for our runs (repeatable)"
     )
     ap.add_argument("--out", type=Path, default=None, help="result file; rows are added to it (same method, tree and seed replaced)")
+    ap.add_argument(
+        "--merge",
+        type=Path,
+        action="append",
+        default=[],
+        help="add this result file's rows to --out (same method, tree and seed replaced), and run nothing",
+    )
     ap.add_argument("--render", type=Path, default=None, help="print the markdown table of a result file and exit")
     ap.add_argument("--table-only", action="store_true", help="with --render: the table alone, without the trees (the README's)")
     args = ap.parse_args(argv)
@@ -335,7 +565,20 @@ def main(argv=None) -> None:
     data: dict = {"rows": []}
     if args.out and args.out.exists():
         data = json.loads(args.out.read_text())
-    if set(args.methods) - {"optimum"}:  # the caption's machine, date and commit are the trained rows'
+    unknown = set(args.methods) - {"ours", "hand", "optimum", *BASELINES}
+    if unknown:
+        sys.exit(f"unknown method(s): {', '.join(sorted(unknown))}")
+    if args.merge:
+        if not args.out:
+            sys.exit("--merge adds rows to the --out file: give --out")
+        for path in args.merge:
+            for row in json.loads(path.read_text())["rows"]:
+                key = (row["method"], row["tree"], row["seed"])
+                data["rows"] = [r for r in data["rows"] if (r["method"], r["tree"], r["seed"]) != key] + [row]
+        args.out.write_text(json.dumps(data, indent=1) + "\n")
+        print(render(data), end="")
+        return
+    if {"ours", "hand"} & set(args.methods):  # the caption's machine, date and commit are the trees' rows' (a baseline row records its own)
         data.update(machine=f"{cpu()}, Python {platform.python_version()}", date=datetime.date.today().isoformat(), commit=commit())
     command = "python benchmarks/minigrid.py " + " ".join(argv if argv is not None else sys.argv[1:])
     cells = select(args.cells)
@@ -350,11 +593,12 @@ def main(argv=None) -> None:
         if args.out:
             args.out.write_text(json.dumps(data, indent=1) + "\n")
 
-    def run_cells(tree, row: dict, family: str | None) -> None:
+    def run_cells(tree, row: dict, family: str | None, runner=None) -> None:
         for cell in cells:
             if family is not None and cell.tree != family:
                 continue
-            row["cells"][cell.label] = s = score_cell(tree, cell, args.episodes, args.cell_seconds)
+            run = None if runner is None else runner(cell)
+            row["cells"][cell.label] = s = score_cell(tree, cell, args.episodes, args.cell_seconds, run)
             print(
                 f"  {row['method']} {cell.label}: {fmt(s['mean'], s['std'], s['success'])} over {s['episodes']} episodes ({s['eval_s']:.0f} s)",
                 flush=True,
@@ -384,6 +628,18 @@ def main(argv=None) -> None:
                 print(f"{family} seed {seed}: {row['env_steps']:,} steps in {row['train_s']:.0f} s\n{row['shown']}", flush=True)
                 save(row)
                 run_cells(trained["result"], row, family)
+    for method in [m for m in BASELINES if m in args.methods]:
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
+            for family in EXAMPLES:
+                if not any(c.tree == family for c in cells):
+                    continue
+                trained = train_baseline(method, family, seed)
+                row = trained["row"]
+                row["command"] = command
+                print(f"{method} {family} seed {seed}: {row['env_steps']:,} steps in {row['train_s']:.0f} s", flush=True)
+                save(row)
+                model, program = trained["model"], trained["program"]
+                run_cells(None, row, family, lambda cell: baseline_runner(model, method, program, cell))  # noqa: B023
     print(render(data), end="")
 
 

@@ -343,6 +343,36 @@ def show(obj: Treelike, tree: str | None = None) -> str:
     """The tree for people, as ``btc show`` prints it: conditions and actions as
     formulas over the inputs' names."""
     from btc.compiler import show_text
+def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
+    """What the tree's conditions read for one observation, as one float vector (numpy):
+    every input of ``program``'s task, in order, its components flattened (the names
+    ``btc.show`` writes, ``program.task.inputs[i].components``).  ``obs`` is the
+    observation as the environment gives it: a dictionary observation as gymnasium returns
+    it (e.g. MiniGrid's ``image``/``direction``/``mission``), or the flat vector of
+    ``Policy.make_env``'s environment.  For training another learner on the same
+    features (``benchmarks/minigrid.py``'s PPO-abs)."""
+    from collections.abc import Mapping
+
+    import numpy as np
+
+    from btc.runtime.task import flatten_obs
+
+    if not isinstance(program, Program):
+        program = load(program)
+    task = program.task
+    if task is None:
+        raise CompileError(None, "no task block: the input vector is the task's inputs", path=program.path)
+    if isinstance(obs, Mapping):
+        if not task.obs_fields:
+            raise ValueError(f"{task.name} reads a Box observation, not a dictionary")
+        obs = flatten_obs(task.obs_fields, obs)
+    flat = np.asarray(obs, dtype=np.float64)
+    if flat.shape != tuple(task.obs_shape):
+        raise ValueError(f"one observation of {task.name} has shape {tuple(task.obs_shape)}, not {flat.shape}")
+    values = task.input_values(flat)
+    return np.concatenate([np.asarray(values[i.name], dtype=np.float64).reshape(-1) for i in task.inputs])
+
+
 
     program, t = resolve(obj, tree)
     return show_text(t, program.task)

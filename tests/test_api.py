@@ -150,3 +150,30 @@ def test_each_stage_reports_its_score_and_what_it_kept():
         "kept its input tree: no candidate beat it on validation",
         "kept its input tree: the budget held no generation",
     )
+
+
+def test_input_vector_is_what_the_trees_conditions_read():
+    """``btc.input_vector``: the task's inputs for one raw observation (MiniGrid's
+    dictionary as gymnasium returns it, or the flat vector of the task's own environment),
+    in the order ``btc.show`` names them."""
+    import minigrid  # noqa: F401  (registers the environments)
+
+    program = btc.load(EXAMPLES / "minigrid_empty.bt")
+    assert program.task is not None
+    names = program.task.inputs[0].components
+    raw_env = gym.make("MiniGrid-Empty-5x5-v0", agent_start_pos=None)
+    task_env = program.task.make_env()  # the runtime's view: the dictionary as one flat vector
+    for seed in range(5):
+        raw, _ = raw_env.reset(seed=seed)
+        flat, _ = task_env.reset(seed=seed)
+        x = btc.input_vector(program, raw)
+        assert x.shape == (10,) and x.dtype == np.float64
+        assert np.array_equal(x, btc.input_vector(program, flat))
+        assert list(x[names.index("east") :]) == [float(raw["direction"] == d) for d in range(4)]
+        o = raw["image"][:, :, 0]
+        assert x[names.index("front_is_clear")] == float(o[3, 5] in (1, 8))  # empty or goal: Empty has nothing else
+        assert x[names.index("goal_present")] == float((o == 8).any())
+    with pytest.raises(ValueError, match="shape"):
+        btc.input_vector(program, np.zeros(3))
+    with pytest.raises(ValueError, match="Box observation"):
+        btc.input_vector(HAND, {"x": 1})

@@ -469,16 +469,31 @@ def test_minigrid_benchmark_renders_a_tiny_result_and_the_docs_table_is_the_resu
                 cells={"empty-5": cell([0.9, 0.0]), "empty-100": cell([0.5])},
             ),
             dict(method="hand", tree="hand", seed=0, cells={"empty-5": cell([1.0, 1.0]), "lava-N9S1": cell([0.0])}),
+            dict(
+                method="ppo_abs",
+                tree="empty",
+                seed=0,
+                budget=1000,
+                env_steps=2048,
+                train_s=2.0,
+                sb3="2.9.2",
+                torch="2.13.0",
+                date="2026-12-15",
+                cells={"empty-5": cell([1.0, 0.0]), "empty-6": cell([0.5])},
+            ),
         ],
         "optimum": {"empty-5": {"mean": 0.96875, "episodes": 2}},
     }
     table = bench.render(data)
     assert (
-        "| Empty | 5×5* | 0.45 ± 0.45 (0.500) | 2 (1) | 1.00 ± 0.00 (1.000) | 0.969 | 0.94 ± 0.03 (1.000) | 0.81 ± 0.18 (0.992) | 0.75 ± 0.23 (0.974) |"
-        in table
+        "| Empty | 5×5* | 0.45 ± 0.45 (0.500) | 2 (1) | 1.00 ± 0.00 (1.000) | 0.969 |  | 0.50 ± 0.50 (0.500); 2 (1) "
+        "| 0.94 ± 0.03 (1.000) | 0.81 ± 0.18 (0.992) | 0.75 ± 0.23 (0.974) |" in table
     )
-    assert "| Empty | 100×100 | 0.50 ± 0.00 (1.000) | 1 (1) |  |  |" in table
-    assert "| LavaCrossing | N9S1 |  |  | 0.00 ± 0.00 (0.000) |  | 0.68 ± 0.31 (0.757)" in table
+    assert "| Empty | 6×6 |  |  |  |  |  | 0.50 ± 0.00 (1.000); 1 (1) | 0.95 ± 0.03 (1.000) |" in table  # a baseline's cell alone
+    assert "| Empty | 100×100 | 0.50 ± 0.00 (1.000) | 1 (1) |  |  |  |  |" in table
+    assert "- ppo_abs, empty, seed 0: 2,048 steps (budget 1,000), 2 s" in table
+    assert "PPO and PPO-abs: stable-baselines3 2.9.2, torch 2.13.0, 2026-12-15" in table
+    assert "| LavaCrossing | N9S1 |  |  | 0.00 ± 0.00 (0.000) |  |  |  | 0.68 ± 0.31 (0.757)" in table
     assert "Crossing | N9S2" not in table  # cells nobody scored are left out
     assert {c.label for c in bench.select(["lava", "empty-16"])} == {"lava-N9S1", "lava-N9S2", "lava-N9S3", "lava-N11S5", "empty-16"}
     result = ROOT / "benchmarks" / "results" / "minigrid.json"
@@ -504,6 +519,71 @@ def test_the_optimum_is_the_fewest_steps_to_the_goal():
     crossing = next(c for c in bench.CELLS if c.label == "crossing-N9S1")
     hand = btc.evaluate(str(HAND_FILE), episodes=5, env=crossing.env)
     assert all(h <= bench.optimal_return(crossing, i) + 1e-12 for i, h in enumerate(hand.returns))
+
+
+@pytest.fixture
+def one_torch_thread():
+    """The baselines' nets are tiny: one torch thread is faster, and far faster on a busy
+    machine (the benchmark's runs set OMP_NUM_THREADS=1)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_the_ppo_baselines_train_on_the_examples_instance_and_score_a_cell(one_torch_thread):
+    """Both baselines (a tiny run: 256 steps in rollouts of 128; the benchmark uses SB3's
+    defaults and the example's budget) act through the task's left/right/forward, see the
+    raw 7×7×3 view (ppo) or exactly the tree's input vector (ppo_abs), and are scored by
+    the trees' protocol; lock-step play gives each episode what playing it alone gives."""
+    bench = minigrid_benchmark()
+    program = btc.load(ROOT / "examples" / "minigrid_empty.bt")
+    assert program.task is not None
+    raw_env = gym.make("MiniGrid-Empty-5x5-v0", agent_start_pos=None)
+    cell = next(c for c in bench.CELLS if c.label == "empty-6")
+    for method in ("ppo", "ppo_abs"):
+        env = bench.baseline_env(method, program, program.task.env_id, dict(program.task.env_kwargs))
+        assert env.action_space == gym.spaces.Discrete(3)
+        obs, _ = env.reset(seed=3)
+        raw, _ = raw_env.reset(seed=3)
+        want = raw["image"] if method == "ppo" else btc.input_vector(program, raw).astype(np.float32)
+        assert np.array_equal(obs, want)
+        for action in (2, 0, 2, 1):  # the task's forward, left, forward, right: the environment's 2, 0, 2, 1
+            obs, *_ = env.step(action)
+            raw, *_ = raw_env.step(action)
+        assert np.array_equal(obs, raw["image"] if method == "ppo" else btc.input_vector(program, raw).astype(np.float32))
+        trained = bench.train_baseline(method, "empty", 0, steps=256, n_steps=128, n_epochs=2)
+        row = trained["row"]
+        assert (row["budget"], row["env_steps"], row["settings"]) == (256, 256, {"n_steps": 128, "n_epochs": 2})
+        assert row["policy"] == ("CnnPolicy" if method == "ppo" else "MlpPolicy") and row["sb3"]
+        run = bench.baseline_runner(trained["model"], method, trained["program"], cell)
+        scored = bench.score_cell(None, cell, 4, None, run)
+        assert scored["episodes"] == 4 and scored["cell"] == "empty-6"
+        alone = [run(1, i) for i in range(4)]
+        assert scored["returns"] == [round(r[0][0], 4) for r in alone]
+        played_out = bench.baseline_runner(trained["model"], method, trained["program"], cell, loops=False)(4, 0)
+        assert run(4, 0) == played_out  # ending a loop early gives what playing it out gives
+    assert program.synth.total_steps == 25_000  # the budget the benchmark gives both: the synth block's
+
+
+@pytest.mark.slow
+def test_the_benchmark_runs_a_baseline_end_to_end(tmp_path, one_torch_thread):
+    """``--methods ppo_abs`` with the example's own budget, one cell, into a result file
+    that renders; ``--merge`` adds its rows to another file."""
+    import json
+
+    bench = minigrid_benchmark()
+    out = tmp_path / "ppo.json"
+    bench.main(["--methods", "ppo_abs", "--cells", "empty-5", "--seeds", "1", "--episodes", "5", "--out", str(out)])
+    data = json.loads(out.read_text())
+    (row,) = data["rows"]
+    assert (row["method"], row["tree"], row["budget"], row["cells"]["empty-5"]["episodes"]) == ("ppo_abs", "empty", 25_000, 5)
+    assert row["env_steps"] >= 25_000 and "machine" not in data  # the caption's machine is the trees' rows'
+    merged = tmp_path / "all.json"
+    merged.write_text(json.dumps({"machine": "m", "date": "d", "rows": []}))
+    bench.main(["--merge", str(out), "--out", str(merged)])
+    assert json.loads(merged.read_text())["rows"] == [row]
+    assert "| Empty | 5×5* |  |  |  |  |  | " in bench.render(json.loads(merged.read_text()))
 
 
 @pytest.mark.slow
