@@ -40,9 +40,12 @@ from btc._api import (
 from btc._skills import TrainedSkill, train_skills
 from btc.compiler import CompileError, Program
 from btc.compiler.backends import TARGETS
+from btc.runtime.envs import register_btc as _register_btc
 from btc.runtime.evaluate import Score
 from btc.runtime.train.config import Extract, SynthConfig, settings_table
 from btc.runtime.tree import Tree
+
+_register_btc()  # btc's own gymnasium ids (btc/HalfCheetahHurdle-v0): gym.make works after import btc
 
 __all__ = [
     "TARGETS",
@@ -62,10 +65,10 @@ __all__ = [
     "evaluate",
     "export",
     "history_features",
+    "input_vector",
     "load",
     "loads",
     "polish",
-    "input_vector",
     "settings_table",
     "show",
     "soft_inputs",

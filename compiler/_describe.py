@@ -31,6 +31,8 @@ def describe_program(program, graph) -> str:
         for i in task.inputs:
             comps = f"  {', '.join(i.components)}" if i.components else ""
             lines.append(f"  {i.name:<{width}}  {describe(i.expr.shape)}{comps}")
+        if task.reports:
+            lines.append("reports (at each episode's end): " + ", ".join(r.name for r in task.reports))
     if program.skills:
         lines.append("skills:")
         lines += _skill_lines(program.skills, program.path)

@@ -249,7 +249,14 @@ class _ToAst(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def task_block(self, meta, children):
-        return self._inputs_and_settings(ast.TaskBlock, meta, children)
+        block = self._inputs_and_settings(ast.TaskBlock, meta, children)
+        block.reports = [s for s in children[1:] if isinstance(s, ast.ReportDecl)]
+        return block
+
+    @v_args(meta=True)
+    def report_decl(self, meta, children):
+        name, expr = children
+        return ast.ReportDecl(self._span(meta), self._name(name), expr)
 
     @v_args(meta=True)
     def skill_block(self, meta, children):

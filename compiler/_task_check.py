@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from btc.runtime import expr as ir
-from btc.runtime.task import ActionSpace, Input, ObsField, SuccessRule, Task
+from btc.runtime.task import ActionSpace, Input, ObsField, Report, SuccessRule, Task
 
 from . import ast
 from ._exprs import DictValue, ExprChecker, Scope, constant, describe, suggest
@@ -29,6 +29,7 @@ def check_task(block: ast.TaskBlock, templates: dict) -> Task:
     adapter, env_id, kwargs, env = _env(settings["env"].value)
     try:
         obs_space, act_space = env.observation_space, env.action_space
+        info = _step_info(env, env_id, settings["env"].value.span) if block.reports else {}
     finally:
         env.close()
     fields = obs_fields(obs_space, env_id, settings["env"].value.span)
@@ -36,8 +37,59 @@ def check_task(block: ast.TaskBlock, templates: dict) -> Task:
     action = _action_space(act_space, env_id, settings)
     inputs = _inputs(block, obs_shape, fields)
     success = _success(settings.get("success"))
+    reports = _reports(block, obs_shape, fields, inputs, info)
     fallback = templates["constant"].instantiate((), action)
-    return Task(block.name.id, env_id, kwargs, obs_shape, inputs, action, success, adapter, constant=fallback, obs_fields=fields)
+    return Task(
+        block.name.id, env_id, kwargs, obs_shape, inputs, action, success, adapter, constant=fallback, obs_fields=fields, reports=reports
+    )
+
+
+EPISODE_VALUES = ("episode_return", "episode_length")  # what a report reads besides obs, the inputs and info
+
+
+def _step_info(env, env_id: str, span) -> dict:
+    """The numeric keys of the info of one step from a reset (the action: zeros, clipped
+    to the bounds, or the first discrete action), with their shapes: what a report may
+    read."""
+    from gymnasium import spaces
+
+    from btc.runtime.skills import numeric_info
+
+    try:
+        env.reset(seed=0)
+        space = env.action_space
+        action = (
+            np.clip(np.zeros(space.shape, dtype=space.dtype), space.low, space.high) if isinstance(space, spaces.Box) else space.sample()
+        )
+        info = env.step(action)[4]
+    except Exception as e:  # gymnasium environments raise anything
+        raise CompileError(span, f"gym('{env_id}') fails in its first reset or step ({type(e).__name__}: {e})") from None
+    return numeric_info(info)
+
+
+def _reports(block: ast.TaskBlock, obs_shape: tuple, fields: tuple, inputs: list, info: dict) -> tuple:
+    """``report NAME = EXPR`` lines: reals over the last observation (``obs``, the
+    inputs), the last step's info (``info["KEY"]`` or the bare key) and
+    ``episode_return``, ``episode_length``."""
+    keys = {k: ir.Ref(shape, "info." + k, "info") for k, shape in info.items()}
+    values: dict = {"obs": obs_value(obs_shape, fields)}
+    values.update({i.name: i.expr for i in inputs})
+    values.update({name: ir.Ref((), name, "episode") for name in EPISODE_VALUES})
+    values["info"] = DictValue("info", keys)
+    for key, ref in keys.items():
+        if key.isidentifier() and key not in values:
+            values[key] = ref
+    reports: list = []
+    for decl in block.reports:
+        name = decl.name.id
+        if any(r.name == name for r in reports):
+            raise CompileError(decl.name.span, f"report '{name}' is declared twice")
+        expr = ExprChecker(Scope(dict(values), f"report '{name}'")).check(decl.expr)
+        if expr.shape != ():
+            raise CompileError(decl.expr.span, f"a report is a real; this is {describe(expr.shape)}")
+        read = sorted({n[len("info.") :] for kind, n in ir.refs(expr) if kind == "info"})
+        reports.append(Report(name, expr, tuple((k, info[k]) for k in read)))
+    return tuple(reports)
 
 
 def obs_fields(space, env_id: str, span) -> tuple:
@@ -307,6 +359,8 @@ def check_env_override(task: Task, env: str) -> Task:
     made = gym.make(env_id, **kwargs)
     try:
         obs, act = made.observation_space, made.action_space
+        read = {k: (r.name, shape) for r in task.reports for k, shape in r.info_keys}
+        info = _step_info(made, env_id, span) if read else {}
     finally:
         made.close()
     if task.obs_fields:
@@ -322,4 +376,11 @@ def check_env_override(task: Task, env: str) -> Task:
     ) or (isinstance(act, spaces.Box) and not task.action.discrete and tuple(act.shape) == task.action.shape)
     if not fits:
         raise CompileError(span, f"{env_id}'s action space {act} does not fit task '{task.name}'")
+    for key, (report, shape) in read.items():
+        if key not in info:
+            raise CompileError(span, f"{env_id}'s step returns no info['{key}'], which report '{report}' reads")
+        if info[key] != tuple(shape):
+            raise CompileError(
+                span, f"{env_id}'s info['{key}'] is {describe(info[key])}, but report '{report}' reads {describe(tuple(shape))}"
+            )
     return dataclasses.replace(task, env_id=env_id, env_kwargs=kwargs)

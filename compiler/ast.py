@@ -97,10 +97,19 @@ class InputDecl(Node):
 
 
 @dataclass
+class ReportDecl(Node):
+    """``report NAME = EXPR``: an episode metric, evaluated at the episode's end."""
+
+    name: Name
+    expr: Node
+
+
+@dataclass
 class TaskBlock(Node):
     name: Name
     inputs: list
     settings: list
+    reports: list = field(default_factory=list)  # of ReportDecl
 
 
 @dataclass

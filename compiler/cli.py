@@ -507,15 +507,18 @@ def sweep(file, seeds, out, force, sets, workers, ray_address, validation_episod
     "or the language's env expression, e.g. 'gym(\"MiniGrid-Empty-5x5-v0\", size = 16)'.",
 )
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object: the score, env id, seed and every episode's return.")
+@click.option(
+    "--json", "as_json", is_flag=True, help="Print one JSON object: the score, env id, seed, every episode's return and the reports."
+)
 @click.option(
     "--video", "video_dir", default=None, type=click.Path(file_okay=False), help="Record the episodes as MP4 videos in this directory."
 )
 @reports_errors
 def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
     """Run FILE's tree in its environment and score it: mean ± std of the return over
-    the episodes, the mean episode length, and the success rate where the task defines
-    success.  Scores come from the discrete tree, ticked by the interpreter.
+    the episodes, the mean episode length, the success rate where the task defines
+    success, and the mean ± std of each of its reports.  Scores come from the discrete
+    tree, ticked by the interpreter.
 
     \b
     Examples:
@@ -536,6 +539,8 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
     line = f"{tree.name} on {env}: {score.mean:.2f} ± {score.std:.2f} over {episodes} episodes, mean length {score.mean_length:.1f}"
     if score.success_rate is not None:
         line += f", success rate {100 * score.success_rate:.1f}%"
+    if score.metrics:
+        line += "; " + score.metrics_text()
     click.echo(line)
 
 

@@ -12,9 +12,21 @@ from .task import flatten_obs
 # id prefixes of packages whose environments register when the package is imported
 PACKAGES = {"MiniGrid-": "minigrid", "BabyAI-": "minigrid"}
 
+# btc's own environments (runtime/mujoco_envs.py): id -> (entry point, max_episode_steps)
+BTC_ENVS = {"btc/HalfCheetahHurdle-v0": ("btc.runtime.mujoco_envs:HalfCheetahHurdleEnv", 1000)}
+
+
+def register_btc() -> None:
+    """Register btc's own ``btc/…`` ids with gymnasium (their modules load at ``make``)."""
+    for env_id, (entry_point, steps) in BTC_ENVS.items():
+        if env_id not in gym.registry:
+            gym.register(env_id, entry_point=entry_point, max_episode_steps=steps)
+
 
 def register(env_id: str) -> None:
-    """Import the package that registers ``env_id`` (MiniGrid's ids need ``import minigrid``)."""
+    """Import the package that registers ``env_id`` (MiniGrid's ids need ``import minigrid``;
+    btc's own ``btc/…`` ids are registered here)."""
+    register_btc()
     if env_id in gym.registry:
         return
     for prefix, module in PACKAGES.items():
@@ -65,4 +77,8 @@ class Adapted(gym.Wrapper):
 
 
 def known_ids() -> list:
+    register_btc()
     return sorted(gym.registry.keys())
+
+
+register_btc()

@@ -1,4 +1,5 @@
-"""Scoring a policy: many episodes, mean ± std of the return, mean length, success rate."""
+"""Scoring a policy: many episodes, mean ± std of the return, mean length, success rate,
+and the task's ``report`` metrics (each a real per episode, from its end)."""
 
 from __future__ import annotations
 
@@ -19,6 +20,13 @@ class Score:
     cut_steps: int = 0  # steps of an episode that a step limit cut short (not counted)
     env_id: str | None = None
     seed: int | None = None  # episode i started from reset(seed = seed + i)
+    # the task's reports: name -> one value per counted episode, in the task's order
+    metrics: dict = field(default_factory=dict)
+
+    def metric(self, name: str) -> tuple:
+        """A report's mean and std over the episodes."""
+        values = self.metrics[name]
+        return float(np.mean(values)), float(np.std(values))
 
     @property
     def steps(self) -> int:
@@ -26,7 +34,9 @@ class Score:
         return sum(self.lengths) + self.cut_steps
 
     def as_dict(self) -> dict:
-        return {
+        """``btc eval --json``; ``metrics`` (each report's mean, std and values) only where
+        the task reports something."""
+        out: dict = {
             "mean": self.mean,
             "std": self.std,
             "episodes": self.episodes,
@@ -36,6 +46,17 @@ class Score:
             "seed": self.seed,
             "returns": [float(r) for r in self.returns],
         }
+        if self.metrics:
+            out["metrics"] = {
+                name: {"mean": m, "std": s, "values": [float(v) for v in values]}
+                for name, values in self.metrics.items()
+                for m, s in [self.metric(name) if values else (float("nan"), float("nan"))]
+            }
+        return out
+
+    def metrics_text(self) -> str:
+        """The reports as ``btc eval`` prints them: ``final_x 12.31 ± 0.20``, comma-separated."""
+        return ", ".join(f"{name} {m:.2f} ± {s:.2f}" for name in self.metrics for m, s in [self.metric(name)] if self.metrics[name])
 
 
 def run_episodes(
@@ -48,19 +69,21 @@ def run_episodes(
     (a wrapped environment, e.g. one that records video)."""
     env = (make_env or task.make_env)(env_id)
     returns, lengths, successes = [], [], []
+    reports = getattr(task, "reports", ())
+    metrics: dict = {r.name: [] for r in reports}
     taken = cut = 0
     try:
         for i in range(episodes):
             if max_steps is not None and taken >= max_steps:
                 break
-            obs, _ = env.reset(seed=seed + i)
+            obs, info = env.reset(seed=seed + i)
             policy.reset()
             total, length, terminated, truncated = 0.0, 0, False, False
             while not (terminated or truncated):
                 if max_steps is not None and taken >= max_steps:
                     cut = length
                     break
-                obs, reward, terminated, truncated, _ = env.step(policy.act(obs))
+                obs, reward, terminated, truncated, info = env.step(policy.act(obs))
                 total += float(reward)
                 length += 1
                 taken += 1
@@ -70,10 +93,12 @@ def run_episodes(
             lengths.append(length)
             if task.success is not None:
                 successes.append(task.success(total, terminated))
+            for r in reports:
+                metrics[r.name].append(r.value(obs, info, total, length))
     finally:
         env.close()
     if not returns:
-        return Score(float("nan"), float("nan"), 0, float("nan"), None, [], [], cut, env_id or task.env_id, seed)
+        return Score(float("nan"), float("nan"), 0, float("nan"), None, [], [], cut, env_id or task.env_id, seed, metrics)
     return Score(
         mean=float(np.mean(returns)),
         std=float(np.std(returns)),
@@ -85,4 +110,5 @@ def run_episodes(
         cut_steps=cut,
         env_id=env_id or task.env_id,
         seed=seed,
+        metrics=metrics,
     )

@@ -105,6 +105,32 @@ class SuccessRule:
 
 
 @dataclass(eq=False)
+class Report:
+    """``report NAME = EXPR``: an episode metric, a real evaluated once at the episode's
+    end on its last observation (``obs`` and the inputs), the info of its last step
+    (``info.KEY`` references) and ``episode_return`` / ``episode_length``."""
+
+    name: str
+    expr: Expr
+    info_keys: tuple = ()  # ((key, shape), …) of the step's info that the expression reads
+
+    def value(self, obs, info: dict, episode_return: float, episode_length: int) -> float:
+        values: dict = {
+            "obs": np.asarray(obs, dtype=np.float64),
+            "episode_return": np.asarray(float(episode_return)),
+            "episode_length": np.asarray(float(episode_length)),
+        }
+        for key, shape in self.info_keys:
+            if key not in info:
+                raise ValueError(f"report '{self.name}' reads info['{key}'], which the episode's last step did not return")
+            value = np.asarray(info[key], dtype=np.float64)
+            if value.shape != tuple(shape):
+                raise ValueError(f"report '{self.name}' reads info['{key}'] of shape {tuple(shape)}, but the last step's is {value.shape}")
+            values["info." + key] = value
+        return float(evaluate(self.expr, values))
+
+
+@dataclass(eq=False)
 class Task:
     name: str
     env_id: str
@@ -119,6 +145,8 @@ class Task:
     constant: NodeInstance | None = None
     # a dictionary observation's keys; empty for a Box (obs_shape is then its shape)
     obs_fields: tuple = ()
+    # ``report NAME = EXPR`` lines: episode metrics btc eval shows besides the return
+    reports: tuple = ()
 
     def input(self, name: str) -> Input:
         return next(i for i in self.inputs if i.name == name)
