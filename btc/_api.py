@@ -260,11 +260,15 @@ def evaluate(
     env: str | None = None,
     tree: str | None = None,
     video: str | os.PathLike | None = None,
+    batch: bool = True,
 ) -> Score:
     """Score the hard tree: episode ``i`` starts from ``reset(seed=seed + i)``.  ``env``
     runs it in another gymnasium environment of the same spaces (an id,
     ``"module:EnvId"``, or the language's env expression ``'gym("ID", size = 16)'``); ``video`` records every episode as an MP4 in that directory
-    (needs the ``video`` extra).  The result is what ``btc eval --json`` prints."""
+    (needs the ``video`` extra).  The episodes run side by side, the tree ticked for all
+    of them at once; ``batch=False`` runs them one after another (the same score exactly,
+    slower; trees that call skills always do).  The result is what ``btc eval --json``
+    prints."""
     from btc.compiler._check import check_env_override
 
     program, t = resolve(obj, tree)
@@ -278,7 +282,7 @@ def evaluate(
         from btc.compiler._video import record
 
         return record(program, t, os.fspath(video), episodes, seed, None)
-    return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed)
+    return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, batch=batch)
 
 
 def export(
@@ -339,10 +343,6 @@ class Policy:
         return self.program.task.make_env(**kwargs)
 
 
-def show(obj: Treelike, tree: str | None = None) -> str:
-    """The tree for people, as ``btc show`` prints it: conditions and actions as
-    formulas over the inputs' names."""
-    from btc.compiler import show_text
 def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
     """What the tree's conditions read for one observation, as one float vector (numpy):
     every input of ``program``'s task, in order, its components flattened (the names
@@ -373,6 +373,10 @@ def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
     return np.concatenate([np.asarray(values[i.name], dtype=np.float64).reshape(-1) for i in task.inputs])
 
 
+def show(obj: Treelike, tree: str | None = None) -> str:
+    """The tree for people, as ``btc show`` prints it: conditions and actions as
+    formulas over the inputs' names."""
+    from btc.compiler import show_text
 
     program, t = resolve(obj, tree)
     return show_text(t, program.task)
@@ -483,6 +487,7 @@ def polish(
     sigma: float | None = None,
     tree: str | None = None,
     progress: Callable[[dict], None] | None = None,
+    batch: bool = True,
 ) -> Polished:
     """Polishing alone — the pipeline's last training stage, on a tree you already have
     (a program's first tree or the one named ``tree``, a synthesis's final tree, a path):
@@ -491,7 +496,9 @@ def polish(
     episodes, starting ``sigma`` wide (the ``polish_population``, ``polish_episodes`` and
     ``polish_sigma`` settings, whose defaults they take).  It never returns a tree that did worse than its input on
     its validation episodes.  ``progress(row)`` is called after every generation.  For
-    comparing polishing's settings over many seeds without rerunning search."""
+    comparing polishing's settings over many seeds without rerunning search.  A
+    generation's candidates run side by side; ``batch=False`` runs them one at a time
+    (the same result, slower)."""
     import dataclasses
 
     from btc.runtime.train.polish import polish as run_polish
@@ -507,6 +514,7 @@ def polish(
         sigma=defaults.polish_sigma if sigma is None else sigma,
         seed=seed,
         progress=progress,
+        batch=batch,
     )
     polished = Tree(t.name, result.root)
     copy = dataclasses.replace(program, trees=[polished])

@@ -60,13 +60,28 @@ class Score:
 
 
 def run_episodes(
-    policy, task, episodes: int = 100, seed: int = 0, env_id: str | None = None, max_steps: int | None = None, make_env=None
+    policy,
+    task,
+    episodes: int = 100,
+    seed: int = 0,
+    env_id: str | None = None,
+    max_steps: int | None = None,
+    make_env=None,
+    batch: bool = True,
 ) -> Score:
     """Episode ``i`` starts from ``env.reset(seed=seed + i)``, so a score is reproducible.
     With ``max_steps``, no more than that many steps are taken in all: the episode the
     limit cuts short is dropped (``episodes`` says how many were counted; ``cut_steps``,
     its steps) and no further one starts.  ``make_env(env_id)`` replaces the task's own
-    (a wrapped environment, e.g. one that records video)."""
+    (a wrapped environment, e.g. one that records video).  A plain tree's episodes run
+    side by side (:mod:`.batch`, the same score exactly) unless ``batch`` is false or
+    ``max_steps`` or ``make_env`` is given."""
+    from .tick import TreePolicy, batchable
+
+    if batch and episodes > 1 and max_steps is None and make_env is None and type(policy) is TreePolicy and batchable(task, policy.root):
+        from .batch import run_batch
+
+        return run_batch(task, policy.root, episodes, seed, env_id)[0]
     env = (make_env or task.make_env)(env_id)
     returns, lengths, successes = [], [], []
     reports = getattr(task, "reports", ())

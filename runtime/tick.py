@@ -89,3 +89,135 @@ class TreePolicy:
     def act(self, obs):
         action = self.task.action.to_env(self.value(obs))
         return int(action) if self.task.action.discrete else action
+
+
+# ---- many episodes at once ------------------------------------------------------------
+#
+# The same semantics over a batch of ticks, one row per episode: a control node ticks a
+# child for the rows that reach it, so each row runs exactly the leaves, in the order, the
+# one-row interpreter runs for it.  Every expression is elementwise, reduces a last axis
+# (numpy does it row by row with the arithmetic it uses for one row) or is a matrix product
+# with a batch of operands (numpy's matmul loops over the batch, one row's product at a
+# time), so each row's values are the one-row interpreter's bit for bit (a property test
+# holds it to that).  A skill's network multiplies the whole batch in one BLAS call, whose
+# blocking may differ from one row's: trees that call skills tick one row at a time
+# (:func:`batchable`).
+
+SUCCESS, FAILURE = 0, 1
+
+
+class BatchTick:
+    """One tick of a batch: inputs [B, …], history features, each row's action so far,
+    and (when counting) how many rows each node ran for."""
+
+    def __init__(
+        self, inputs: dict, history: dict, site_of: dict, batch: int, default: np.ndarray, counts: dict | None, params: dict | None = None
+    ):
+        self.inputs, self.history, self.site_of, self.batch = inputs, history, site_of, batch
+        self.action = np.repeat(np.asarray(default, dtype=np.float64)[None], batch, 0)
+        self.acted = np.zeros(batch, dtype=bool)
+        self.counts = counts
+        self.params = params  # id(leaf) -> {name: [B, …]}: each row's own parameters (a population)
+        self.values: dict = {}
+
+    def leaf_value(self, leaf: Leaf) -> np.ndarray:
+        """The leaf's output for every row of the batch, [B, …], computed once a tick."""
+        from .expr import evaluate
+
+        key = id(leaf)
+        value = self.values.get(key)
+        if value is None:
+            args = {name: evaluate(e, self.inputs) for name, e in leaf.args.items()}
+            site = self.site_of.get(key)
+            history = {slot: v for (s, slot), v in self.history.items() if s == site}
+            params = leaf.params if self.params is None else self.params[key]
+            raw = np.asarray(leaf.node.evaluate(args, params, history), dtype=np.float64)
+            shape = leaf.node.body.shape
+            value = np.broadcast_to(raw, (self.batch, *shape)) if raw.ndim == len(shape) else raw
+            self.values[key] = value
+        return value
+
+
+def tick_batch(node, t: BatchTick, rows: np.ndarray) -> np.ndarray:
+    """Tick ``node`` for the batch rows ``rows``; their statuses (SUCCESS / FAILURE)."""
+    if t.counts is not None:
+        t.counts[id(node)] = t.counts.get(id(node), 0) + len(rows)
+    if isinstance(node, (Sequence, Fallback)):
+        go_on = SUCCESS if isinstance(node, Sequence) else FAILURE
+        status = np.full(len(rows), go_on, dtype=np.int8)
+        active = np.arange(len(rows))
+        for child in node.children:
+            if not len(active):
+                break
+            s = tick_batch(child, t, rows[active])
+            status[active] = s
+            active = active[s == go_on]
+        return status
+    value = t.leaf_value(node)[rows]
+    if node.kind == "condition":
+        return np.where(value >= 0, SUCCESS, FAILURE).astype(np.int8)
+    first = ~t.acted[rows]
+    t.action[rows[first]] = value[first]
+    t.acted[rows] = True
+    return np.full(len(rows), SUCCESS, dtype=np.int8)
+
+
+def batchable(task, root) -> bool:
+    """Whether :func:`tick_batch` ticks this tree exactly as :func:`tick` does: only
+    Sequence, Fallback and leaves, and no skill in the task's inputs or in any leaf."""
+    from .expr import Skill, children
+
+    def plain(e) -> bool:
+        return not isinstance(e, Skill) and all(plain(c) for c in children(e))
+
+    exprs = [i.expr for i in task.inputs]
+    for leaf in leaves(root):
+        if not isinstance(leaf, Leaf):
+            return False
+        exprs += [leaf.node.body, *leaf.args.values()]
+    return all(plain(e) for e in exprs)
+
+
+class BatchPolicy:
+    """A discrete tree ticked for ``batch`` episodes at once: ``reset(rows)`` where
+    episodes start, ``act(obs, rows)`` each step with every row's latest observation
+    [B, …] and the rows whose episodes are running; ``counts`` (when ``count``) as
+    :class:`~btc.runtime.train.prune.CountingPolicy` keeps them.  With ``population``
+    each row may run another tree of the same shape (``load(row, tree)``: the same
+    structure and nodes, its own parameters), as polishing's candidates are."""
+
+    def __init__(self, task, root, batch: int, count: bool = False, population: bool = False):
+        self.task, self.root, self.batch = task, root, batch
+        sites = [leaf for leaf in leaves(root) if isinstance(leaf, Leaf)]
+        self.sites = sites
+        self.site_of = {id(leaf): i for i, leaf in enumerate(sites)}
+        self.history = HistoryFeatures([(leaf.node, leaf.args) for leaf in sites])
+        self.counts: dict | None = {} if count else None
+        self.ticks = 0
+        self.params: dict | None = None
+        if population:
+            self.params = {
+                id(leaf): {name: np.repeat(np.asarray(v, dtype=np.float64)[None], batch, 0) for name, v in leaf.params.items()}
+                for leaf in sites
+            }
+
+    def load(self, row: int, tree) -> None:
+        """Row ``row`` runs ``tree`` (the same shape as the policy's) from now on."""
+        assert self.params is not None
+        for mine, theirs in zip(self.sites, leaves(tree)):
+            for name, v in theirs.params.items():
+                self.params[id(mine)][name][row] = v
+
+    def reset(self, rows: np.ndarray) -> None:
+        mask = np.zeros(self.batch, dtype=bool)
+        mask[rows] = True
+        self.history.reset(mask)
+
+    def act(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The environment actions of ``rows`` (an array, one per row)."""
+        inputs = self.task.input_values(obs)
+        default = self.task.action.default_value()
+        t = BatchTick(inputs, self.history.step(inputs), self.site_of, self.batch, default, self.counts, self.params)
+        tick_batch(self.root, t, rows)
+        self.ticks += len(rows)
+        return self.task.action.to_env(t.action[rows])

@@ -81,3 +81,12 @@ def test_the_readmes_speed_tables_are_the_result_file_rendered():
     data = json.loads((RESULTS / "speed.json").read_text())
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert bench.render(data) in readme, "re-render the tables: python benchmarks/speed.py --render benchmarks/results/speed.json"
+
+
+def test_the_readmes_evaluation_table_is_the_result_file_rendered():
+    import json
+
+    bench = load_script("evaluation")
+    data = json.loads((RESULTS / "evaluation.json").read_text())
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert bench.render(data) in readme, "re-render the table: python benchmarks/evaluation.py --render benchmarks/results/evaluation.json"

@@ -133,15 +133,15 @@ def test_ctrl_c_ends_the_generations_and_still_picks_the_best_tree(tmp_path, mon
     program = mountaincar(tmp_path)
     root = program.trees[0].root
     calls = []
-    real = polish_module.run_episodes
+    real = polish_module.run_population
 
     def interrupted_once(*args, **kwargs):
         calls.append(1)
-        if len(calls) == 11:  # the third generation's third candidate
+        if len(calls) == 3:  # the third generation (its candidates run side by side)
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(polish_module, "run_episodes", interrupted_once)
+    monkeypatch.setattr(polish_module, "run_population", interrupted_once)
     result = polish(program.task, root, 100_000, population=4, episodes=1)
     assert result.interrupted and len(result.history) == 2
     assert result.score is not None and result.score.mean >= result.initial.mean  # validated as usual

@@ -154,3 +154,146 @@ def test_pid_matches_its_formula_over_an_episode():
         prev = states[k - 1] if k else s
         expected = np.dot([1, 2, 3], goal - s) + 0.5 * integral[0] + 2 * (prev - s)[2]
         assert p.value(s)[0] == pytest.approx(expected, rel=1e-12)
+
+
+# ---- the batched interpreter: many episodes at once, each row exactly the one-row tick ----
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from btc.runtime.batch import run_batch  # noqa: E402
+from btc.runtime.evaluate import run_episodes  # noqa: E402
+from btc.runtime.tick import BatchPolicy, batchable  # noqa: E402
+from btc.runtime.train.prune import CountingPolicy  # noqa: E402
+from tests.strategies import program, trees  # noqa: E402
+
+
+@settings(max_examples=150, deadline=None)
+@given(trees(), st.integers(0, 2**31 - 1))
+def test_batched_tick_gives_each_row_the_one_row_value(case, seed):
+    """Random trees (pid's history included) on random observations, rows starting
+    their episodes at different ticks: every row's action equals the one-row policy's on
+    the same observations, bit for bit."""
+    name, tree = case
+    task = program(name).task
+    rng = np.random.default_rng(seed)
+    batch, ticks = 5, 6
+    obs = rng.normal(0.0, 2.0, (ticks, batch, *task.obs_shape))
+    starts = rng.integers(0, ticks, batch)  # row r's episode starts at tick starts[r]
+    batched = BatchPolicy(task, tree.root, batch)
+    single = [TreePolicy(task, tree.root) for _ in range(batch)]
+    assert batchable(task, tree.root)
+    for k in range(ticks):
+        fresh = np.flatnonzero(starts == k)
+        if k == 0 or len(fresh):
+            batched.reset(np.arange(batch) if k == 0 else fresh)
+        for r in fresh if k else range(batch):
+            single[r].reset()
+        rows = np.flatnonzero(starts <= k)
+        if not len(rows):
+            continue
+        got = batched.act(obs[k], rows)
+        for r, action in zip(rows, got):
+            want = single[r].act(obs[k, r])
+            assert np.array_equal(np.asarray(action), np.asarray(want)), (k, r)
+
+
+def test_batched_episodes_score_exactly_as_one_at_a_time():
+    text = (
+        CARTPOLE
+        + """
+tree t {
+    fallback {
+        seq { affine(x, w = [0, 0, -1, -0.3], b = 0.01)  constant(a = [1, 0]) }
+        constant(a = [0, 1])
+    }
+}
+"""
+    )
+    p = load_text(text, "t.bt")
+    root = p.trees[0].root
+    one = run_episodes(TreePolicy(p.task, root), p.task, 40, seed=3, batch=False)
+    many, _ = run_batch(p.task, root, 40, seed=3, width=7)
+    assert many.returns == one.returns and many.lengths == one.lengths
+    assert (many.mean, many.std, many.mean_length, many.episodes) == (one.mean, one.std, one.mean_length, one.episodes)
+    assert run_episodes(TreePolicy(p.task, root), p.task, 40, seed=3).returns == one.returns  # the default path batches
+
+
+def test_batched_counts_are_the_counting_policys():
+    text = (
+        CARTPOLE
+        + """
+tree t {
+    fallback {
+        seq { affine(x, w = [0, 0, -1, -0.3], b = 0.01)  constant(a = [1, 0]) }
+        seq { affine(x, w = [1, 0, 0, 0], b = 100)  constant(a = [0, 1]) }
+        constant(a = [0, 1])
+    }
+}
+"""
+    )
+    p = load_text(text, "t.bt")
+    root = p.trees[0].root
+    counting = CountingPolicy(p.task, root)
+    run_episodes(counting, p.task, 12, seed=0)
+    _, batched = run_batch(p.task, root, 12, seed=0, width=5, count=True)
+    assert batched.counts == counting.counts and batched.ticks == counting.ticks
+    assert len(counting.counts) < 8  # the last constant never ran: its id is absent in both
+
+
+def test_batched_episodes_of_a_dictionary_observation_task():
+    """MiniGrid: inputs computed from the 7×7×3 view for a batch of observations."""
+    from pathlib import Path
+
+    from btc.compiler import load
+
+    p = load(str(Path(__file__).resolve().parent.parent / "examples" / "minigrid_hand.bt"))
+    root = p.trees[0].root
+    one = run_episodes(TreePolicy(p.task, root), p.task, 12, seed=0, batch=False)
+    many, _ = run_batch(p.task, root, 12, seed=0, width=5)
+    assert many.returns == one.returns and many.lengths == one.lengths and many.success_rate == one.success_rate
+
+
+@settings(max_examples=80, deadline=None)
+@given(trees(), st.integers(0, 2**31 - 1))
+def test_a_population_batch_gives_each_row_its_own_trees_value(case, seed):
+    """Rows running trees of one shape with parameters of their own (polishing's
+    candidates): each row's action is its own tree's, one row at a time, bit for bit."""
+    from btc.runtime.train.polish import parameter_slots, with_parameters
+
+    name, tree = case
+    task = program(name).task
+    rng = np.random.default_rng(seed)
+    slots, theta = parameter_slots(tree.root)
+    batch, ticks = 4, 5
+    trees_ = [with_parameters(tree.root, slots, theta + rng.normal(0, 1, theta.shape)) for _ in range(batch)]
+    batched = BatchPolicy(task, tree.root, batch, population=True)
+    for r, t in enumerate(trees_):
+        batched.load(r, t)
+    single = [TreePolicy(task, t) for t in trees_]
+    batched.reset(np.arange(batch))
+    for p in single:
+        p.reset()
+    rows = np.arange(batch)
+    for _ in range(ticks):
+        obs = rng.normal(0.0, 2.0, (batch, *task.obs_shape))
+        for r, action in zip(rows, batched.act(obs, rows)):
+            assert np.array_equal(np.asarray(action), np.asarray(single[r].act(obs[r])))
+
+
+def test_population_scores_are_each_trees_own():
+    from btc.runtime.batch import run_population
+    from btc.runtime.train.polish import parameter_slots, with_parameters
+
+    text = (
+        CARTPOLE + "tree t { fallback { seq { affine(x, w = [0, 0, -1, -0.3], b = 0.01)  constant(a = [1, 0]) }  constant(a = [0, 1]) } }"
+    )
+    p = load_text(text, "t.bt")
+    root = p.trees[0].root
+    slots, theta = parameter_slots(root)
+    rng = np.random.default_rng(0)
+    candidates = [with_parameters(root, slots, theta + rng.normal(0, 0.3, theta.shape)) for _ in range(5)]
+    got = run_population(p.task, candidates, 3, seed=100, width=4)
+    for tree, score in zip(candidates, got):
+        want = run_episodes(TreePolicy(p.task, tree), p.task, 3, seed=100, batch=False)
+        assert (score.returns, score.lengths, score.mean) == (want.returns, want.lengths, want.mean)

@@ -36,9 +36,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..batch import run_population
 from ..evaluate import Score, run_episodes
 from ..expr import evaluate
-from ..tick import TreePolicy
+from ..tick import TreePolicy, batchable
 from ..tree import CONTROL, Leaf, leaves
 
 SELECTION_SEED = 2_000_000  # generation g's episodes start at SELECTION_SEED + 1000 · g
@@ -211,21 +212,26 @@ def polish(
     validation_episodes: int | None = None,
     seed: int = 0,
     progress=None,
+    batch: bool = True,
 ) -> PolishResult:
     """CEM over ``root``'s parameters within ``steps`` environment steps, every episode
     counted: measuring the scales, the generations and the validation.  ``progress(row)``
-    is called after every generation."""
+    is called after every generation.  A generation's candidates run side by side (the
+    same scores as one at a time, which ``batch=False`` asks for)."""
     start = time.perf_counter()
     rng = np.random.default_rng([seed, 3])
     validation_episodes = validation_episodes or 3 * episodes
     slots, theta0 = parameter_slots(root)
     used = 0
 
-    def score(tree, n, first_seed) -> Score:
-        nonlocal used
-        result = run_episodes(TreePolicy(task, tree), task, episodes=n, seed=first_seed)
-        used += sum(result.lengths)
-        return result
+    batched = batch and batchable(task, root)
+
+    def score_all(trees: list, n: int, first_seed: int) -> list:
+        """Every tree's score on the same episodes, all ticked side by side (the same
+        scores as one at a time); the caller counts their steps."""
+        if batched:
+            return run_population(task, trees, n, first_seed)
+        return [run_episodes(TreePolicy(task, t), task, episodes=n, seed=first_seed) for t in trees]
 
     history: list = []
     interrupted = False
@@ -246,12 +252,16 @@ def polish(
             zs = mean + spread * rng.standard_normal((population, theta0.size))
             zs[0] = mean  # the current mean competes too (the input tree in generation 0)
             results = []
-            for z in zs:
-                if used + episodes * longest + reserve > steps:
-                    break  # the budget ends inside this generation: it is dropped unfinished
-                results.append(score(with_parameters(root, slots, theta0 + scales * z), episodes, first))
-                longest = max(longest, *results[-1].lengths)
-                reserve = FINALISTS * validation_episodes * longest
+            if used + episodes * longest + reserve <= steps:
+                candidates = [with_parameters(root, slots, theta0 + scales * z) for z in zs]
+                # the budget is checked before each candidate, in order, as if they ran one by one
+                for result in score_all(candidates, episodes, first):
+                    if used + episodes * longest + reserve > steps:
+                        break  # the budget ends inside this generation: it is dropped unfinished
+                    results.append(result)
+                    used += sum(result.lengths)
+                    longest = max(longest, *result.lengths)
+                    reserve = FINALISTS * validation_episodes * longest
             if len(results) < population:
                 break
             means = np.array([r.mean for r in results])
@@ -295,8 +305,9 @@ def polish(
         for e in range(max(validation_episodes, MAX_VALIDATION)):
             if e >= validation_episodes and used + len(trees) * longest > steps:
                 break
-            for i, t in enumerate(trees):
-                episodes_of[i].append(score(t, 1, VALIDATION_SEED + e))
+            for i, result in enumerate(score_all(trees, 1, VALIDATION_SEED + e)):
+                episodes_of[i].append(result)
+                used += sum(result.lengths)
     except KeyboardInterrupt:
         return PolishResult(root, None, None, used, history, True)
     rounds = min(len(runs) for runs in episodes_of)

@@ -295,7 +295,7 @@ class PPOTrainer:
         buf = _Buffer(self.cfg.rollout, envs.num_envs, task)
         for t in range(self.cfg.rollout):
             self.features.reset(state.first)
-            hist = self.features.step(task.input_values(state.obs))
+            hist = self.features.step(task.input_values(state.obs)) if len(self.features) else {}
             obs_t = torch.as_tensor(state.obs, dtype=dtype)
             inputs, hist_t = task.input_values(obs_t, torch_ops()), {k: torch.as_tensor(v, dtype=dtype) for k, v in hist.items()}
             with torch.inference_mode():

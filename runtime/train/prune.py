@@ -16,6 +16,8 @@ behind, which also changes nothing.
 Counting uses the tick interpreter unchanged: every node is wrapped in a counting
 extension node (``tick`` calls an unknown node's ``tick(Tick)`` method), and the wrapped
 leaves are the tree's own objects, so call sites and history are exactly the policy's.
+A tree the batched interpreter ticks exactly is counted by it instead, many episodes at
+once (:mod:`..batch`): the same counts, faster.
 """
 
 from __future__ import annotations
@@ -120,9 +122,16 @@ def prune(task, root, episodes: int = 100, seed: int = 0, env_id: str | None = N
     """Run ``episodes`` evaluation episodes (as :func:`~btc.runtime.evaluate.run_episodes`
     does: episode i from ``reset(seed=seed + i)``), then drop what never ran.
     Returns (pruned root, :class:`PruneReport`, the episodes' Score)."""
+    from ..batch import run_batch
     from ..evaluate import run_episodes
+    from ..tick import batchable
 
-    policy = CountingPolicy(task, root)
-    score = run_episodes(policy, task, episodes=episodes, seed=seed, env_id=env_id)
-    report = PruneReport(ticks=policy.ticks, episodes=episodes)
-    return drop_unrun(root, policy.counts, report), report, score
+    if episodes > 1 and batchable(task, root):
+        score, batched = run_batch(task, root, episodes, seed, env_id, count=True)
+        counts, ticks = batched.counts, batched.ticks
+    else:
+        policy = CountingPolicy(task, root)
+        score = run_episodes(policy, task, episodes=episodes, seed=seed, env_id=env_id)
+        counts, ticks = policy.counts, policy.ticks
+    report = PruneReport(ticks=ticks, episodes=episodes)
+    return drop_unrun(root, counts, report), report, score

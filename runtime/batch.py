@@ -1,0 +1,115 @@
+"""Scoring trees over many episodes at once: ``width`` environments side by side, the
+tree ticked for all of them in one batched pass (:class:`~.tick.BatchPolicy`).
+
+Episode ``i`` still starts from ``reset(seed=seed + i)`` and its actions are the one-row
+interpreter's, bit for bit, so a score is :func:`~.evaluate.run_episodes`'s exactly: the
+same returns, lengths, successes and reports, in episode order.  What changes is the cost:
+a tick of the Python interpreter costs tens of microseconds whatever the batch, so ticking
+32 episodes in one pass divides the tree's share of an evaluation by about 32.
+:func:`run_population` does the same for several trees of one shape at once (polishing's
+candidates: one structure, a parameter vector each), each row running its own tree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .evaluate import Score
+from .tick import BatchPolicy
+
+WIDTH = 32  # environments side by side
+
+
+@dataclass
+class _Episode:
+    total: float = 0.0
+    length: int = 0
+    success: bool | None = None
+    metrics: dict = field(default_factory=dict)
+
+
+def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: bool = False, trees: list | None = None):
+    """Run every job ``(tree index, seed)`` — one episode from ``reset(seed)`` of
+    ``trees[index]`` (or of ``root``) — ``width`` at a time; their results in job order,
+    and the policy."""
+    width = max(1, min(width, len(jobs)))
+    policy = BatchPolicy(task, root, width, count=count, population=trees is not None)
+    reports = getattr(task, "reports", ())
+    envs = [task.make_env(env_id) for _ in range(width)]
+    results = [_Episode() for _ in jobs]
+    job = np.full(width, -1)  # which job each slot runs; -1: none
+    obs: list = [None] * width
+    started = 0
+
+    def start(slot: int) -> None:
+        nonlocal started
+        job[slot] = started
+        tree, seed = jobs[started]
+        if trees is not None:
+            policy.load(slot, trees[tree])
+        obs[slot], _ = envs[slot].reset(seed=seed)
+        started += 1
+
+    try:
+        for slot in range(width):
+            start(slot)
+        policy.reset(np.arange(width))
+        while (job >= 0).any():
+            rows = np.flatnonzero(job >= 0)
+            actions = policy.act(np.stack(obs), rows)
+            fresh = []
+            for slot, action in zip(rows.tolist(), actions):
+                r = results[int(job[slot])]
+                obs[slot], reward, terminated, truncated, info = envs[slot].step(int(action) if task.action.discrete else action)
+                r.total += float(reward)
+                r.length += 1
+                if terminated or truncated:
+                    if task.success is not None:
+                        r.success = task.success(r.total, terminated)
+                    r.metrics = {rep.name: rep.value(obs[slot], info, r.total, r.length) for rep in reports}
+                    if started < len(jobs):
+                        start(slot)
+                        fresh.append(slot)
+                    else:
+                        job[slot] = -1
+            if fresh:
+                policy.reset(np.asarray(fresh))
+    finally:
+        for env in envs:
+            env.close()
+    return results, policy
+
+
+def _score(task, runs: list, seed: int, env_id: str | None) -> Score:
+    returns = [r.total for r in runs]
+    lengths = [r.length for r in runs]
+    return Score(
+        mean=float(np.mean(returns)),
+        std=float(np.std(returns)),
+        episodes=len(runs),
+        mean_length=float(np.mean(lengths)),
+        success_rate=None if task.success is None else float(np.mean([r.success for r in runs])),
+        returns=returns,
+        lengths=lengths,
+        env_id=env_id or task.env_id,
+        seed=seed,
+        metrics={rep.name: [r.metrics[rep.name] for r in runs] for rep in getattr(task, "reports", ())},
+    )
+
+
+def run_batch(task, root, episodes: int, seed: int = 0, env_id: str | None = None, width: int = WIDTH, count: bool = False):
+    """Episodes ``0 … episodes - 1`` of ``root`` (as ``run_episodes(TreePolicy(task,
+    root), task, episodes, seed, env_id)`` runs them, ``episodes`` ≥ 1).  Returns (Score,
+    the policy: its ``counts`` and ``ticks`` when ``count``)."""
+    runs, policy = _run_jobs(task, root, [(0, seed + i) for i in range(episodes)], env_id, width, count)
+    return _score(task, runs, seed, env_id), policy
+
+
+def run_population(task, trees: list, episodes: int, seed: int, width: int = WIDTH) -> list:
+    """Each of ``trees`` (one shape, parameters of their own) over episodes ``seed …
+    seed + episodes - 1``: one Score per tree, as ``run_episodes`` gives it for that tree."""
+    jobs = [(t, seed + i) for t in range(len(trees)) for i in range(episodes)]
+    runs, _ = _run_jobs(task, trees[0], jobs, None, width, trees=trees)
+    return [_score(task, runs[t * episodes : (t + 1) * episodes], seed, None) for t in range(len(trees))]
