@@ -2,9 +2,15 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from strategies import program, trees
 
 from btc.compiler import load_text
-from btc.runtime.tick import Tick, TreePolicy, tick
+from btc.runtime.batch import run_batch
+from btc.runtime.evaluate import run_episodes
+from btc.runtime.tick import BatchPolicy, Tick, TreePolicy, batchable, tick
+from btc.runtime.train.prune import CountingPolicy
 from btc.runtime.tree import Fallback, Sequence, Status
 
 S, F, R = Status.SUCCESS, Status.FAILURE, Status.RUNNING
@@ -157,15 +163,6 @@ def test_pid_matches_its_formula_over_an_episode():
 
 
 # ---- the batched interpreter: many episodes at once, each row exactly the one-row tick ----
-
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from btc.runtime.batch import run_batch  # noqa: E402
-from btc.runtime.evaluate import run_episodes  # noqa: E402
-from btc.runtime.tick import BatchPolicy, batchable  # noqa: E402
-from btc.runtime.train.prune import CountingPolicy  # noqa: E402
-from tests.strategies import program, trees  # noqa: E402
 
 
 @settings(max_examples=150, deadline=None)
