@@ -536,6 +536,7 @@ def test_the_ppo_baselines_train_on_the_examples_instance_and_score_a_cell(one_t
     defaults and the example's budget) act through the task's left/right/forward, see the
     raw 7×7×3 view (ppo) or exactly the tree's input vector (ppo_abs), and are scored by
     the trees' protocol; lock-step play gives each episode what playing it alone gives."""
+    pytest.importorskip("stable_baselines3")  # the baselines extra (in dev)
     bench = minigrid_benchmark()
     program = btc.load(ROOT / "examples" / "minigrid_empty.bt")
     assert program.task is not None
@@ -570,6 +571,7 @@ def test_the_ppo_baselines_train_on_the_examples_instance_and_score_a_cell(one_t
 def test_the_benchmark_runs_a_baseline_end_to_end(tmp_path, one_torch_thread):
     """``--methods ppo_abs`` with the example's own budget, one cell, into a result file
     that renders; ``--merge`` adds its rows to another file."""
+    pytest.importorskip("stable_baselines3")  # the baselines extra (in dev)
     import json
 
     bench = minigrid_benchmark()
