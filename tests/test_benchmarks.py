@@ -90,3 +90,29 @@ def test_the_readmes_evaluation_table_is_the_result_file_rendered():
     data = json.loads((RESULTS / "evaluation.json").read_text())
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert bench.render(data) in readme, "re-render the table: python benchmarks/evaluation.py --render benchmarks/results/evaluation.json"
+
+
+def test_mujoco_benchmark_runs_ours_and_ppo_on_pusher_and_renders_them():
+    """benchmarks/mujoco.py's functions on a few hundred steps (the real runs are in the README)."""
+    import pytest
+
+    pytest.importorskip("stable_baselines3")  # the baselines extra (in dev)
+    bench = load_script("mujoco", "mujoco_bench")  # not "mujoco": that is the package gymnasium imports
+    ours = bench.run_ours("pusher", 0, 2, {"search": 256})
+    ppo = bench.run_ppo("pusher", 0, 2, steps=128)
+    for row in (ours, ppo):
+        cell = row["cells"]["pusher"]
+        assert len(cell["final_distance"]) == len(cell["returns"]) == 2
+        assert all(0 < d < 1.5 for d in cell["final_distance"])
+    assert ours["skills"].keys() == {"push_down", "push_left"} and ppo["env_steps"] >= 128
+    table = bench.render({"machine": "here", "date": "today", "rows": [ours, ppo]})
+    assert "| ours (btc.synthesize) | 1 | 2 |" in table and "| SB3 PPO (defaults) | 1 | 2 |" in table
+
+
+def test_the_readmes_mujoco_table_is_the_result_file_rendered():
+    import json
+
+    bench = load_script("mujoco", "mujoco_bench")
+    table = bench.render(json.loads((RESULTS / "mujoco.json").read_text()))
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert table in readme, "re-render the table: python benchmarks/mujoco.py --render benchmarks/results/mujoco.json"

@@ -1,0 +1,366 @@
+"""The MuJoCo rows of the paper (Fig. 6, Table 8), measured here: for each task, a tree is
+synthesized from its example (``btc.synthesize`` on examples/pusher.bt or
+examples/halfcheetah_hurdle.bt, the example's synth block and its shipped skills) beside
+stable-baselines3 PPO with its defaults (``MlpPolicy`` on the raw observation) trained for
+the same environment steps as the example's synth block, on the example's own environment.
+The skills' training steps are not in that budget: the table shows them apart (from their
+manifests under examples/skills/).
+
+- ``pusher`` (Pusher-v5): the final object-to-goal distance, ``norm(obs[17:20] -
+  obs[20:23])`` of each episode's last observation (the example's ``report
+  final_distance``), mean ± std over the episodes, and the return.
+- ``hurdle`` (btc/HalfCheetahHurdle-v0): the success rate (the target reached) on the
+  training course and on Table 8's variants, each scored by ``btc.evaluate(tree,
+  env='gym(...)')`` with the tree unchanged: 6 and 9 hurdles, 2×, 5×, 7.5× and 10× height.
+  ``--methods paper`` scores the example's ``tree paper`` (the paper's mix) on the same cells.
+
+``--methods zero`` (Pusher) acts with zeros throughout: the object's starting distance, for
+reference.  ``--methods ppo_skills`` trains PPO for the synth budget plus the skills' own
+training steps: what the whole pipeline spent.
+
+Episode i of every score starts from ``reset(seed=i)``; each seed's figures are pooled over
+its episodes, and the seeds' episodes pooled in the table.
+
+    python benchmarks/mujoco.py --tasks pusher --methods ours,ppo,zero --seeds 3 --episodes 100 --out benchmarks/results/mujoco.json
+    python benchmarks/mujoco.py --tasks hurdle --methods ours,paper --seeds 1 --episodes 50 --out benchmarks/results/mujoco.json
+    python benchmarks/mujoco.py --render benchmarks/results/mujoco.json
+
+Rows are added to ``--out`` (the same task, method and seed replaced); ``--merge FILE --out
+OUT`` adds another run's rows (runs in parallel write files of their own).  Needs the
+``baselines`` extra for PPO.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from _machine import cpu  # benchmarks/_machine.py
+
+# Run as a script, this file's folder comes first on sys.path, where `import mujoco` (gymnasium
+# imports the package for its MuJoCo environments) would find this file: import the package
+# itself first, with the folder out of the way (as benchmarks/minigrid.py does for minigrid).
+_HERE = [p for p in sys.path if Path(p or ".").resolve() == Path(__file__).resolve().parent]
+for _p in _HERE:
+    sys.path.remove(_p)
+try:
+    import mujoco  # noqa: F401
+finally:
+    sys.path[:0] = _HERE
+
+import btc  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+TASKS = {"pusher": EXAMPLES / "pusher.bt", "hurdle": EXAMPLES / "halfcheetah_hurdle.bt"}
+EPISODES = 100
+
+# Table 8's cells: (label, btc/HalfCheetahHurdle-v0's keyword arguments); the first is the
+# training course (the example's environment: its reward without the control cost).
+HURDLE_CELLS = [
+    ("original", {}),
+    ("6 hurdles", {"hurdles": 6}),
+    ("9 hurdles", {"hurdles": 9}),
+    ("2x height", {"height_scale": 2.0}),
+    ("5x height", {"height_scale": 5.0}),
+    ("7.5x height", {"height_scale": 7.5}),
+    ("10x height", {"height_scale": 10.0}),
+]
+
+
+def hurdle_kwargs(cell: dict) -> dict:
+    return {"ctrl_cost_weight": 0.0, **cell}
+
+
+def hurdle_env(cell: dict) -> str:
+    """The cell's environment in the language's env expression, for ``btc.evaluate(env=...)``."""
+    return 'gym("btc/HalfCheetahHurdle-v0", ' + ", ".join(f"{k} = {v}" for k, v in hurdle_kwargs(cell).items()) + ")"
+
+
+def final_distance(obs: np.ndarray) -> float:
+    """Pusher-v5's object-to-goal distance in an observation (the example's report)."""
+    return float(np.linalg.norm(obs[17:20] - obs[20:23]))
+
+
+def skill_budget(program) -> dict:
+    """The skills' own training, from their manifests: steps and seconds per skill."""
+    out = {}
+    for name, spec in sorted(program.skills.items()):
+        manifest = json.loads(Path(spec.manifest_path).read_text())
+        out[name] = dict(steps=manifest["training"]["steps"], seconds=manifest["training"]["seconds"], score=manifest["score"]["mean"])
+    return out
+
+
+def tree_cells(task: str, tree, score, episodes: int) -> dict:
+    """Each cell's figures for a btc tree, ``score`` its score on the training environment."""
+    if task == "pusher":
+        values = [float(v) for v in score.metrics["final_distance"]]
+        return {"pusher": dict(final_distance=values, returns=[float(r) for r in score.returns])}
+    cells = {}
+    for label, cell in HURDLE_CELLS:
+        s = score if label == "original" else btc.evaluate(tree, env=hurdle_env(cell), episodes=episodes, seed=0)
+        cells[label] = dict(success=float(s.success_rate), returns=[float(r) for r in s.returns])
+    return cells
+
+
+def run_ours(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    program = btc.load(TASKS[task])
+    result = btc.synthesize(program, seed=seed, eval_episodes=episodes, **(settings or {}))
+    start = time.perf_counter()
+    cells = tree_cells(task, result, result.score, episodes)
+    return dict(
+        task=task,
+        method="ours",
+        seed=seed,
+        budget=result.config.total_steps,
+        env_steps=result.env_steps,
+        train_s=round(result.seconds, 2),  # the final evaluation on the training environment included
+        eval_s=round(time.perf_counter() - start, 2),
+        tree=btc.show(result),
+        notes=[s.line() for s in result.stages],
+        skills=skill_budget(program),
+        cells=cells,
+    )
+
+
+def run_paper(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    """The example's ``tree paper`` (HalfCheetah only), scored on the same cells."""
+    program = btc.load(TASKS[task])
+    start = time.perf_counter()
+    score = btc.evaluate(program, tree="paper", episodes=episodes, seed=0)
+    cells = tree_cells(task, program, score, episodes)  # the program's first tree is "paper"
+    return dict(
+        task=task,
+        method="paper",
+        seed=seed,
+        budget=0,
+        env_steps=0,
+        train_s=0.0,
+        eval_s=round(time.perf_counter() - start, 2),
+        tree=btc.show(program, tree="paper"),
+        skills=skill_budget(program),
+        cells=cells,
+    )
+
+
+def ppo_episodes(model, make, episodes: int) -> tuple:
+    """The trained PPO's deterministic episodes: their returns, last observations and infos."""
+    returns, last_obs, last_info = [], [], []
+    env = make()
+    for i in range(episodes):
+        obs, info = env.reset(seed=i)
+        total, done = 0.0, False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+        last_obs.append(obs)
+        last_info.append(info)
+    env.close()
+    return returns, last_obs, last_info
+
+
+def run_ppo(task: str, seed: int, episodes: int, settings: dict | None = None, steps: int | None = None) -> dict:
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    program = btc.load(TASKS[task])
+    budget = steps if steps is not None else program.synth.total_steps
+    env = make_vec_env(lambda: program.make_env(), n_envs=1, seed=seed)
+    start = time.perf_counter()
+    model = PPO("MlpPolicy", env, seed=seed, verbose=0, device="cpu")
+    model.learn(total_timesteps=budget)
+    wall = time.perf_counter() - start
+    start = time.perf_counter()
+    if task == "pusher":
+        returns, last_obs, _ = ppo_episodes(model, program.make_env, episodes)
+        cells = {"pusher": dict(final_distance=[final_distance(o) for o in last_obs], returns=returns)}
+    else:
+        cells = {}
+        for label, cell in HURDLE_CELLS:
+            kwargs = hurdle_kwargs(cell)
+            returns, _, infos = ppo_episodes(model, lambda kw=kwargs: gym.make("btc/HalfCheetahHurdle-v0", **kw), episodes)
+            cells[label] = dict(success=float(np.mean([bool(i.get("success", 0)) for i in infos])), returns=returns)
+    return dict(
+        task=task,
+        method="ppo",
+        seed=seed,
+        budget=budget,
+        env_steps=int(model.num_timesteps),
+        train_s=round(wall, 2),
+        eval_s=round(time.perf_counter() - start, 2),
+        skills={},
+        cells=cells,
+    )
+
+
+def run_ppo_skills(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    """SB3 PPO trained for the synth budget plus the skills' own training steps."""
+    program = btc.load(TASKS[task])
+    steps = program.synth.total_steps + sum(s["steps"] for s in skill_budget(program).values())
+    return {**run_ppo(task, seed, episodes, steps=steps), "method": "ppo_skills"}
+
+
+def run_zero(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    """The zero action throughout (Pusher: the object stays where it starts), for reference."""
+    program = btc.load(TASKS[task])
+    env = program.make_env()
+    zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    returns, last_obs = [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=i)
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(zero)
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+        last_obs.append(obs)
+    cells = {"pusher": dict(final_distance=[final_distance(o) for o in last_obs], returns=returns)}
+    return dict(task=task, method="zero", seed=0, budget=0, env_steps=0, train_s=0.0, eval_s=0.0, skills={}, cells=cells)
+
+
+RUNNERS = {"ours": run_ours, "ppo": run_ppo, "ppo_skills": run_ppo_skills, "paper": run_paper, "zero": run_zero}
+LABELS = {
+    "ours": "ours (btc.synthesize)",
+    "ppo": "SB3 PPO (defaults)",
+    "ppo_skills": "SB3 PPO (defaults), on the synth and the skills' steps",
+    "paper": "the paper's tree",
+    "zero": "zero action (the start)",
+}
+
+
+def pooled(rows: list, cell: str, key: str) -> tuple:
+    values = [v for row in rows for v in row["cells"][cell][key]]
+    return float(np.mean(values)), float(np.std(values))
+
+
+def skills_cell(rows: list) -> str:
+    skills = rows[0].get("skills") or {}
+    if not skills:
+        return "none"
+    steps = sum(s["steps"] for s in skills.values())
+    seconds = sum(s["seconds"] for s in skills.values())
+    return f"{steps:,} ({', '.join(skills)}; {seconds:.0f} s)"
+
+
+def groups(rows: list, task: str) -> list:
+    methods = [m for m in RUNNERS if any(r["task"] == task and r["method"] == m for r in rows)]
+    return [(m, [r for r in rows if r["task"] == task and r["method"] == m]) for m in methods]
+
+
+def render(data: dict) -> str:
+    rows = data["rows"]
+    lines = [f"MuJoCo tasks, {data['machine']}; {data['date']}; episode i from reset(seed=i), the seeds' episodes pooled."]
+    if any(r["task"] == "pusher" for r in rows):
+        lines += [
+            "",
+            "Pusher-v5, final object-to-goal distance (lower is better):",
+            "",
+            "| method | seeds | episodes | env steps | skills' training steps | final distance | closer / farther than zero action | return | train s |",
+            "|---|---:|---:|---:|---|---|---|---|---:|",
+        ]
+        zero = next((r["cells"]["pusher"]["final_distance"] for r in rows if r["task"] == "pusher" and r["method"] == "zero"), None)
+        for method, group in groups(rows, "pusher"):
+            d, ds = pooled(group, "pusher", "final_distance")
+            r, rs = pooled(group, "pusher", "returns")
+            n = len(group[0]["cells"]["pusher"]["returns"])
+            versus = ""
+            if zero is not None and method != "zero" and all(len(g["cells"]["pusher"]["final_distance"]) <= len(zero) for g in group):
+                # episode i against the zero action's episode i (the same reset), by more than 1 mm
+                pairs = [(a, zero[i]) for g in group for i, a in enumerate(g["cells"]["pusher"]["final_distance"])]
+                versus = f"{np.mean([a < b - 1e-3 for a, b in pairs]):.0%} / {np.mean([a > b + 1e-3 for a, b in pairs]):.0%}"
+            lines.append(
+                f"| {LABELS[method]} | {len(group)} | {n} | {group[0]['budget']:,} | {skills_cell(group)} | {d:.3f} ± {ds:.3f} "
+                f"| {versus} | {r:.2f} ± {rs:.2f} | {np.mean([g['train_s'] for g in group]):.0f} |"
+            )
+    if any(r["task"] == "hurdle" for r in rows):
+        labels = [label for label, _ in HURDLE_CELLS]
+        lines += [
+            "",
+            "btc/HalfCheetahHurdle-v0, success rate (the target reached) on the training course and Table 8's variants:",
+            "",
+            "| method | seeds | episodes | env steps | skills' training steps | " + " | ".join(labels) + " | train s |",
+            "|---|---:|---:|---:|---|" + "---:|" * len(labels) + "---:|",
+        ]
+        for method, group in groups(rows, "hurdle"):
+            n = len(group[0]["cells"]["original"]["returns"])
+            cells = [f"{np.mean([s for g in group for s in [g['cells'][c]['success']]]):.2f}" for c in labels]
+            lines.append(
+                f"| {LABELS[method]} | {len(group)} | {n} | {group[0]['budget']:,} | {skills_cell(group)} | "
+                + " | ".join(cells)
+                + f" | {np.mean([g['train_s'] for g in group]):.0f} |"
+            )
+    trees = [(r["task"], r["method"], r["seed"], r["tree"]) for r in rows if r.get("tree")]
+    if trees:
+        lines += ["", "Trees:", ""]
+        for task, method, seed, tree in trees:
+            lines += [f"    # {task}, {method}, seed {seed}", *[f"    {line}" for line in tree.strip().splitlines()]]
+    commands = sorted({r["command"] for r in rows if r.get("command")})
+    lines += ["", "Commands (each row records its own):", "", *[f"    {c}" for c in commands]]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--tasks", type=lambda s: s.split(","), default=["pusher", "hurdle"], help="comma-separated: pusher, hurdle")
+    ap.add_argument("--methods", type=lambda s: s.split(","), default=["ours", "ppo"], help="comma-separated: ours, ppo, paper")
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--episodes", type=int, default=EPISODES)
+    ap.add_argument("--out", type=Path, default=None, help="result file; rows are added to it (same task, method and seed replaced)")
+    ap.add_argument("--render", type=Path, default=None, help="print the README table of a result file and exit")
+    ap.add_argument("--merge", type=Path, action="append", default=[], help="add a result file's rows to --out and exit (repeatable)")
+    args = ap.parse_args(argv)
+    if args.render:
+        print(render(json.loads(args.render.read_text())), end="")
+        return
+    unknown = (set(args.tasks) - set(TASKS)) | (set(args.methods) - set(RUNNERS))
+    if unknown:
+        sys.exit(f"unknown task(s) or method(s): {', '.join(sorted(unknown))}")
+    data = {"rows": []}
+    if args.out and args.out.exists():
+        data = json.loads(args.out.read_text())
+    if args.merge:
+        for other in (json.loads(f.read_text()) for f in args.merge):
+            keys = {(r["task"], r["method"], r["seed"]) for r in other["rows"]}
+            data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) not in keys] + other["rows"]
+            data.setdefault("machine", other["machine"])
+            data.setdefault("date", other["date"])
+        if args.out:
+            args.out.write_text(json.dumps(data, indent=1) + "\n")
+        print(render(data), end="")
+        return
+    data.update(machine=f"{cpu()}, Python {platform.python_version()}", date=datetime.date.today().isoformat())
+    command = "python benchmarks/mujoco.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    for task in args.tasks:
+        for method in args.methods:
+            if (method == "paper" and task != "hurdle") or (method == "zero" and task != "pusher"):
+                continue
+            seeds = [0] if method in ("paper", "zero") else range(args.first_seed, args.first_seed + args.seeds)
+            for seed in seeds:
+                row = RUNNERS[method](task, seed, args.episodes)
+                row["command"] = command
+                key = (row["task"], row["method"], row["seed"])
+                data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) != key] + [row]
+                summary = ", ".join(
+                    f"{c}: " + (f"distance {np.mean(v['final_distance']):.3f}" if "final_distance" in v else f"success {v['success']:.2f}")
+                    for c, v in row["cells"].items()
+                )
+                print(f"{task} {method} seed {seed}: {summary} ({row['train_s']:.0f} s train, {row['eval_s']:.0f} s eval)", flush=True)
+                if args.out:
+                    args.out.write_text(json.dumps(data, indent=1) + "\n")
+    print(render(data), end="")
+
+
+if __name__ == "__main__":
+    main()
