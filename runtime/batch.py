@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .evaluate import Score
+from .evaluate import Score, episodes_score
 from .tick import BatchPolicy
 
 WIDTH = 32  # environments side by side
@@ -83,20 +83,9 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
 
 
 def _score(task, runs: list, seed: int, env_id: str | None) -> Score:
-    returns = [r.total for r in runs]
-    lengths = [r.length for r in runs]
-    return Score(
-        mean=float(np.mean(returns)),
-        std=float(np.std(returns)),
-        episodes=len(runs),
-        mean_length=float(np.mean(lengths)),
-        success_rate=None if task.success is None else float(np.mean([r.success for r in runs])),
-        returns=returns,
-        lengths=lengths,
-        env_id=env_id or task.env_id,
-        seed=seed,
-        metrics={rep.name: [r.metrics[rep.name] for r in runs] for rep in getattr(task, "reports", ())},
-    )
+    successes = [r.success for r in runs] if task.success is not None else []
+    metrics = {rep.name: [r.metrics[rep.name] for r in runs] for rep in getattr(task, "reports", ())}
+    return episodes_score(task, [r.total for r in runs], [r.length for r in runs], successes, metrics, env_id, seed)
 
 
 def run_batch(task, root, episodes: int, seed: int = 0, env_id: str | None = None, width: int = WIDTH, count: bool = False):

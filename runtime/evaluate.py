@@ -112,6 +112,11 @@ def run_episodes(
                 metrics[r.name].append(r.value(obs, info, total, length))
     finally:
         env.close()
+    return episodes_score(task, returns, lengths, successes, metrics, env_id, seed, cut)
+
+
+def episodes_score(task, returns: list, lengths: list, successes: list, metrics: dict, env_id, seed: int, cut: int = 0) -> Score:
+    """The Score of counted episodes (their returns, lengths and successes in order)."""
     if not returns:
         return Score(float("nan"), float("nan"), 0, float("nan"), None, [], [], cut, env_id or task.env_id, seed, metrics)
     return Score(
