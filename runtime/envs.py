@@ -12,8 +12,12 @@ from .task import flatten_obs
 # id prefixes of packages whose environments register when the package is imported
 PACKAGES = {"MiniGrid-": "minigrid", "BabyAI-": "minigrid"}
 
-# btc's own environments (runtime/mujoco_envs.py): id -> (entry point, max_episode_steps)
-BTC_ENVS = {"btc/HalfCheetahHurdle-v0": ("btc.runtime.mujoco_envs:HalfCheetahHurdleEnv", 1000)}
+# btc's own environments (runtime/mujoco_envs.py, runtime/ant_envs.py): id -> (entry point, max_episode_steps)
+BTC_ENVS = {
+    "btc/HalfCheetahHurdle-v0": ("btc.runtime.mujoco_envs:HalfCheetahHurdleEnv", 1000),
+    "btc/AntGoal-v0": ("btc.runtime.ant_envs:AntGoalEnv", 500),
+    "btc/AntMaze-v0": ("btc.runtime.ant_envs:AntMazeEnv", 1000),
+}
 
 
 def register_btc() -> None:
