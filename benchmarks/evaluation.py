@@ -23,25 +23,15 @@ import argparse
 import datetime
 import json
 import platform
-import sys
 import tempfile
 import time
 from pathlib import Path
 
+import _packages  # noqa: F401  (benchmarks/_packages.py: minigrid itself, not benchmarks/minigrid.py)
+import gymnasium as gym
 from _machine import cpu  # benchmarks/_machine.py
 
-# As in benchmarks/minigrid.py: `import minigrid` must find the package, not a file here.
-_HERE = [p for p in sys.path if Path(p or ".").resolve() == Path(__file__).resolve().parent]
-for _p in _HERE:
-    sys.path.remove(_p)
-try:
-    import minigrid  # noqa: F401
-finally:
-    sys.path[:0] = _HERE
-
-import gymnasium as gym  # noqa: E402
-
-import btc  # noqa: E402
+import btc
 
 ROOT = Path(__file__).resolve().parent.parent
 # (label, example file, env expression or None, synthesize a tree first?)

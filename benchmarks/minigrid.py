@@ -40,21 +40,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import _packages  # noqa: F401  (benchmarks/_packages.py: minigrid itself, not this file)
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
 
-# Run as a script, this file's folder comes first on sys.path, where `import minigrid` (btc
-# imports the package to register its environments) would find this file: import the
-# package itself first, with the folder out of the way.
-_HERE = [p for p in sys.path if Path(p or ".").resolve() == Path(__file__).resolve().parent]
-for _p in _HERE:
-    sys.path.remove(_p)
-try:
-    import minigrid  # noqa: F401
-finally:
-    sys.path[:0] = _HERE
-
-import btc  # noqa: E402
+import btc
 
 ROOT = Path(__file__).resolve().parent.parent
 EPISODES = 1000

@@ -13,6 +13,14 @@ manifests under examples/skills/).
   training course and on Table 8's variants, each scored by ``btc.evaluate(tree,
   env='gym(...)')`` with the tree unchanged: 6 and 9 hurdles, 2×, 5×, 7.5× and 10× height.
   ``--methods paper`` scores the example's ``tree paper`` (the paper's mix) on the same cells.
+- ``ant_goal`` (btc/AntGoal-v0, examples/ant_goal.bt) and ``ant_maze`` (btc/AntMaze-v0,
+  examples/ant_maze.bt): the final distance to the goal (the examples' ``report
+  final_distance``) and the success rate; the maze's tree is also scored, unchanged, on
+  Table 7's rescaled mazes (``scale`` 0.8, 1.2, 1.5, 1.8), with the final distance
+  normalised by the goal's distance from the start.  ``--methods greedy`` synthesizes with
+  greedy extraction (Table 4's ablation), ``--methods hand`` scores the example's ``tree
+  manhattan`` (along x to the goal's x, then along y), and both tables give each tree's
+  parameter count beside the PPO network's.
 
 ``--methods zero`` (Pusher) acts with zeros throughout: the object's starting distance, for
 reference.  ``--methods ppo_skills`` trains PPO for the synth budget plus the skills' own
@@ -40,25 +48,21 @@ import sys
 import time
 from pathlib import Path
 
+import _packages  # noqa: F401  (benchmarks/_packages.py: mujoco itself, not this file)
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
 
-# Run as a script, this file's folder comes first on sys.path, where `import mujoco` (gymnasium
-# imports the package for its MuJoCo environments) would find this file: import the package
-# itself first, with the folder out of the way (as benchmarks/minigrid.py does for minigrid).
-_HERE = [p for p in sys.path if Path(p or ".").resolve() == Path(__file__).resolve().parent]
-for _p in _HERE:
-    sys.path.remove(_p)
-try:
-    import mujoco  # noqa: F401
-finally:
-    sys.path[:0] = _HERE
-
-import btc  # noqa: E402
+import btc
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
-TASKS = {"pusher": EXAMPLES / "pusher.bt", "hurdle": EXAMPLES / "halfcheetah_hurdle.bt"}
+TASKS = {
+    "pusher": EXAMPLES / "pusher.bt",
+    "hurdle": EXAMPLES / "halfcheetah_hurdle.bt",
+    "ant_goal": EXAMPLES / "ant_goal.bt",
+    "ant_maze": EXAMPLES / "ant_maze.bt",
+}
+ANT = ("ant_goal", "ant_maze")
 EPISODES = 100
 
 # Table 8's cells: (label, btc/HalfCheetahHurdle-v0's keyword arguments); the first is the
@@ -74,13 +78,30 @@ HURDLE_CELLS = [
 ]
 
 
+# Table 7's mazes: (label, btc/AntMaze-v0's keyword arguments); the first is the training maze.
+MAZE_CELLS = [("original", {}), ("0.8x", {"scale": 0.8}), ("1.2x", {"scale": 1.2}), ("1.5x", {"scale": 1.5}), ("1.8x", {"scale": 1.8})]
+
+
+def task_cells(task: str) -> list:
+    """The environments a task's tree is scored in: (label, keyword arguments)."""
+    return {"hurdle": HURDLE_CELLS, "ant_maze": MAZE_CELLS}.get(task, [(task, {})])
+
+
+ENV_IDS = {"hurdle": "btc/HalfCheetahHurdle-v0", "ant_goal": "btc/AntGoal-v0", "ant_maze": "btc/AntMaze-v0"}
+
+
+def cell_kwargs(task: str, cell: dict) -> dict:
+    """A cell's keyword arguments for its task's environment (the examples' own included)."""
+    return hurdle_kwargs(cell) if task == "hurdle" else dict(cell)
+
+
+def cell_env(task: str, cell: dict) -> str:
+    """A cell's environment in the language's env expression, for ``btc.evaluate(env=...)``."""
+    return f'gym("{ENV_IDS[task]}"' + "".join(f", {k} = {v}" for k, v in cell_kwargs(task, cell).items()) + ")"
+
+
 def hurdle_kwargs(cell: dict) -> dict:
     return {"ctrl_cost_weight": 0.0, **cell}
-
-
-def hurdle_env(cell: dict) -> str:
-    """The cell's environment in the language's env expression, for ``btc.evaluate(env=...)``."""
-    return 'gym("btc/HalfCheetahHurdle-v0", ' + ", ".join(f"{k} = {v}" for k, v in hurdle_kwargs(cell).items()) + ")"
 
 
 def final_distance(obs: np.ndarray) -> float:
@@ -93,7 +114,10 @@ def skill_budget(program) -> dict:
     out = {}
     for name, spec in sorted(program.skills.items()):
         manifest = json.loads(Path(spec.manifest_path).read_text())
-        out[name] = dict(steps=manifest["training"]["steps"], seconds=manifest["training"]["seconds"], score=manifest["score"]["mean"])
+        params = sum(int(np.prod(shape)) for key, shape in manifest["weights"]["tensors"].items() if key.startswith("layers."))
+        out[name] = dict(
+            steps=manifest["training"]["steps"], seconds=manifest["training"]["seconds"], score=manifest["score"]["mean"], params=params
+        )
     return out
 
 
@@ -103,20 +127,24 @@ def tree_cells(task: str, tree, score, episodes: int) -> dict:
         values = [float(v) for v in score.metrics["final_distance"]]
         return {"pusher": dict(final_distance=values, returns=[float(r) for r in score.returns])}
     cells = {}
-    for label, cell in HURDLE_CELLS:
-        s = score if label == "original" else btc.evaluate(tree, env=hurdle_env(cell), episodes=episodes, seed=0)
+    for i, (label, cell) in enumerate(task_cells(task)):
+        s = score if i == 0 else btc.evaluate(tree, env=cell_env(task, cell), episodes=episodes, seed=0)
         cells[label] = dict(success=float(s.success_rate), returns=[float(r) for r in s.returns])
+        for name in ("final_distance", "normalised_distance"):
+            if name in s.metrics:
+                cells[label][name] = [float(v) for v in s.metrics[name]]
     return cells
 
 
-def run_ours(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
+def run_ours(task: str, seed: int, episodes: int, settings: dict | None = None, method: str = "ours") -> dict:
     program = btc.load(TASKS[task])
     result = btc.synthesize(program, seed=seed, eval_episodes=episodes, **(settings or {}))
     start = time.perf_counter()
     cells = tree_cells(task, result, result.score, episodes)
     return dict(
         task=task,
-        method="ours",
+        method=method,
+        params=result.tree.n_params,
         seed=seed,
         budget=result.config.total_steps,
         env_steps=result.env_steps,
@@ -129,21 +157,29 @@ def run_ours(task: str, seed: int, episodes: int, settings: dict | None = None) 
     )
 
 
-def run_paper(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
-    """The example's ``tree paper`` (HalfCheetah only), scored on the same cells."""
+def run_greedy(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    """Synthesis with greedy extraction (the likeliest production at every position)."""
+    return run_ours(task, seed, episodes, {**(settings or {}), "extract": btc.Extract("greedy")}, method="greedy")
+
+
+def run_paper(task: str, seed: int, episodes: int, settings: dict | None = None, method: str = "paper") -> dict:
+    """The example's ``tree paper`` (HalfCheetah) or ``tree manhattan`` (Ant; ``method``
+    "hand"), the file's first tree, scored on the same cells."""
     program = btc.load(TASKS[task])
+    name = {"paper": "paper", "hand": "manhattan"}[method]
     start = time.perf_counter()
-    score = btc.evaluate(program, tree="paper", episodes=episodes, seed=0)
-    cells = tree_cells(task, program, score, episodes)  # the program's first tree is "paper"
+    score = btc.evaluate(program, tree=name, episodes=episodes, seed=0)
+    cells = tree_cells(task, program, score, episodes)
     return dict(
         task=task,
-        method="paper",
+        method=method,
+        params=next(t for t in program.trees if t.name == name).n_params,
         seed=seed,
         budget=0,
         env_steps=0,
         train_s=0.0,
         eval_s=round(time.perf_counter() - start, 2),
-        tree=btc.show(program, tree="paper"),
+        tree=btc.show(program, tree=name),
         skills=skill_budget(program),
         cells=cells,
     )
@@ -186,13 +222,18 @@ def run_ppo(task: str, seed: int, episodes: int, settings: dict | None = None, s
         cells = {"pusher": dict(final_distance=[final_distance(o) for o in last_obs], returns=returns)}
     else:
         cells = {}
-        for label, cell in HURDLE_CELLS:
-            kwargs = hurdle_kwargs(cell)
-            returns, _, infos = ppo_episodes(model, lambda kw=kwargs: gym.make("btc/HalfCheetahHurdle-v0", **kw), episodes)
+        for label, cell in task_cells(task):
+            kwargs = cell_kwargs(task, cell)
+            returns, last_obs, infos = ppo_episodes(model, lambda kw=kwargs: gym.make(ENV_IDS[task], **kw), episodes)
             cells[label] = dict(success=float(np.mean([bool(i.get("success", 0)) for i in infos])), returns=returns)
+            if task in ANT:  # the examples' reports, from the last step's info and observation
+                cells[label]["final_distance"] = [float(i["distance"]) for i in infos]
+                cells[label]["normalised_distance"] = [float(i["distance"] / np.linalg.norm(o[29:31])) for i, o in zip(infos, last_obs)]
+    actor = [model.policy.mlp_extractor.policy_net, model.policy.action_net]
     return dict(
         task=task,
         method="ppo",
+        params=sum(p.numel() for m in actor for p in m.parameters()) + model.policy.log_std.numel(),
         seed=seed,
         budget=budget,
         env_steps=int(model.num_timesteps),
@@ -229,12 +270,27 @@ def run_zero(task: str, seed: int, episodes: int, settings: dict | None = None) 
     return dict(task=task, method="zero", seed=0, budget=0, env_steps=0, train_s=0.0, eval_s=0.0, skills={}, cells=cells)
 
 
-RUNNERS = {"ours": run_ours, "ppo": run_ppo, "ppo_skills": run_ppo_skills, "paper": run_paper, "zero": run_zero}
+def run_hand(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    """The Ant examples' ``tree manhattan``, for reference."""
+    return run_paper(task, seed, episodes, settings, method="hand")
+
+
+RUNNERS = {
+    "ours": run_ours,
+    "greedy": run_greedy,
+    "ppo": run_ppo,
+    "ppo_skills": run_ppo_skills,
+    "paper": run_paper,
+    "hand": run_hand,
+    "zero": run_zero,
+}
 LABELS = {
     "ours": "ours (btc.synthesize)",
     "ppo": "SB3 PPO (defaults)",
     "ppo_skills": "SB3 PPO (defaults), on the synth and the skills' steps",
+    "greedy": "ours, greedy extraction",
     "paper": "the paper's tree",
+    "hand": "hand-written tree (x first, then y)",
     "zero": "zero action (the start)",
 }
 
@@ -251,6 +307,24 @@ def skills_cell(rows: list) -> str:
     steps = sum(s["steps"] for s in skills.values())
     seconds = sum(s["seconds"] for s in skills.values())
     return f"{steps:,} ({', '.join(skills)}; {seconds:.0f} s)"
+
+
+def row_head(method: str, group: list, episodes: int) -> str:
+    """A table row's first five cells: method, seeds, episodes, env steps, the skills' steps."""
+    return f"| {LABELS[method]} | {len(group)} | {episodes} | {group[0]['budget']:,} | {skills_cell(group)} |"
+
+
+def train_cell(group: list) -> str:
+    return f" {np.mean([g['train_s'] for g in group]):.0f} |"
+
+
+def params_cell(rows: list) -> str:
+    """The tree's own parameters (and its skills' beside them), or the PPO policy network's."""
+    counts = sorted({r["params"] for r in rows if r.get("params") is not None})
+    if not counts:
+        return "—"
+    skills = sum(s.get("params", 0) for s in (rows[0].get("skills") or {}).values())
+    return "–".join(f"{c:,}" for c in (counts[0], counts[-1])[: len(counts)]) + (f" (+ skills' {skills:,})" if skills else "")
 
 
 def groups(rows: list, task: str) -> list:
@@ -279,10 +353,7 @@ def render(data: dict) -> str:
                 # episode i against the zero action's episode i (the same reset), by more than 1 mm
                 pairs = [(a, zero[i]) for g in group for i, a in enumerate(g["cells"]["pusher"]["final_distance"])]
                 versus = f"{np.mean([a < b - 1e-3 for a, b in pairs]):.0%} / {np.mean([a > b + 1e-3 for a, b in pairs]):.0%}"
-            lines.append(
-                f"| {LABELS[method]} | {len(group)} | {n} | {group[0]['budget']:,} | {skills_cell(group)} | {d:.3f} ± {ds:.3f} "
-                f"| {versus} | {r:.2f} ± {rs:.2f} | {np.mean([g['train_s'] for g in group]):.0f} |"
-            )
+            lines.append(row_head(method, group, n) + f" {d:.3f} ± {ds:.3f} | {versus} | {r:.2f} ± {rs:.2f} |" + train_cell(group))
     if any(r["task"] == "hurdle" for r in rows):
         labels = [label for label, _ in HURDLE_CELLS]
         lines += [
@@ -295,10 +366,45 @@ def render(data: dict) -> str:
         for method, group in groups(rows, "hurdle"):
             n = len(group[0]["cells"]["original"]["returns"])
             cells = [f"{np.mean([s for g in group for s in [g['cells'][c]['success']]]):.2f}" for c in labels]
+            lines.append(row_head(method, group, n) + " " + " | ".join(cells) + " |" + train_cell(group))
+    if any(r["task"] == "ant_goal" for r in rows):
+        lines += [
+            "",
+            "btc/AntGoal-v0, final distance to the goal (lower is better) and success (within 0.25):",
+            "",
+            "| method | seeds | episodes | env steps | skills' training steps | final distance | success | parameters | train s |",
+            "|---|---:|---:|---:|---|---|---:|---:|---:|",
+        ]
+        for method, group in groups(rows, "ant_goal"):
+            d, ds = pooled(group, "ant_goal", "final_distance")
+            n = len(group[0]["cells"]["ant_goal"]["returns"])
+            success = np.mean([g["cells"]["ant_goal"]["success"] for g in group])
+            lines.append(row_head(method, group, n) + f" {d:.2f} ± {ds:.2f} | {success:.2f} | {params_cell(group)} |" + train_cell(group))
+    if any(r["task"] == "ant_maze" for r in rows):
+        labels = [label for label, _ in MAZE_CELLS]
+        lines += [
+            "",
+            "btc/AntMaze-v0: the training maze's final distance, then normalised final distance (final / the goal's"
+            " distance from the start) and success (within 1) on each of Table 7's mazes:",
+            "",
+            "| method | seeds | episodes | env steps | skills' training steps | final distance | "
+            + " | ".join(labels)
+            + " | parameters | train s |",
+            "|---|---:|---:|---:|---|---|" + "---|" * len(labels) + "---:|---:|",
+        ]
+        for method, group in groups(rows, "ant_maze"):
+            d, ds = pooled(group, "original", "final_distance")
+            n = len(group[0]["cells"]["original"]["returns"])
+            cells = []
+            for c in labels:
+                nd, nds = pooled(group, c, "normalised_distance")
+                cells.append(f"{nd:.2f} ± {nds:.2f} / {np.mean([g['cells'][c]['success'] for g in group]):.2f}")
             lines.append(
-                f"| {LABELS[method]} | {len(group)} | {n} | {group[0]['budget']:,} | {skills_cell(group)} | "
+                row_head(method, group, n)
+                + f" {d:.2f} ± {ds:.2f} | "
                 + " | ".join(cells)
-                + f" | {np.mean([g['train_s'] for g in group]):.0f} |"
+                + f" | {params_cell(group)} |"
+                + train_cell(group)
             )
     trees = [(r["task"], r["method"], r["seed"], r["tree"]) for r in rows if r.get("tree")]
     if trees:
@@ -312,8 +418,15 @@ def render(data: dict) -> str:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--tasks", type=lambda s: s.split(","), default=["pusher", "hurdle"], help="comma-separated: pusher, hurdle")
-    ap.add_argument("--methods", type=lambda s: s.split(","), default=["ours", "ppo"], help="comma-separated: ours, ppo, paper")
+    ap.add_argument(
+        "--tasks", type=lambda s: s.split(","), default=["pusher", "hurdle"], help="comma-separated: pusher, hurdle, ant_goal, ant_maze"
+    )
+    ap.add_argument(
+        "--methods",
+        type=lambda s: s.split(","),
+        default=["ours", "ppo"],
+        help="comma-separated: ours, greedy, ppo, ppo_skills, paper, hand, zero",
+    )
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=EPISODES)
@@ -344,9 +457,13 @@ def main(argv=None) -> None:
     command = "python benchmarks/mujoco.py " + " ".join(argv if argv is not None else sys.argv[1:])
     for task in args.tasks:
         for method in args.methods:
-            if (method == "paper" and task != "hurdle") or (method == "zero" and task != "pusher"):
+            if (
+                (method == "paper" and task != "hurdle")
+                or (method == "zero" and task != "pusher")
+                or (method == "hand" and task not in ANT)
+            ):
                 continue
-            seeds = [0] if method in ("paper", "zero") else range(args.first_seed, args.first_seed + args.seeds)
+            seeds = [0] if method in ("paper", "zero", "hand") else range(args.first_seed, args.first_seed + args.seeds)
             for seed in seeds:
                 row = RUNNERS[method](task, seed, args.episodes)
                 row["command"] = command

@@ -1,15 +1,18 @@
 """Where a search's time goes, and how close training comes to the environment's own speed.
 
-For each classic-control example: the raw step rate of its environment (gymnasium's
-SyncVectorEnv of as many envs as the search uses, random actions: the physical limit of
-training on this machine) beside the search's training rate (environment steps per second
-of ``btc.synthesize`` with that example's settings and a 20,000-step search alone), and
-their ratio.  For CartPole the same search runs under cProfile and its time is split into
-environment steps, acting (the soft policy's forward pass and sampling while collecting
-rollouts), learning (PPO's forward passes and losses, backward passes, Adam steps,
-gradient clipping) and GAE — from the profile's cumulative times of those functions.
+For each example (the classic-control ones by default; ``--tasks`` names others, such as
+ant_goal): the raw step rate of its environment (gymnasium's SyncVectorEnv of as many envs
+as the search uses, random actions: the physical limit of training on this machine) beside
+the search's training rate (environment steps per second of ``btc.synthesize`` with that
+example's settings and a 20,000-step search alone), and their ratio.  For each
+``--profile`` example (CartPole by default) the same search runs under cProfile and its
+time is split into environment steps, acting (the soft policy's forward pass and sampling
+while collecting rollouts), learning (PPO's forward passes and losses, backward passes,
+Adam steps, gradient clipping) and GAE — from the profile's cumulative times of those
+functions — with the skills' networks, where the tree calls skills, counted apart as well.
 
     python benchmarks/speed.py --out benchmarks/results/speed.json
+    python benchmarks/speed.py --tasks ant_goal --profile ant_goal --out benchmarks/results/speed_ant.json
     python benchmarks/speed.py --render benchmarks/results/speed.json
 """
 
@@ -24,6 +27,7 @@ import pstats
 import time
 from pathlib import Path
 
+import _packages  # noqa: F401  (benchmarks/_packages.py: mujoco itself, not benchmarks/mujoco.py)
 import gymnasium as gym
 from _machine import cpu  # benchmarks/_machine.py
 
@@ -32,6 +36,7 @@ import btc
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("cartpole", "acrobot", "mountaincar", "mountaincar_continuous", "pendulum")
 SEARCH = 20_000
+NAMES = {"cartpole": "CartPole", "ant_goal": "Ant (ant_goal.bt)"}  # in the profiles' headings
 
 
 def raw_rate(env_id: str, envs: int, steps: int) -> float:
@@ -65,10 +70,12 @@ PARTS = {
     "learning (forward passes, losses; backward, Adam, clipping excluded)": [("ppo.py", "_learn")],
     "GAE": [("ppo.py", "gae")],
 }
+# counted apart: inside the parts above (acting and learning both run the skills' networks)
+SKILLS_PART = ("skill networks (within acting and learning)", [("skills.py", "apply")])
 
 
 def profile(path: Path) -> dict:
-    """The CartPole search under cProfile: seconds per part, and the whole search's."""
+    """An example's search under cProfile: seconds per part, and the whole search's."""
     program = btc.load(path)
     prof = cProfile.Profile()
     start = time.perf_counter()
@@ -90,12 +97,14 @@ def profile(path: Path) -> dict:
     parts["rollouts (acting and bookkeeping, environment steps excluded)"] -= env
     inner = sum(parts[k] for k in ("backward passes", "Adam steps", "gradient clipping"))
     parts["learning (forward passes, losses; backward, Adam, clipping excluded)"] -= inner
-    return {"search_s": result.run.search.seconds, "profiled_s": total, "parts": parts}
+    skills = cumulative(SKILLS_PART[1])
+    return {"search_s": result.run.search.seconds, "profiled_s": total, "parts": parts, **({"skills_s": skills} if skills else {})}
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tasks", default=",".join(TASKS))
+    ap.add_argument("--profile", default="cartpole", help="comma-separated examples to profile")
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--render", type=Path, default=None)
     args = ap.parse_args(argv)
@@ -117,7 +126,7 @@ def main(argv=None) -> None:
         "date": datetime.date.today().isoformat(),
         "search_steps": SEARCH,
         "rows": rows,
-        "profile": profile(ROOT / "examples" / "cartpole.bt"),
+        "profiles": {task: profile(ROOT / "examples" / f"{task}.bt") for task in args.profile.split(",") if task},
     }
     if args.out:
         args.out.write_text(json.dumps(data, indent=1) + "\n")
@@ -136,19 +145,22 @@ def render(data: dict) -> str:
         lines.append(
             f"| {r['env_id']} ({r['envs']} envs) | {r['raw_rate']:,.0f} steps/s | {r['rate']:,.0f} steps/s | {r['rate'] / r['raw_rate']:.1%} |"
         )
-    p = data["profile"]
-    parts = p["parts"]
-    rest = p["profiled_s"] - sum(parts.values())
-    lines += [
-        "",
-        f"Where the CartPole search's time goes (cProfile; {p['profiled_s']:.1f} s under the profiler, whose overhead weighs on "
-        "the Python-heavy parts):",
-        "",
-        "| part | seconds | share |",
-        "|---|---:|---:|",
-    ]
-    for name, seconds in [*sorted(parts.items(), key=lambda kv: -kv[1]), ("the rest (set-up, extraction, evaluation)", rest)]:
-        lines.append(f"| {name} | {seconds:.1f} | {seconds / p['profiled_s']:.0%} |")
+    profiles = data.get("profiles") or {"cartpole": data["profile"]}  # results written before --profile had one
+    for task, p in profiles.items():
+        parts = p["parts"]
+        rest = p["profiled_s"] - sum(parts.values())
+        lines += [
+            "",
+            f"Where the {NAMES.get(task, task)} search's time goes (cProfile; {p['profiled_s']:.1f} s under the profiler, whose overhead weighs on "
+            "the Python-heavy parts):",
+            "",
+            "| part | seconds | share |",
+            "|---|---:|---:|",
+        ]
+        for name, seconds in [*sorted(parts.items(), key=lambda kv: -kv[1]), ("the rest (set-up, extraction, evaluation)", rest)]:
+            lines.append(f"| {name} | {seconds:.1f} | {seconds / p['profiled_s']:.0%} |")
+        if "skills_s" in p:
+            lines.append(f"| {SKILLS_PART[0]} | {p['skills_s']:.1f} | {p['skills_s'] / p['profiled_s']:.0%} |")
     return "\n".join(lines)
 
 

@@ -1,14 +1,21 @@
 """btc/AntGoal-v0 and btc/AntMaze-v0 (runtime/ant_envs.py): the paper's Ant tasks."""
 
 import math
+from pathlib import Path
 
+import export_support as es
 import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+import torch
+from click.testing import CliRunner
+from export_support import needs_gcc
 
-import btc  # noqa: F401  (registers the btc/… ids)
+import btc
+from btc.compiler.cli import main
 from btc.runtime import ant_envs
+from btc.runtime.skills import read_manifest
 
 GOAL, MAZE = "btc/AntGoal-v0", "btc/AntMaze-v0"
 STILL = np.zeros(8, dtype=np.float32)
@@ -156,3 +163,63 @@ def test_bad_keywords_are_refused_at_make(env_id, kwargs, message):
     with pytest.raises(ValueError, match=message):
         gym.make(env_id, **kwargs)
 
+
+# ---- the examples and their shipped skills ----------------------------------------------
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+SKILLS = ["up", "down", "left", "right"]
+
+
+@pytest.mark.parametrize("example", ["ant_goal", "ant_maze"])
+def test_the_examples_check_with_the_four_shipped_skills(example):
+    result = CliRunner().invoke(main, ["check", str(EXAMPLES / f"{example}.bt")])
+    assert result.exit_code == 0, result.output
+    program = btc.load(EXAMPLES / f"{example}.bt")
+    assert list(program.skills) == SKILLS
+    for name, spec in program.skills.items():
+        assert Path(spec.weights_path) == EXAMPLES / "skills" / f"{name}.pt"  # both files share the weights
+        manifest = read_manifest(spec)  # the declaration as it is now, the weights it describes
+        assert manifest["command"].startswith(f"btc skills examples/ant_goal.bt -o examples/skills --skill {name}")
+        assert manifest["training"]["steps"] == spec.steps
+        state = torch.load(spec.weights_path, weights_only=True)
+        assert {k: list(v.shape) for k, v in state.items()} == spec.layer_shapes()
+    assert {s.node.name for s in btc.derivation_graph(program).sites} == {"affine", "mix"}
+    assert program.trees[0].name == "manhattan" and program.trees[0].n_params == 3 * 3 + 4 * 4
+
+
+def test_each_skill_walks_along_its_axis():
+    """A tree that runs one skill throughout, towards a goal far away: the torso ends far
+    along the skill's axis and near it across."""
+    text = (EXAMPLES / "ant_goal.bt").read_text()
+    for i, (name, axis, sign) in enumerate([("up", 0, 1), ("down", 0, -1), ("left", 1, 1), ("right", 1, -1)]):
+        logits = ", ".join("20" if j == i else "0" for j in range(4))
+        tree = btc.loads(
+            f"{text}\ntree only {{ mix([up(s), down(s), left(s), right(s)], logits = [{logits}]) }}\n", str(EXAMPLES / "ant_goal.bt")
+        )
+        env = gym.make(GOAL, goal=[100, 100])
+        policy = btc.Policy(tree, tree="only")
+        obs, _ = env.reset(seed=0)
+        policy.reset()
+        for _ in range(200):
+            obs, *_ = env.step(policy.act(obs))
+        along, across = sign * obs[axis], obs[1 - axis]
+        assert along > 10.0 and abs(across) < 0.3 * along, (name, obs[:2])
+        env.close()
+
+
+def test_the_hand_tree_reaches_goals_with_the_skills():
+    """Along x, then along y: 6 of episodes 0-9 reach the goal (measured; the others turn
+    the Ant over when a skill reverses it at speed), and it ends closer than it starts."""
+    score = btc.evaluate(btc.load(EXAMPLES / "ant_goal.bt"), tree="manhattan", episodes=10)
+    assert score.success_rate >= 0.5 and score.metric("final_distance")[0] < 1.5
+
+
+@needs_gcc
+def test_the_ant_tree_exported_to_c_with_its_four_skills_compiles_and_acts_as_the_interpreter(tmp_path):
+    program = btc.load(EXAMPLES / "ant_goal.bt")
+    tree = program.trees[0]
+    files = btc.export(program, "c", tree="manhattan", name="ant")
+    for name in SKILLS:
+        assert files["ant.c"].count(f"static void btc_skill_{name}(const double *x, double *out)") == 1
+    driver = es.CDriver(tmp_path, {"ant": (program.task, files)})  # -std=c99 -Wall -Wextra -Werror -pedantic
+    es.assert_acts_as_the_interpreter(program.task, tree, lambda states, every: driver.actions("ant", states, every), rtol=es.SKILL_RTOL)
