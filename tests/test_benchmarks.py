@@ -78,9 +78,10 @@ def test_the_readmes_speed_tables_are_the_result_file_rendered():
     import json
 
     bench = load_script("speed")
-    data = json.loads((RESULTS / "speed.json").read_text())
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert bench.render(data) in readme, "re-render the tables: python benchmarks/speed.py --render benchmarks/results/speed.json"
+    for name in ("speed.json", "speed_ant.json"):
+        data = json.loads((RESULTS / name).read_text())
+        assert bench.render(data) in readme, f"re-render the tables: python benchmarks/speed.py --render benchmarks/results/{name}"
 
 
 def test_the_readmes_evaluation_table_is_the_result_file_rendered():
@@ -116,3 +117,21 @@ def test_the_readmes_mujoco_table_is_the_result_file_rendered():
     table = bench.render(json.loads((RESULTS / "mujoco.json").read_text()))
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert table in readme, "re-render the table: python benchmarks/mujoco.py --render benchmarks/results/mujoco.json"
+
+
+def test_the_mujoco_benchmark_runs_the_ant_tasks_and_renders_their_tables():
+    import pytest
+
+    pytest.importorskip("stable_baselines3")  # the baselines extra (in dev)
+    bench = load_script("mujoco", "mujoco_bench")
+    maze = bench.run_ours("ant_maze", 0, 1, {"search": 256, "polish": 0})
+    assert list(maze["cells"]) == ["original", "0.8x", "1.2x", "1.5x", "1.8x"]
+    for cell in maze["cells"].values():
+        assert 0 < cell["normalised_distance"][0] < 3 and cell["success"] in (0.0, 1.0)
+    hand = bench.run_hand("ant_goal", 0, 1)
+    ppo = bench.run_ppo("ant_goal", 0, 1, steps=128)
+    assert hand["params"] == 25 and ppo["params"] > 1000 and ppo["cells"]["ant_goal"]["final_distance"][0] > 0
+    assert maze["skills"].keys() == {"up", "down", "left", "right"} and all(s["params"] == 6472 for s in maze["skills"].values())
+    table = bench.render({"machine": "here", "date": "today", "rows": [maze, hand, ppo]})
+    assert "| ours (btc.synthesize) | 1 | 1 | 256 |" in table and "| hand-written tree (x first, then y) | 1 | 1 | 0 |" in table
+    assert "| SB3 PPO (defaults) | 1 | 1 | 128 |" in table and "25 (+ skills' 25,888)" in table
