@@ -34,15 +34,15 @@ fixes the goal of either (for evaluation).
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import re
-import tempfile
 
 import numpy as np
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
 from gymnasium.spaces import Box
+
+from .mujoco_envs import content_file
 
 # The cross maze at scale 1: a corridor along x (|y| <= 2, -2 <= x <= 14) crossed by one
 # along y (4 <= x <= 8, |y| <= 8); the Ant starts at the origin, at the west arm's middle.
@@ -93,19 +93,8 @@ def maze_xml(scale: float = 1.0) -> str:
 
 
 def maze_model_file(scale: float = 1.0) -> str:
-    """The maze's model in the temporary directory under a name of its content's hash
-    (written once, atomically, so parallel processes may make it)."""
-    text = maze_xml(scale)
-    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    folder = os.path.join(tempfile.gettempdir(), "btc-mujoco")
-    os.makedirs(folder, exist_ok=True)
-    path = os.path.join(folder, f"ant_maze-{digest}.xml")
-    if not os.path.exists(path):
-        fd, partial = tempfile.mkstemp(dir=folder, suffix=".xml")
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(partial, path)
-    return path
+    """The maze's model file (runtime/mujoco_envs.py's content_file)."""
+    return content_file("ant_maze", maze_xml(scale))
 
 
 def _number(name: str, value, low: float | None = None, high: float | None = None) -> float:

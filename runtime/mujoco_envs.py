@@ -86,13 +86,17 @@ def hurdle_xml(hurdles: int = 3, height_scale: float = 1.0) -> str:
 
 
 def model_file(hurdles: int = 3, height_scale: float = 1.0) -> str:
-    """The model written to the temporary directory under a name of its content's hash
-    (written once, atomically, so parallel processes may make it)."""
-    text = hurdle_xml(hurdles, height_scale)
+    """The hurdle model's file (:func:`content_file`)."""
+    return content_file("half_cheetah_hurdle", hurdle_xml(hurdles, height_scale))
+
+
+def content_file(stem: str, text: str) -> str:
+    """A generated model written to the temporary directory under a name of its content's
+    hash (written once, atomically, so parallel processes may make it)."""
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
     folder = os.path.join(tempfile.gettempdir(), "btc-mujoco")
     os.makedirs(folder, exist_ok=True)
-    path = os.path.join(folder, f"half_cheetah_hurdle-{digest}.xml")
+    path = os.path.join(folder, f"{stem}-{digest}.xml")
     if not os.path.exists(path):
         fd, partial = tempfile.mkstemp(dir=folder, suffix=".xml")
         with os.fdopen(fd, "w", encoding="utf-8") as f:
