@@ -43,8 +43,13 @@ class Checkpoint:
         directory = os.path.dirname(self.path) or "."
         os.makedirs(directory, exist_ok=True)
         tmp = os.path.join(directory, f".{os.path.basename(self.path)}.tmp")
-        torch.save({"identity": self.identity, "saved": self.saved}, tmp)
-        os.replace(tmp, self.path)
+        try:
+            torch.save({"identity": self.identity, "saved": self.saved}, tmp)
+            os.replace(tmp, self.path)
+        except BaseException:  # Ctrl-C or SIGTERM mid-write: the last whole checkpoint stays, no partial file
+            if os.path.exists(tmp):
+                os.remove(tmp)
+            raise
 
     def remove(self) -> None:
         if os.path.exists(self.path):
