@@ -21,6 +21,7 @@ import datetime
 import time
 from pathlib import Path
 
+import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
 import numpy as np
 import torch
 from _machine import cpu  # benchmarks/_machine.py

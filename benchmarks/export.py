@@ -31,6 +31,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
+import _packages  # noqa: E402, F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
 import export_support as es  # noqa: E402  (the tests' hand trees and state sampler)
 from _machine import cpu  # noqa: E402  (benchmarks/_machine.py)
 

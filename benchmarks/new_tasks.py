@@ -25,6 +25,7 @@ import sys
 import time
 from pathlib import Path
 
+import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
 

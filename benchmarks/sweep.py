@@ -28,6 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
 from _machine import cpu  # benchmarks/_machine.py
 
 import btc

@@ -135,3 +135,24 @@ def test_the_mujoco_benchmark_runs_the_ant_tasks_and_renders_their_tables():
     table = bench.render({"machine": "here", "date": "today", "rows": [maze, hand, ppo]})
     assert "| ours (btc.synthesize) | 1 | 1 | 256 |" in table and "| hand-written tree (x first, then y) | 1 | 1 | 0 |" in table
     assert "| SB3 PPO (defaults) | 1 | 1 | 128 |" in table and "25 (+ skills' 25,888)" in table
+
+
+def test_every_benchmark_that_loads_btc_imports_the_real_packages_first():
+    """Run as a script, benchmarks/ is first on sys.path and its mujoco.py and minigrid.py
+    shadow the packages gymnasium and btc import; benchmarks/_packages.py imports the real
+    ones, so it must come before btc, gymnasium or the tests' helpers are imported."""
+    import ast
+
+    for path in sorted((ROOT / "benchmarks").glob("*.py")):
+        if path.name.startswith("_"):
+            continue
+        modules = []
+        for node in ast.parse(path.read_text(encoding="utf-8")).body:
+            if isinstance(node, ast.Import):
+                modules += [alias.name.split(".")[0] for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                modules.append(node.module.split(".")[0])
+        needs = [m for m in modules if m in ("btc", "gymnasium", "export_support", "mutations", "stable_baselines3")]
+        if needs:
+            assert "_packages" in modules, f"{path.name}: import _packages before {needs[0]}"
+            assert modules.index("_packages") < modules.index(needs[0]), f"{path.name}: import _packages before {needs[0]}"
