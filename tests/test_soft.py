@@ -166,6 +166,39 @@ def test_gradients_reach_omega_theta_and_log_std():
             assert model.log_std.grad is not None and model.log_std.grad.abs().sum() > 0
 
 
+@pytest.mark.parametrize("name", ["cartpole", "pendulum"])
+def test_log_prob_and_entropy_are_torch_distributions_own_bit_for_bit(name):
+    """PPO's loss takes them from log_prob_entropy, not from a distribution object: the
+    same values and the same gradients, to the last bit."""
+    prog = load_text(TASKS[name] + GRAMMARS[name], f"{name}.bt")
+    model = SoftGraph(lower(prog.grammar, 3), prog.task, temperature=1.0)
+    with torch.no_grad():
+        model.log_std.fill_(-0.3)
+    rng = np.random.default_rng(1)
+    obs = torch.as_tensor(rng.normal(size=(64, *prog.task.obs_shape)), dtype=torch.get_default_dtype())
+    features = HistoryFeatures([(s.node, s.args) for s in model.graph.sites])
+    features.step(prog.task.input_values(rng.normal(size=obs.shape)))
+    hist = {k: torch.as_tensor(v, dtype=obs.dtype) for k, v in features.step(prog.task.input_values(obs.numpy())).items()}
+    grads = []
+    for direct in (True, False):
+        model.zero_grad()
+        value = model(prog.task.input_values(obs, torch_ops()), hist)
+        torch.manual_seed(0)
+        action = model.distribution(value.detach()).sample()
+        if direct:
+            logp, entropy = model.log_prob_entropy(value, action)
+        else:
+            dist = model.distribution(value)
+            logp, entropy = dist.log_prob(action), dist.entropy()
+            if not prog.task.action.discrete:
+                logp, entropy = logp.sum(-1), entropy.sum(-1)
+        (logp.mean() - 0.1 * entropy.mean()).backward()
+        grads.append((logp.detach(), entropy.detach(), [p.grad.clone() for p in model.parameters() if p.grad is not None]))
+    (lp1, e1, g1), (lp2, e2, g2) = grads
+    assert torch.equal(lp1, lp2) and torch.equal(e1, e2)
+    assert len(g1) == len(g2) > 0 and all(torch.equal(a, b) for a, b in zip(g1, g2))
+
+
 PAPER = (
     TASKS["cartpole"]
     + """grammar {

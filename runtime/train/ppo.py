@@ -183,10 +183,6 @@ class PPOTrainer:
         logp = dist.log_prob(action)
         return logp if self.task.action.discrete else logp.sum(-1)
 
-    def _entropy(self, dist):
-        ent = dist.entropy()
-        return ent if self.task.action.discrete else ent.sum(-1)
-
     @property
     def n_updates(self) -> int:
         """Whole updates within the step budget."""
@@ -374,14 +370,13 @@ class PPOTrainer:
                         for p in group:
                             p.requires_grad_(on)  # the frozen group's gradients are not even computed
                     value = self.model({name: v[b] for name, v in inputs.items()}, {key: v[b] for key, v in hist.items()})
-                    dist = self.model.distribution(value)
-                    logp = self._log_prob(dist, actions[b])
+                    logp, entropy = self.model.log_prob_entropy(value, actions[b])
                     log_ratio = logp - b_logp[b]
                     ratio = log_ratio.exp()
                     a = b_adv[b]
                     a = (a - a.mean()) / (a.std() + 1e-8) if a.numel() > 1 else a
                     pg = torch.max(-a * ratio, -a * ratio.clamp(1 - cfg.clip, 1 + cfg.clip)).mean()
-                    ent = self._entropy(dist).mean()
+                    ent = entropy.mean()
                     loss = pg - cfg.entropy * ent
                     if not cfg.critic_minibatches:  # the critic has its own optimizer
                         v_loss = 0.5 * ((self._critic(obs[b]).squeeze(-1) - b_ret[b]) ** 2).mean()

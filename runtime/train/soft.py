@@ -19,6 +19,7 @@ work per forward pass is therefore proportional to the number of groups, not pos
 
 from __future__ import annotations
 
+import math
 from typing import cast
 
 import numpy as np
@@ -261,6 +262,21 @@ class SoftGraph(nn.Module):
             return torch.distributions.Categorical(logits=value, validate_args=False)
         return torch.distributions.Normal(value, self.log_std.exp().expand_as(value), validate_args=False)
 
+    def log_prob_entropy(self, value: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The log-probability of ``action`` [B] and the entropy [B] of :meth:`distribution`
+        at policy values ``value`` (summed over action dimensions when continuous), by the
+        same tensor operations torch.distributions performs, without building the
+        distribution object: PPO's loss needs only these two, every minibatch."""
+        if self.task.action.discrete:
+            logits = value - value.logsumexp(dim=-1, keepdim=True)
+            logp = logits.gather(-1, action.long().unsqueeze(-1)).squeeze(-1)
+            probs = torch.softmax(logits, dim=-1)
+            entropy = -(torch.clamp(logits, min=torch.finfo(logits.dtype).min) * probs).sum(-1)
+            return logp, entropy
+        scale = self.log_std.exp().expand_as(value)
+        logp = -((action - value) ** 2) / (2 * scale**2) - scale.log() - _LOG_SQRT_2PI
+        return logp.sum(-1), (0.5 + 0.5 * _LOG_2PI + torch.log(scale)).sum(-1)
+
 
 # ---- the soft-outcome algebra -------------------------------------------------------------
 #
@@ -273,6 +289,9 @@ class SoftGraph(nn.Module):
 # with keep = (FA, F0, out) for seq and (SA, S0, out) for fallback.  Term by term this is the
 # contract's algebra, e.g. seq's FA = a.S0·c.FA + a.SA·(c.FA + c.F0) + a.FA and its
 # out = a.S0·c.out + a.out; fallback's SA = a.F0·c.SA + a.FA·(c.SA + c.S0) + a.SA.
+
+_LOG_2PI = math.log(2 * math.pi)
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))  # as torch.distributions.Normal.log_prob computes it
 
 SA, S0, FA, F0 = range(4)
 N_STATUS = 4
