@@ -75,6 +75,8 @@ def test_polish_keeps_the_budget_never_worsens_and_is_deterministic(tmp_path):
     assert [{**r, "seconds": 0} for r in first.history] == [{**r, "seconds": 0} for r in second.history]
     steps = [row["step"] for row in first.history]
     assert steps == sorted(steps) and steps[-1] < first.env_steps  # the validation episodes come last
+    for row in first.history:  # every candidate's episodes, as PPO's rows list the episodes that ended
+        assert len(row["finished"]) == 8 * 2 and np.isclose(np.mean(row["finished"]), row["mean_return"])
 
 
 def test_polish_finds_the_goal_from_a_tree_that_never_reaches_it(tmp_path):

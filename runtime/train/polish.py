@@ -285,6 +285,7 @@ def polish(
                 "best_return": float(means[top]),
                 "spread": float(spread.mean()),
                 "seconds": time.perf_counter() - start,
+                "finished": tuple(ret for r in results for ret in r.returns),  # every candidate's episodes, in order
             }
             history.append(row)
             if progress is not None:
