@@ -252,3 +252,41 @@ def test_extraction_is_checked_by_hard_rollouts():
     assert chosen.env_steps == sum(score.steps for _, score in chosen.candidates)
     again = run_episodes(TreePolicy(program.task, chosen.tree.root), program.task, SELECTION_EPISODES, SELECTION_SEED)
     assert again.returns == chosen.score.returns
+
+
+def test_extraction_selection_without_fine_tuning_is_paid_for_by_polishing():
+    """With no fine-tuning the selection episodes come out of polishing's budget; the
+    extract stage reports the tree it chose, and the whole run stays within its budget."""
+    import btc
+
+    synthesis = btc.synthesize(EXAMPLES / "cartpole.bt", search=2000, finetune=0, polish=4000, eval_episodes=2, select_extraction=1)
+    run = synthesis.run
+    assert run.extraction.env_steps > 0 and len(run.extraction.candidates) >= 2
+    assert run.polished is not None and run.extraction.env_steps + run.polished.env_steps <= 4000
+    assert run.env_steps <= synthesis.config.total_steps
+    stages = [s.stage for s in run.stages]
+    assert stages == ["search", "extract", "polish", "final"]
+    extract_report = run.stages[1]
+    assert extract_report.hard is run.extraction.score and "the best of" in extract_report.note
+
+
+def test_selection_also_tries_wider_thresholds():
+    """Where the root's two likeliest productions are 0.1 to 0.2 apart, the extract method
+    at λ = 0.1 keeps one and λ = 0.2 both: a second structure, scored beside the first."""
+    import math
+
+    import torch
+
+    import btc
+    from btc.runtime.train.pipeline import search, select_extraction
+
+    program = btc.load(EXAMPLES / "cartpole.bt")
+    config = btc.configure(program, search=2000)
+    result = search(compiler.lower(program.grammar, config.depth), program.task, config)
+    root = result.model.omega_slice[0]
+    for state in result.states.values():
+        state["omega"][root] = torch.tensor([math.log(0.55), math.log(0.40), math.log(0.05)])
+    chosen = select_extraction(program.task, config, result, budget=1_000_000, extra=1_000_000)
+    labels = [label for label, _ in chosen.candidates]
+    assert labels[0] == "fallback(threshold = 0.1, order = ascending) on the search's best parameters"
+    assert "fallback(threshold = 0.2, order = ascending) on the search's best parameters" in labels

@@ -222,20 +222,26 @@ def extract_tree(task: Task, config: SynthConfig, result: SearchResult) -> Tree:
 
 
 SELECTION_EPISODES, SELECTION_SEED = 10, 1_000_000  # fine-tuning's selection episodes
-SELECTION_SHARE = 5  # extraction's further candidates take at most 1/5 of fine-tuning's budget
+SELECTION_SHARE = 5  # extraction's further candidates take at most 1/5 of the next stage's budget
+THRESHOLDS = (0.2, 0.3, 0.5)  # the wider λ that select_extraction also tries for fallback extraction
 
 
 def select_extraction(task: Task, config: SynthConfig, result: SearchResult, budget: int, extra: int) -> Extraction:
-    """Extraction checked by hard rollouts: the ``extract`` method and greedy extraction,
-    on the search's best parameters by training return and on its final ones (where an
-    annealed search ends: one tree); each distinct tree is scored on the selection
-    episodes and the best kept (ties keep the first: the ``extract`` method on the best
-    parameters, what extraction takes without selection).  The soft policy's return says little about which discrete tree acts as
-    well — a blend of near-tied productions is a function no single tree computes — so the
-    hard tree decides.  The first candidate's score is fine-tuning's evaluation of its
-    input; the others may take ``extra`` steps more, and all of it no more than
-    ``budget``: a candidate the steps cannot pay for is not scored."""
-    methods = [config.extract] + ([Extract("greedy")] if config.extract.method != "greedy" else [])
+    """Extraction checked by hard rollouts: the ``extract`` method (for fallback extraction
+    also at the wider thresholds λ of :data:`THRESHOLDS`) and greedy extraction, on the
+    search's best parameters by training return and on its final ones (where an annealed
+    search ends: one tree); each distinct tree is scored on the selection episodes, in
+    that order, and the best kept (ties keep the first: the ``extract`` method on the best
+    parameters, what extraction takes without selection).  The soft policy's return says
+    little about which discrete tree acts as well — a blend of near-tied productions is a
+    function no single tree computes, and a production just outside λ may be the half of
+    the blend that acts — so the hard tree decides.  The first candidate's score is
+    fine-tuning's evaluation of its input; the others may take ``extra`` steps more, and
+    all of it no more than ``budget``: a candidate the steps cannot pay for is not scored."""
+    methods = [config.extract]
+    if config.extract.method == "fallback":
+        methods += [Extract("fallback", t, config.extract.order) for t in THRESHOLDS if t > config.extract.threshold]
+    methods += [Extract("greedy")] if config.extract.method != "greedy" else []
     final = result.states["final"]
     states = ([("best", result.states["best"])] if "best" in result.states else []) + [("final", final)]
     candidates, seen = [], set()
@@ -296,12 +302,19 @@ def finetune_tree(
     )
 
 
-def polish_tree(task: Task, config: SynthConfig, tree: Tree, progress=None) -> PolishResult:
-    """The cross-entropy method on the tree's parameters for ``config.polish`` steps."""
+def selection_note(extraction: Extraction, config: SynthConfig) -> str:
+    """Which extraction the tree came from, and of how many scored."""
+    label = next((c for c, s in extraction.candidates if s is extraction.score), str(config.extract))
+    return f"{label}, the best of {len(extraction.candidates)} scored" if len(extraction.candidates) > 1 else label
+
+
+def polish_tree(task: Task, config: SynthConfig, tree: Tree, progress=None, steps: int | None = None) -> PolishResult:
+    """The cross-entropy method on the tree's parameters for ``steps`` (default
+    ``config.polish``) steps."""
     return polish(
         task,
         tree.root,
-        config.polish,
+        config.polish if steps is None else steps,
         population=config.polish_population,
         episodes=config.polish_episodes,
         sigma=config.polish_sigma,
@@ -348,8 +361,9 @@ def run(
         result = searched(graph, task, config, checkpoint.saved["searched"])
     else:
         result = search(graph, task, config, report("search"), checkpoint)
-    if config.select_extraction and config.finetune > 0 and not result.interrupted:
-        extraction = select_extraction(task, config, result, config.finetune, config.finetune // SELECTION_SHARE)
+    after = config.finetune or config.polish  # the stage that pays for the selection episodes
+    if config.select_extraction and after > 0 and not result.interrupted:
+        extraction = select_extraction(task, config, result, after, after // SELECTION_SHARE)
     else:
         extraction = Extraction(extract_tree(task, config, result))
     extracted = extraction.tree
@@ -366,9 +380,7 @@ def run(
         steps = config.finetune - extraction.env_steps
         out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint)
         out.tree = Tree(extracted.name, tuned.root)
-        label = next((c for c, s in extraction.candidates if s is extraction.score), str(config.extract))
-        note = f"{label}, the best of {len(extraction.candidates)} scored" if len(extraction.candidates) > 1 else label
-        ended(StageReport("extract", hard=tuned.initial, note=note))
+        ended(StageReport("extract", hard=tuned.initial, note=selection_note(extraction, config)))
         kept = ""
         if not tuned.history:
             kept = "kept the extracted tree: the budget held no update and its evaluation"
@@ -376,8 +388,11 @@ def run(
             kept = "kept the extracted tree: no evaluation beat it"
         ended(StageReport("finetune", hard=tuned.score, note=kept or stop_note(tuned)))
     if not out.interrupted and config.polish > 0:
+        if out.finetuned is None and extraction.candidates:
+            ended(StageReport("extract", hard=extraction.score, note=selection_note(extraction, config)))
         before = out.tree.root
-        out.polished = polished = polish_tree(task, config, out.tree, report("polish"))
+        steps = config.polish - (extraction.env_steps if out.finetuned is None else 0)
+        out.polished = polished = polish_tree(task, config, out.tree, report("polish"), steps)
         out.tree = Tree(extracted.name, polished.root)
         kept = ""
         if polished.score is None:
