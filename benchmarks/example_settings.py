@@ -106,9 +106,21 @@ def main(argv=None) -> None:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a setting for the reduced block")
     ap.add_argument("--out", type=Path, default=None, help="result file; rows are added (same example, variant, seed replaced)")
     ap.add_argument("--render", type=Path, default=None, help="print the table of a result file and exit")
+    ap.add_argument("--merge", type=Path, action="append", default=[], help="add a result file's rows to --out and exit (repeatable)")
     args = ap.parse_args(argv)
     if args.render:
         print(render(json.loads(args.render.read_text())))
+        return
+    if args.merge:
+        if args.out is None:
+            raise SystemExit("--merge needs --out: the result file the rows go into")
+        data = json.loads(args.out.read_text())
+        for path in args.merge:
+            rows = json.loads(path.read_text())["rows"]
+            keys = {(r["example"], r["variant"], r["seed"]) for r in rows}
+            data["rows"] = [r for r in data["rows"] if (r["example"], r["variant"], r["seed"]) not in keys] + rows
+        args.out.write_text(json.dumps(data, indent=1) + "\n")
+        print(render(data))
         return
     unknown = set(args.examples) - set(EXAMPLES)
     if unknown or not set(args.variants) <= {"as written", "reduced"}:

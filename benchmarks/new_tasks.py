@@ -167,9 +167,21 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--out", type=Path, default=None, help="result file; rows are added to it (same task, method and seed replaced)")
     ap.add_argument("--render", type=Path, default=None, help="print the README table of a result file and exit")
+    ap.add_argument("--merge", type=Path, action="append", default=[], help="add a result file's rows to --out and exit (repeatable)")
     args = ap.parse_args(argv)
     if args.render:
         print(render(json.loads(args.render.read_text())), end="")
+        return
+    if args.merge:
+        if args.out is None:
+            raise SystemExit("--merge needs --out: the result file the rows go into")
+        data = json.loads(args.out.read_text())
+        for path in args.merge:
+            rows = json.loads(path.read_text())["rows"]
+            keys = {(r["task"], r["method"], r["seed"]) for r in rows}
+            data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) not in keys] + rows
+        args.out.write_text(json.dumps(data, indent=1) + "\n")
+        print(render(data), end="")
         return
     data = {"rows": []}
     if args.out and args.out.exists():
