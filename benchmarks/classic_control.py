@@ -294,11 +294,11 @@ def run_baseline(method: str, bench: Bench, seed: int, steps: int, episodes: int
 # ---- ours ----------------------------------------------------------------------------
 
 
-def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=None, polished: bool = True) -> tuple:
+def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=None, polished: bool = True, progress=None) -> tuple:
     """Synthesize from the task's example file; returns the run and its step budget (search
     + fine-tune + polish).  Training time ends at the last training update (the final
     scoring excluded).  ``polished=False``: the polishing ablation, the polishing steps
-    given to fine-tuning instead."""
+    given to fine-tuning instead.  ``progress(stage, row)``, if given, sees every update."""
     path = str(ROOT / bench.example)
     synth = load_program(path).synth
     search, finetune, polish = synth.search, synth.finetune, synth.polish
@@ -310,14 +310,16 @@ def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=
         finetune, polish = finetune + polish, 0
     last_update = [None]
 
-    def progress(stage, row):
+    def watch(stage, row):
         last_update[0] = time.perf_counter()
+        if progress is not None:
+            progress(stage, row)
 
     start = time.perf_counter()
     # None: the file's own extraction; a method of the ablation alone, with no selection among methods
     settings = {} if extract is None else {"extract": extract, "select_extraction": 0}
     result = btc.synthesize(
-        path, seed=seed, search=search, finetune=finetune, polish=polish, eval_episodes=episodes, progress=progress, **settings
+        path, seed=seed, search=search, finetune=finetune, polish=polish, eval_episodes=episodes, progress=watch, **settings
     )
     wall = (last_update[0] or time.perf_counter()) - start
     budget = result.config.total_steps

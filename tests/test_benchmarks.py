@@ -156,3 +156,12 @@ def test_every_benchmark_that_loads_btc_imports_the_real_packages_first():
         if needs:
             assert "_packages" in modules, f"{path.name}: import _packages before {needs[0]}"
             assert modules.index("_packages") < modules.index(needs[0]), f"{path.name}: import _packages before {needs[0]}"
+
+
+def test_the_readmes_time_to_score_table_is_the_result_file_rendered():
+    import json
+
+    bench = load_script("time_to_score")
+    table = bench.render(json.loads((RESULTS / "time_to_score.json").read_text()))
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert table in readme, "re-render the table: python benchmarks/time_to_score.py --render benchmarks/results/time_to_score.json"
