@@ -24,6 +24,7 @@ from pathlib import Path
 import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
+from _results import with_rows  # benchmarks/_results.py
 
 import btc
 
@@ -93,6 +94,10 @@ def render(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def example_variant_seed(row: dict) -> tuple:
+    return (row["example"], row["variant"], row["seed"])
+
+
 def main(argv=None) -> None:
     import torch
 
@@ -116,9 +121,7 @@ def main(argv=None) -> None:
             raise SystemExit("--merge needs --out: the result file the rows go into")
         data = json.loads(args.out.read_text())
         for path in args.merge:
-            rows = json.loads(path.read_text())["rows"]
-            keys = {(r["example"], r["variant"], r["seed"]) for r in rows}
-            data["rows"] = [r for r in data["rows"] if (r["example"], r["variant"], r["seed"]) not in keys] + rows
+            data["rows"] = with_rows(data["rows"], json.loads(path.read_text())["rows"], example_variant_seed)
         args.out.write_text(json.dumps(data, indent=1) + "\n")
         print(render(data))
         return
@@ -135,9 +138,7 @@ def main(argv=None) -> None:
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 row = run(example, variant, seed, args.episodes, extra) | {"command": command}
                 print(f"{example} [{row['variant']}] seed {seed}: {row['mean']:.2f} ± {row['std']:.2f}", file=sys.stderr)
-                data["rows"] = [r for r in data["rows"] if (r["example"], r["variant"], r["seed"]) != (example, row["variant"], seed)] + [
-                    row
-                ]
+                data["rows"] = with_rows(data["rows"], [row], example_variant_seed)
                 data["date"] = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
                 if args.out:
                     args.out.write_text(json.dumps(data, indent=1) + "\n")

@@ -51,6 +51,7 @@ from pathlib import Path
 import _packages  # noqa: F401  (benchmarks/_packages.py: mujoco itself, not this file)
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
+from _results import task_method_seed, with_rows  # benchmarks/_results.py
 
 import btc
 
@@ -445,8 +446,7 @@ def main(argv=None) -> None:
         data = json.loads(args.out.read_text())
     if args.merge:
         for other in (json.loads(f.read_text()) for f in args.merge):
-            keys = {(r["task"], r["method"], r["seed"]) for r in other["rows"]}
-            data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) not in keys] + other["rows"]
+            data["rows"] = with_rows(data["rows"], other["rows"], task_method_seed)
             data.setdefault("machine", other["machine"])
             data.setdefault("date", other["date"])
         if args.out:
@@ -467,8 +467,7 @@ def main(argv=None) -> None:
             for seed in seeds:
                 row = RUNNERS[method](task, seed, args.episodes)
                 row["command"] = command
-                key = (row["task"], row["method"], row["seed"])
-                data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) != key] + [row]
+                data["rows"] = with_rows(data["rows"], [row], task_method_seed)
                 summary = ", ".join(
                     f"{c}: " + (f"distance {np.mean(v['final_distance']):.3f}" if "final_distance" in v else f"success {v['success']:.2f}")
                     for c, v in row["cells"].items()

@@ -28,6 +28,7 @@ from pathlib import Path
 import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
+from _results import task_method_seed, with_rows  # benchmarks/_results.py
 
 import btc
 
@@ -177,9 +178,7 @@ def main(argv=None) -> None:
             raise SystemExit("--merge needs --out: the result file the rows go into")
         data = json.loads(args.out.read_text())
         for path in args.merge:
-            rows = json.loads(path.read_text())["rows"]
-            keys = {(r["task"], r["method"], r["seed"]) for r in rows}
-            data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) not in keys] + rows
+            data["rows"] = with_rows(data["rows"], json.loads(path.read_text())["rows"], task_method_seed)
         args.out.write_text(json.dumps(data, indent=1) + "\n")
         print(render(data), end="")
         return
@@ -196,8 +195,7 @@ def main(argv=None) -> None:
                 row = runners[method](path, seed, args.episodes, settings if method == "ours" else None)
                 row["kind"] = kind
                 row["command"] = "python benchmarks/new_tasks.py " + " ".join(argv if argv is not None else sys.argv[1:])
-                key = (row["task"], row["method"], row["seed"])
-                data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) != key] + [row]
+                data["rows"] = with_rows(data["rows"], [row], task_method_seed)
                 extra = f", soft {row['soft']:.2f}" if row.get("soft") is not None else ""
                 print(
                     f"{row['task']} {method} seed {seed}: {row['mean']:.2f} ± {row['std']:.2f}{extra} ({row['train_s']:.0f} s)", flush=True
