@@ -227,7 +227,9 @@ class Run:
 # ---- stable-baselines3 ---------------------------------------------------------------
 
 
-def train_baseline(method: str, bench: Bench, seed: int, steps: int):
+def train_baseline(method: str, bench: Bench, seed: int, steps: int, callback=None):
+    """rl-zoo's agent trained for ``steps``; returns its deterministic policy (``act``), the
+    steps trained and the wall time.  ``callback``: an SB3 callback for ``learn``."""
     import stable_baselines3 as sb3
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
@@ -243,18 +245,27 @@ def train_baseline(method: str, bench: Bench, seed: int, steps: int):
     with warnings.catch_warnings():  # rl-zoo's MountainCarContinuous batch exceeds its rollout, as tuned
         warnings.filterwarnings("ignore", message="You have specified a mini-batch size")
         model = algo("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **kwargs)
-    model.learn(total_timesteps=steps)
+    model.learn(total_timesteps=steps, callback=callback)
     wall = time.perf_counter() - start
     if normalize:
         env.training = False
+    return deterministic_policy(model), model.num_timesteps, wall
+
+
+def deterministic_policy(model):
+    """The agent's greedy action for a batch of raw observations (normalised first where
+    it trains on VecNormalize's)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    env = model.get_env()
 
     def act(obs):
-        if normalize:
+        if isinstance(env, VecNormalize):
             obs = env.normalize_obs(obs)
         action, _ = model.predict(obs, deterministic=True)
         return action
 
-    return act, model.num_timesteps, wall
+    return act
 
 
 def score_baseline(act, env_id: str, episodes: int, batch: int = 100) -> list:

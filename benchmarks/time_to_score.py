@@ -34,7 +34,6 @@ import datetime
 import json
 import platform
 import time
-import warnings
 from pathlib import Path
 
 import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
@@ -42,6 +41,7 @@ import classic_control as cc  # benchmarks/classic_control.py: the tasks, budget
 import numpy as np
 import torch
 from _machine import cpu  # benchmarks/_machine.py
+from _results import task_method_seed, with_rows  # benchmarks/_results.py
 
 WINDOW = 100
 EPISODES = 100  # the final score's episodes (seeds EVAL_SEED + i, as classic_control.py scores)
@@ -111,22 +111,15 @@ def clock_progress(clock: Clock):
 
 
 def run_ppo(bench: cc.Bench, seed: int) -> dict:
-    """rl-zoo's PPO; every 1/20 of the budget its deterministic policy is scored over the
-    final evaluation's first 50 episodes, the clock stopped meanwhile: its time to the
-    score is that of the first evaluation at it."""
-    import stable_baselines3 as sb3
+    """rl-zoo's PPO (classic_control.py's); every 1/20 of the budget its deterministic
+    policy is scored over the final evaluation's first 50 episodes, the clock stopped
+    meanwhile: its time to the score is that of the first evaluation at it."""
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
     clock = Clock(bench.paper)
     delivered: list = [None, None]
     every = bench.steps // EVALUATIONS
-
-    def act(obs):
-        action, _ = model.predict(env.normalize_obs(obs) if normalize else obs, deterministic=True)
-        return action
 
     class Watch(BaseCallback):
         def __init__(self):
@@ -140,24 +133,15 @@ def run_ppo(bench: cc.Bench, seed: int) -> dict:
             if delivered[0] is None and self.model.num_timesteps >= self.next:
                 self.next += every
                 at, began = clock.now(), time.perf_counter()
+                act = cc.deterministic_policy(self.model)
                 if np.mean(cc.score_baseline(act, bench.env_id, EVALUATION_EPISODES)) >= bench.paper:
                     delivered[:] = [at, self.model.num_timesteps]
                 clock.paused(time.perf_counter() - began)
             return True
 
-    kwargs = dict(cc.ZOO["ppo", bench.env_id])
-    normalize, n_envs = kwargs.pop("normalize", False), kwargs.pop("n_envs", 1)
-    env = make_vec_env(bench.env_id, n_envs=n_envs, seed=seed)
-    if normalize:
-        env = VecNormalize(env, gamma=kwargs.get("gamma", 0.99))
-    with warnings.catch_warnings():  # rl-zoo's MountainCarContinuous batch exceeds its rollout, as tuned
-        warnings.filterwarnings("ignore", message="You have specified a mini-batch size")
-        model = sb3.PPO("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **kwargs)
-    model.learn(total_timesteps=bench.steps, callback=Watch())
+    act, steps, _ = cc.train_baseline("ppo", bench, seed, bench.steps, callback=Watch())
     wall = clock.now()
-    if normalize:
-        env.training = False
-    return row_of(clock, tuple(delivered), wall, model.num_timesteps, float(np.mean(cc.score_baseline(act, bench.env_id, EPISODES))))
+    return row_of(clock, tuple(delivered), wall, steps, float(np.mean(cc.score_baseline(act, bench.env_id, EPISODES))))
 
 
 def row_of(clock: Clock, delivered: tuple, wall: float, steps: int, score: float) -> dict:
@@ -239,8 +223,7 @@ def main() -> None:
         merged = json.loads(Path(args.out).read_text()) if Path(args.out).exists() else {"rows": []}
         for name in args.merge:
             extra = json.loads(Path(name).read_text())
-            keys = {(r["task"], r["method"], r["seed"]) for r in extra["rows"]}
-            merged["rows"] = [r for r in merged["rows"] if (r["task"], r["method"], r["seed"]) not in keys] + extra["rows"]
+            merged["rows"] = with_rows(merged["rows"], extra["rows"], task_method_seed)
             merged.update({k: v for k, v in extra.items() if k not in ("rows", "tasks", "paper")})
             merged["tasks"] = [t for t in TASKS if t in set(merged.get("tasks", [])) | set(extra["tasks"])]
             merged["paper"] = {**merged.get("paper", {}), **extra["paper"]}
@@ -264,7 +247,7 @@ def main() -> None:
             for method in args.methods.split(","):
                 row = {"task": task, "method": method, "seed": seed, **runners[method](benches[task], seed)}
                 print(f"# {task} {method} seed {seed}: {row}", flush=True)
-                data["rows"] = [r for r in data["rows"] if (r["task"], r["method"], r["seed"]) != (task, method, seed)] + [row]
+                data["rows"] = with_rows(data["rows"], [row], task_method_seed)
                 if out:
                     out.write_text(json.dumps(data, indent=1) + "\n")
     print(render(data))
