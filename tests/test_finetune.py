@@ -2,6 +2,8 @@
 temperature, keeps the tree's structure, never returns a tree worse than its input on the
 selection episodes, and is deterministic."""
 
+import dataclasses
+
 import numpy as np
 from conftest import EXAMPLES
 
@@ -9,7 +11,7 @@ from btc import compiler
 from btc.runtime.evaluate import run_episodes
 from btc.runtime.tick import TreePolicy
 from btc.runtime.train.config import SynthConfig
-from btc.runtime.train.finetune import finetune, temperature_at
+from btc.runtime.train.finetune import AUTO_EVALUATIONS, AUTO_SHARE, finetune, temperature_at
 from btc.runtime.train.ppo import PPOConfig
 from btc.runtime.train.soft import SoftGraph, graph_from_tree
 from btc.runtime.tree import leaves, structure
@@ -79,6 +81,23 @@ def test_evaluations_set_how_often_the_hard_tree_is_scored():
         result = finetune(HAND.task, root, config, evaluations=evaluations, eval_episodes=1)
         scored[evaluations] = sum(row["hard_mean"] is not None for row in result.history)
     assert 2 <= scored[2] <= 3 and scored[8] >= 2 * scored[2]  # the budget, selection episodes included, cuts the last few
+
+
+def test_automatic_evaluations_adapt_to_what_an_evaluation_costs():
+    """``evaluations = 0`` scores the hard tree at each tenth of the run where the
+    selection episodes stay within a fifth of the steps so far, and at the end: every
+    checkpoint where episodes are short, one or two where they take much of the budget."""
+    config = PPOConfig.of(SynthConfig(envs=2, rollout=16, seed=0, epochs=1), steps=40 * 2 * 16)
+    cheap = mistuned()
+    leaves(cheap)[0].params["b"] = np.array(-100.0)  # always pushes left: about 10 steps an episode
+    short = finetune(HAND.task, cheap, config, eval_episodes=1)
+    assert sum(row["hard_mean"] is not None for row in short.history) == AUTO_EVALUATIONS
+    config = dataclasses.replace(config, steps=4 * config.steps)
+    balanced = finetune(HAND.task, HAND.trees[0].root, config, eval_episodes=1)  # 500 steps an episode
+    assert 1 <= [row["hard_mean"] is not None for row in balanced.history].count(True) <= 2
+    assert balanced.selection_steps <= AUTO_SHARE * balanced.env_steps
+    fixed = finetune(HAND.task, HAND.trees[0].root, config, evaluations=4, eval_episodes=1)
+    assert len(balanced.history) > len(fixed.history)  # PPO kept updates that fixed evaluations take
 
 
 def test_a_step_limit_drops_the_episode_it_cuts_short():

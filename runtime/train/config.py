@@ -172,7 +172,10 @@ class SynthConfig:
     finetune_temperature: float = setting(1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", above=0)
     finetune_entropy: float = setting(0.0, "entropy bonus of the action distribution during fine-tuning", 0)
     finetune_evals: int = setting(
-        4, "times the hard tree is scored (10 episodes, counted in the budget) over fine-tuning; the best one is kept", 1
+        0,
+        "times the hard tree is scored (10 episodes, counted in the budget) over fine-tuning; the best one is kept."
+        " 0: at each tenth of the run where the selection episodes stay within a fifth of the steps so far, and at the end",
+        0,
     )
     # polishing
     polish_population: int = setting(16, "candidate trees per polishing generation", 2)

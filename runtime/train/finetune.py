@@ -9,10 +9,17 @@ semantics is the tick interpreter's, so what is trained approaches the hard tree
 temperature changes only between PPO updates, so each update's rollout and its loss see
 the same policy.
 
-``evaluations`` times over the run (every n_updates // evaluations updates, and after the
-last) the hard tree with the current parameters is scored with the tick interpreter over
-``eval_episodes`` episodes, and the best one is kept; the tree as it came in is scored first, so fine-tuning never
-returns a worse tree than it was given (on those episodes).  Those episodes are
+At checkpoints over the run the hard tree with the current parameters is scored with the
+tick interpreter over ``eval_episodes`` episodes, and the best one is kept; the tree as it
+came in is scored first, so fine-tuning never returns a worse tree than it was given (on
+those episodes).  ``evaluations = N`` scores it N times (every n_updates // N updates, and
+after the last).  ``evaluations = 0`` (the default) adapts to what an evaluation costs: of
+:data:`AUTO_EVALUATIONS` evenly spaced checkpoints it scores those at which the selection
+episodes, this one included, stay within :data:`AUTO_SHARE` of the steps used so far, and
+always the last (the end of the annealing, the tree nearest the soft model's).  Where
+episodes are short (Acrobot, Pendulum) that is all ten; where a good tree's episodes take
+thousands of steps (CartPole's 500, InvertedDoublePendulum's 1000) a fixed count would
+spend the budget on evaluations and stop PPO before the annealing ends.  Those episodes are
 environment steps too: they count towards ``config.steps``, and PPO stops when the two
 together reach it.  An evaluation never passes the budget: one that the budget ends inside
 is dropped unfinished and its tree is not judged (when that is the input tree's, there is
@@ -48,6 +55,10 @@ class FinetuneResult:
     failure: NonFinite | None = None  # what stopped it, when a value went non-finite
 
 
+AUTO_EVALUATIONS = 10  # checkpoints of evaluations = 0 (one every tenth of the run)
+AUTO_SHARE = 0.2  # ... each skipped that would take the selection episodes past this share of the steps so far
+
+
 def temperature_at(frac: float, start: float, end: float) -> float:
     """Geometric annealing: ``start`` at frac = 0, ``end`` at frac = 1."""
     return start * (end / start) ** min(max(frac, 0.0), 1.0)
@@ -58,7 +69,7 @@ def finetune(
     root,
     config: PPOConfig,
     final_temperature: float = 0.01,
-    evaluations: int = 4,
+    evaluations: int = 0,
     eval_episodes: int = 10,
     eval_seed: int = 1_000_000,
     default_scale: float = 1.0,
@@ -75,7 +86,7 @@ def finetune(
     model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
     trainer = PPOTrainer(graph, task, config, model=model)
     n_updates = max(1, config.steps // (config.envs * config.rollout))
-    eval_every = max(1, n_updates // evaluations)
+    eval_every = max(1, n_updates // (evaluations or AUTO_EVALUATIONS))
     selection = cost = 0  # steps of all selection episodes so far, and of the last evaluation
 
     def evaluate(tree, used: int) -> Score:
@@ -125,7 +136,9 @@ def finetune(
                 room = steps + selection + cost <= config.steps  # for an evaluation now, if it costs what the last did
                 more = room and steps + selection + batch + cost <= config.steps  # for another update and one
                 row = {**update.as_dict(), "step": steps + selection, "temperature": model.temperature, "hard_mean": None}
-                if room and (update.update % eval_every == 0 or update.update == n_updates or not more):
+                last = update.update == n_updates or not more
+                affordable = evaluations > 0 or selection + cost <= AUTO_SHARE * (steps + selection + cost)
+                if room and (last or (update.update % eval_every == 0 and affordable)):
                     candidate = tree_of(graph, model)
                     score = evaluate(candidate, steps + selection)
                     row["step"] = steps + selection
