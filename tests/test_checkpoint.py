@@ -33,6 +33,7 @@ def minigrid_trainer(**overrides):
 CASES = {
     "discrete": lambda: trainer(CARTPOLE, envs=3, rollout=64, steps=1920, seed=2),
     "continuous, correlated noise, history features": lambda: trainer(PENDULUM, envs=2, rollout=150, steps=1800, noise_correlation=0.9),
+    "continuous, pink noise": lambda: trainer(PENDULUM, envs=2, rollout=150, steps=1800, noise_color=1.0),
     "precondition, normalize": lambda: trainer(PENDULUM, envs=2, rollout=150, steps=1800, precondition=1, normalize=1),
     "dict observations": lambda: minigrid_trainer(envs=3, rollout=40, search=1200),
 }

@@ -8,6 +8,7 @@ import torch
 from strategies import TASKS
 
 from btc.compiler import load_text, lower
+from btc.runtime.train.noise import powerlaw_noise
 from btc.runtime.train.ppo import PPOConfig, PPOTrainer, gae, make_envs
 
 CARTPOLE = (
@@ -191,6 +192,44 @@ def test_correlated_noise_is_standard_normal_per_step_and_lasts():
     assert 0.88 < within < 0.92
     across = np.corrcoef(noise[199], noise[201])[0, 1]  # ρ² ≈ 0.81 if the noise carried over
     assert abs(across) < 0.45
+
+
+def test_pink_noise_is_standard_normal_per_step_mixes_time_scales_and_restarts_each_episode():
+    """With ``noise_color`` β = 1 each episode's noise is one pink sequence of the env's
+    step limit (Pendulum: 200): N(0, 1) at every step, correlated over many lags — lag 1
+    near 0.7, still clearly above 0 at lag 20, where AR(1) noise of ρ = 0.7 has
+    forgotten it (0.7^20 ≈ 0.001) — and independent of the episode before."""
+    prog, tr = trainer(PENDULUM, envs=64, rollout=203, seed=0, noise_color=1.0)
+    envs = make_envs(prog.task, 64)
+    state = tr.start(envs)
+    assert state.episode_limit == 200
+    seen = []
+    original = tr._sample
+
+    def spy(dist, st):
+        action = original(dist, st)
+        seen.append(((action - dist.mean) / dist.stddev).squeeze(-1).numpy().copy())
+        return action
+
+    tr._sample = spy
+    tr.collect(envs, state)
+    envs.close()
+    noise = np.array(seen)  # [T, N]
+    assert abs(noise[:200].mean()) < 0.1 and abs(noise[:200].std() - 1) < 0.05
+    lag = lambda k: np.corrcoef(noise[: 200 - k].ravel(), noise[k:200].ravel())[0, 1]  # noqa: E731
+    assert 0.6 < lag(1) < 0.8 and lag(20) > 0.1
+    assert abs(np.corrcoef(noise[199], noise[201])[0, 1]) < 0.35  # a new sequence for the new episode
+
+
+def test_powerlaw_noise_has_unit_variance_and_its_exponents_spectrum():
+    torch.manual_seed(0)
+    for beta, lag1 in ((0.0, 0.0), (1.0, 0.77), (2.0, 0.98)):
+        for length in (200, 999):
+            x = powerlaw_noise(beta, 1000, length, 2, torch.float64)
+            assert x.shape == (1000, length, 2)
+            assert abs(x.var().item() - 1) < 0.05
+            r = (x[:, 1:] * x[:, :-1]).mean().item()
+            assert abs(r - lag1) < 0.08, (beta, length, r)
 
 
 def test_independent_noise_is_the_default():

@@ -148,6 +148,13 @@ class SynthConfig:
         0,
         1,
     )
+    noise_color: float = setting(
+        0.0,
+        "exponent β of the exploration noise's spectrum 1/f^β on continuous actions: 0 white (independent steps), 1 pink,"
+        " 2 red; each episode's noise is one sequence, every step N(0, 1); noise_correlation > 0 takes precedence",
+        0,
+        3,
+    )
     precondition: int = setting(
         1,
         "1: each node parameter's Adam step is divided by its measured effect on the node's output (RMS of the output's gradient over the states seen), so a step moves every output by about the learning rate whatever the inputs' scales; 0: equal steps per parameter",

@@ -22,7 +22,9 @@ Exploration noise on continuous actions can be correlated in time
 each step's noise is still N(0, 1) — the stored log-probabilities are the Gaussian's, as
 for independent noise — but a push lasts about 1/(1−ρ) steps.  Swing-up tasks need that
 (Pendulum: independent noise averages out before it pumps any energy), as gSDE provides
-SB3's PPO.
+SB3's PPO.  Or it can be coloured (``noise_color`` β): each episode's noise is one sequence
+whose spectrum falls as 1/f^β (:mod:`.noise`; 1 is pink), every step again N(0, 1); ρ > 0
+takes precedence.
 
 Environments are gymnasium vector envs in NEXT_STEP autoreset mode: the step after an
 episode ends returns the next episode's first observation, ignores the action and is no
@@ -50,6 +52,7 @@ from ..features import HistoryFeatures
 from .checkpoint import CheckpointError
 from .config import SynthConfig
 from .finite import NonFinite, culprit, finite, gradient_culprit, kinds
+from .noise import colored_step
 from .soft import SoftGraph, _batch_size
 from .torch_ops import torch_ops
 
@@ -82,6 +85,7 @@ class PPOConfig:
     critic_hidden: int
     critic_minibatches: int
     noise_correlation: float
+    noise_color: float
     precondition: int
     normalize: int
 
@@ -281,7 +285,9 @@ class PPOTrainer:
     def start(self, envs) -> _EnvState:
         obs, _ = envs.reset(seed=self.cfg.seed)
         self.features.reset()
-        return _EnvState(obs, envs.num_envs, self.cfg.seed)
+        state = _EnvState(obs, envs.num_envs, self.cfg.seed)
+        state.episode_limit = episode_limit(envs)
+        return state
 
     def collect(self, envs, state: _EnvState) -> _Buffer:
         """``cfg.rollout`` steps of every env with the current policy.  A row is *valid*
@@ -324,9 +330,14 @@ class PPOTrainer:
         return buf
 
     def _sample(self, dist, state: _EnvState) -> torch.Tensor:
-        rho = self.cfg.noise_correlation
-        if self.task.action.discrete or rho == 0:
+        rho, beta = self.cfg.noise_correlation, self.cfg.noise_color
+        if self.task.action.discrete or (rho == 0 and beta == 0):
             return dist.sample()
+        if rho == 0:
+            state.noise, state.noise_position, step = colored_step(
+                state.noise, state.noise_position, state.first, beta, tuple(dist.mean.shape), state.episode_limit
+            )
+            return dist.mean + dist.stddev * step.to(dist.mean.dtype)
         fresh = torch.randn(dist.mean.shape, dtype=dist.mean.dtype)
         if state.noise is None:
             state.noise = fresh
@@ -540,6 +551,16 @@ class Moments:
         self.mean, self.var, self.count = [m.clone() for m in saved["mean"]], [v.clone() for v in saved["var"]], saved["count"].clone()
 
 
+EPISODE_LIMIT = 1000  # a coloured noise sequence's length where the env declares no step limit
+
+
+def episode_limit(envs) -> int:
+    """The env's episode step limit (gymnasium's TimeLimit), else :data:`EPISODE_LIMIT`."""
+    spec = envs.envs[0].spec
+    limit = spec.max_episode_steps if spec is not None else None
+    return int(limit) if limit else EPISODE_LIMIT
+
+
 class _EnvState:
     """Where the vector env is between rollouts, and what replays it: how each env's
     current episode began and the actions it has taken since."""
@@ -550,7 +571,9 @@ class _EnvState:
         self.first = np.ones(n, dtype=bool)  # obs is an episode's first observation
         self.ep_return = np.zeros(n)
         self.steps = 0  # valid environment steps so far
-        self.noise: torch.Tensor | None = None  # the correlated exploration noise, per env
+        self.noise: torch.Tensor | None = None  # the correlated exploration noise, per env (coloured: its sequences)
+        self.noise_position = np.zeros(n, dtype=np.int64)  # each env's step in its coloured sequence
+        self.episode_limit = EPISODE_LIMIT  # a coloured sequence's length: the env's step limit
         self.discounted = np.zeros(n)  # each env's discounted return so far (normalize's reward scale)
         self.began: list = [{"seed": seed + i} for i in range(n)]  # each episode's reset: a seed, or the generator's state
         self.episode: list = [[] for _ in range(n)]  # each env's actions since its episode began
@@ -574,6 +597,7 @@ class _EnvState:
             "ep_return": torch.from_numpy(self.ep_return.copy()),
             "steps": self.steps,
             "noise": self.noise,
+            "noise_position": torch.from_numpy(self.noise_position.copy()),
             "discounted": torch.from_numpy(self.discounted.copy()),
             "began": list(self.began),
             "episode": [torch.from_numpy(np.array(actions)) if actions else None for actions in self.episode],
@@ -607,6 +631,8 @@ class _EnvState:
         state.first = saved["first"].numpy().copy()
         state.ep_return = saved["ep_return"].numpy().copy()
         state.steps, state.noise = saved["steps"], saved["noise"]
+        state.noise_position = saved["noise_position"].numpy().copy()
+        state.episode_limit = episode_limit(envs)
         state.discounted = saved["discounted"].numpy().copy()
         return state
 
