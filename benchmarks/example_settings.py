@@ -24,7 +24,7 @@ from pathlib import Path
 import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
-from _results import with_rows  # benchmarks/_results.py
+from _results import machine_of, with_rows  # benchmarks/_results.py
 
 import btc
 
@@ -63,6 +63,7 @@ def run(example: str, variant: str, seed: int, episodes: int, extra: dict) -> di
         example=example,
         variant=variant + "".join(f", {k} = {v}" for k, v in sorted(extra.items())) if variant == "reduced" else variant,
         seed=seed,
+        machine=cpu(),
         mean=result.score.mean,
         std=result.score.std,
         episodes=result.score.episodes,
@@ -77,25 +78,31 @@ def run(example: str, variant: str, seed: int, episodes: int, extra: dict) -> di
 def render(data: dict) -> str:
     rows = data["rows"]
     lines = [
-        f"Example settings, {data['machine']}; {data['date']}; hard-tree episodes per seed: {data['episodes']}.",
+        f"Example settings, each row's machine in its column; Python 3.11.7; the last run {data['date']}; hard-tree episodes per seed: {data['episodes']}.",
         "",
-        "| example | synth block | seeds | score (pooled) | per-seed means |",
-        "|---|---|---:|---|---|",
+        "| example | synth block | machine | seeds | score (pooled) | per-seed means |",
+        "|---|---|---|---:|---|---|",
     ]
-    keys = sorted({(r["example"], r["variant"]) for r in rows}, key=lambda k: (EXAMPLES.index(k[0]), k[1] != "as written", k[1]))
-    for example, variant in keys:
-        mine = sorted((r for r in rows if r["example"] == example and r["variant"] == variant), key=lambda r: r["seed"])
+    keys = sorted(
+        {(r["example"], r["variant"], machine_of(r)) for r in rows}, key=lambda k: (EXAMPLES.index(k[0]), k[1] != "as written", k[1], k[2])
+    )
+    for example, variant, machine in keys:
+        mine = sorted(
+            (r for r in rows if example_variant_seed_machine(r)[:2] == (example, variant) and machine_of(r) == machine),
+            key=lambda r: r["seed"],
+        )
         pooled = np.concatenate([r["returns"] for r in mine])
         means = ", ".join(f"{r['mean']:.2f}" for r in mine)
         label = variant.replace("reduced", "budgets + depth only")
-        lines.append(f"| {example} | {label} | {len(mine)} | {pooled.mean():.2f} ± {pooled.std():.2f} | {means} |")
+        where = machine.removesuffix(", 2 cores")
+        lines.append(f"| {example} | {label} | {where} | {len(mine)} | {pooled.mean():.2f} ± {pooled.std():.2f} | {means} |")
     commands = sorted({r["command"] for r in rows})
     lines += ["", "Commands:", "", *[f"    {c}" for c in commands]]
     return "\n".join(lines) + "\n"
 
 
-def example_variant_seed(row: dict) -> tuple:
-    return (row["example"], row["variant"], row["seed"])
+def example_variant_seed_machine(row: dict) -> tuple:
+    return (row["example"], row["variant"], row["seed"], machine_of(row))
 
 
 def main(argv=None) -> None:
@@ -121,7 +128,7 @@ def main(argv=None) -> None:
             raise SystemExit("--merge needs --out: the result file the rows go into")
         data = json.loads(args.out.read_text())
         for path in args.merge:
-            data["rows"] = with_rows(data["rows"], json.loads(path.read_text())["rows"], example_variant_seed)
+            data["rows"] = with_rows(data["rows"], json.loads(path.read_text())["rows"], example_variant_seed_machine)
         args.out.write_text(json.dumps(data, indent=1) + "\n")
         print(render(data))
         return
@@ -138,7 +145,7 @@ def main(argv=None) -> None:
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 row = run(example, variant, seed, args.episodes, extra) | {"command": command}
                 print(f"{example} [{row['variant']}] seed {seed}: {row['mean']:.2f} ± {row['std']:.2f}", file=sys.stderr)
-                data["rows"] = with_rows(data["rows"], [row], example_variant_seed)
+                data["rows"] = with_rows(data["rows"], [row], example_variant_seed_machine)
                 data["date"] = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
                 if args.out:
                     args.out.write_text(json.dumps(data, indent=1) + "\n")

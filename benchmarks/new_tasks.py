@@ -28,7 +28,7 @@ from pathlib import Path
 import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
-from _results import task_method_seed, with_rows  # benchmarks/_results.py
+from _results import machine_of, with_rows  # benchmarks/_results.py
 
 import btc
 
@@ -62,6 +62,7 @@ def run_ours(path: Path, seed: int, episodes: int, settings: dict | None = None)
         task=path.stem,
         method="ours" + "".join(f", {k} = {v}" for k, v in sorted(settings.items())),
         seed=seed,
+        machine=cpu(),
         budget=result.config.total_steps,
         env_steps=result.env_steps,
         mean=result.score.mean,
@@ -103,6 +104,7 @@ def run_ppo(path: Path, seed: int, episodes: int, settings: dict | None = None) 
         task=path.stem,
         method="ppo",
         seed=seed,
+        machine=cpu(),
         budget=budget,
         env_steps=int(model.num_timesteps),
         mean=float(np.mean(returns)),
@@ -118,24 +120,29 @@ def pooled(rows: list) -> tuple:
     return float(np.mean(returns)), float(np.std(returns))
 
 
+def task_method_seed_machine(row: dict) -> tuple:
+    return (row["task"], row["method"], row["seed"], machine_of(row))
+
+
 def render(data: dict) -> str:
     rows = data["rows"]
     tasks = sorted({r["task"] for r in rows}, key=lambda t: [r["task"] for r in rows].index(t))
     lines = [
-        f"Generalisation suite, {data['machine']}; {data['date']}; {data['episodes']} hard-tree episodes per seed.",
+        f"Generalisation suite, each row's machine in its column; Python 3.11.7; the last run {data['date']}; {data['episodes']} hard-tree episodes per seed.",
         "",
-        "| task | kind | budget | btc settings | seeds | ours: hard tree | ours: soft policy (training) | gap soft − hard | SB3 PPO (defaults) | ours train s | PPO train s |",
-        "|---|---|---:|---|---:|---|---:|---:|---|---:|---:|",
+        "| task | kind | budget | btc settings | machine | seeds | ours: hard tree | ours: soft policy (training) | gap soft − hard | SB3 PPO (defaults) | ours train s | PPO train s |",
+        "|---|---|---:|---|---|---:|---|---:|---:|---|---:|---:|",
     ]
-    variants = sorted({r["method"] for r in rows if r["method"].startswith("ours")}, key=len)
-    for task, variant in [(t, v) for t in tasks for v in variants]:
-        ours = [r for r in rows if r["task"] == task and r["method"] == variant]
+    variants = sorted({(r["method"], machine_of(r)) for r in rows if r["method"].startswith("ours")}, key=lambda v: (len(v[0]), v[1]))
+    for task, (variant, machine) in [(t, v) for t in tasks for v in variants]:
+        ours = [r for r in rows if r["task"] == task and r["method"] == variant and machine_of(r) == machine]
         ppo = [r for r in rows if r["task"] == task and r["method"] == "ppo"]
         if not ours:
             continue
         kind = next((r.get("kind") for r in rows if r["task"] == task and r.get("kind")), "")
         budget = (ours or ppo)[0]["budget"]
-        cells = [task, kind, f"{budget:,}", variant.removeprefix("ours").removeprefix(", ") or "defaults", str(len(ours))]
+        label = variant.removeprefix("ours").removeprefix(", ") or "defaults"
+        cells = [task, kind, f"{budget:,}", label, machine.removesuffix(", 2 cores"), str(len(ours))]
         if ours:
             m, s = pooled(ours)
             soft = [r["soft"] for r in ours if r["soft"] is not None]
@@ -178,7 +185,7 @@ def main(argv=None) -> None:
             raise SystemExit("--merge needs --out: the result file the rows go into")
         data = json.loads(args.out.read_text())
         for path in args.merge:
-            data["rows"] = with_rows(data["rows"], json.loads(path.read_text())["rows"], task_method_seed)
+            data["rows"] = with_rows(data["rows"], json.loads(path.read_text())["rows"], task_method_seed_machine)
         args.out.write_text(json.dumps(data, indent=1) + "\n")
         print(render(data), end="")
         return
@@ -195,7 +202,7 @@ def main(argv=None) -> None:
                 row = runners[method](path, seed, args.episodes, settings if method == "ours" else None)
                 row["kind"] = kind
                 row["command"] = "python benchmarks/new_tasks.py " + " ".join(argv if argv is not None else sys.argv[1:])
-                data["rows"] = with_rows(data["rows"], [row], task_method_seed)
+                data["rows"] = with_rows(data["rows"], [row], task_method_seed_machine)
                 extra = f", soft {row['soft']:.2f}" if row.get("soft") is not None else ""
                 print(
                     f"{row['task']} {method} seed {seed}: {row['mean']:.2f} ± {row['std']:.2f}{extra} ({row['train_s']:.0f} s)", flush=True
