@@ -562,9 +562,12 @@ def main(argv=None) -> None:
         if not args.out:
             sys.exit("--merge adds rows to the --out file: give --out")
         for path in args.merge:
-            for row in json.loads(path.read_text())["rows"]:
+            other = json.loads(path.read_text())
+            for row in other["rows"]:
                 key = (row["method"], row["tree"], row["seed"])
                 data["rows"] = [r for r in data["rows"] if (r["method"], r["tree"], r["seed"]) != key] + [row]
+            if any(r["method"] in ("ours", "hand") for r in other["rows"]):  # the caption's fields are the trees' rows'
+                data.update({k: other[k] for k in ("machine", "date", "commit")})
         args.out.write_text(json.dumps(data, indent=1) + "\n")
         print(render(data), end="")
         return

@@ -185,7 +185,9 @@ def main(argv=None) -> None:
             raise SystemExit("--merge needs --out: the result file the rows go into")
         data = json.loads(args.out.read_text())
         for path in args.merge:
-            data["rows"] = with_rows(data["rows"], json.loads(path.read_text())["rows"], task_method_seed_machine)
+            other = json.loads(path.read_text())
+            data["rows"] = with_rows(data["rows"], other["rows"], task_method_seed_machine)
+            data["date"] = max(data["date"], other["date"])  # the table's "last run"
         args.out.write_text(json.dumps(data, indent=1) + "\n")
         print(render(data), end="")
         return

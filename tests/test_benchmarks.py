@@ -17,6 +17,15 @@ def test_the_readmes_classic_control_tables_are_the_result_files_rendered():
     )
 
 
+def test_the_readmes_classic_control_rerun_on_another_cpu_is_its_result_file_rendered():
+    bench = load_script("classic_control")
+    rendered = bench.render(bench.load_rows([RESULTS / "ours_amd_epyc.json"]))
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert rendered[rendered.index("Machine: ") :] in readme, (
+        "re-render the table: python benchmarks/classic_control.py --render benchmarks/results/ours_amd_epyc.json"
+    )
+
+
 def test_the_readmes_generalisation_table_is_the_result_file_rendered():
     import json
 
