@@ -17,7 +17,7 @@ after the last).  ``evaluations = 0`` (the default) adapts to what an evaluation
 :data:`AUTO_EVALUATIONS` evenly spaced checkpoints it scores those at which the selection
 episodes, this one included, stay within :data:`AUTO_SHARE` of the steps used so far, and
 always the last (the end of the annealing, the tree nearest the soft model's).  Where
-episodes are short (Acrobot, Pendulum) that is all ten; where a good tree's episodes take
+episodes are short beside the run (Pendulum's 200 steps in 170,000) that is all ten; where a good tree's episodes take
 thousands of steps (CartPole's 500, InvertedDoublePendulum's 1000) a fixed count would
 spend the budget on evaluations and stop PPO before the annealing ends.  Those episodes are
 environment steps too: they count towards ``config.steps``, and PPO stops when the two
