@@ -54,6 +54,24 @@ def test_example_settings_reduces_a_block_to_budgets_and_depth():
     assert config.search == program.synth.search and config.depth == program.synth.depth
 
 
+def test_rows_of_two_machines_stand_side_by_side():
+    """The same task, method and seed on another kind of CPU trains another tree: a new row
+    replaces only its own machine's, and the table shows each machine's rows apart (rows
+    from before rows recorded a machine count as the Intel Xeon's)."""
+    bench = load_script("new_tasks")
+    results = load_script("_results")
+    row = dict(task="reacher", method="ours", seed=0, budget=10, mean=-9.0, std=1.0, soft=-8.0, train_s=1.0, returns=[-9.0])
+    old = dict(row)  # no machine: an earlier row
+    amd = dict(row, machine="AMD EPYC, 2 cores", returns=[-10.0])
+    rows = results.with_rows([old], [amd], bench.task_method_seed_machine)
+    assert rows == [old, amd]
+    again = dict(amd, returns=[-11.0])
+    assert results.with_rows(rows, [again], bench.task_method_seed_machine) == [old, again]
+    table = bench.render({"rows": rows, "date": "2026-12-18", "episodes": 1})
+    assert "| reacher |  | 10 | defaults | Intel(R) Xeon(R) Processor | 1 | -9.00 ± 0.00 |" in table
+    assert "| reacher |  | 10 | defaults | AMD EPYC | 1 | -10.00 ± 0.00 |" in table
+
+
 def test_every_suite_task_is_task_grammar_and_budget_only():
     """The suite's point: no setting tuned for its task — the synth block holds budgets alone."""
     import btc
