@@ -124,14 +124,22 @@ def task_method_seed_machine(row: dict) -> tuple:
     return (row["task"], row["method"], row["seed"], machine_of(row))
 
 
+def finetuned(rows: list) -> str:
+    """In how many of the runs fine-tuning returned another tree than it was given (its
+    stage line says "kept the extracted tree" otherwise)."""
+    lines = [next((n for n in r.get("notes", []) if n.strip().startswith("finetune:")), None) for r in rows]
+    ran = [line for line in lines if line is not None]
+    return f"{sum('kept' not in line for line in ran)} / {len(ran)}" if ran else "—"
+
+
 def render(data: dict) -> str:
     rows = data["rows"]
     tasks = sorted({r["task"] for r in rows}, key=lambda t: [r["task"] for r in rows].index(t))
     lines = [
         f"Generalisation suite, each row's machine in its column; Python 3.11.7; the last run {data['date']}; {data['episodes']} hard-tree episodes per seed.",
         "",
-        "| task | kind | budget | btc settings | machine | seeds | ours: hard tree | ours: soft policy (training) | gap soft − hard | SB3 PPO (defaults) | ours train s | PPO train s |",
-        "|---|---|---:|---|---|---:|---|---:|---:|---|---:|---:|",
+        "| task | kind | budget | btc settings | machine | seeds | ours: hard tree | ours: soft policy (training) | gap soft − hard | fine-tuning changed the tree | SB3 PPO (defaults) | ours train s | PPO train s |",
+        "|---|---|---:|---|---|---:|---|---:|---:|---:|---|---:|---:|",
     ]
     variants = sorted({(r["method"], machine_of(r)) for r in rows if r["method"].startswith("ours")}, key=lambda v: (len(v[0]), v[1]))
     for task, (variant, machine) in [(t, v) for t in tasks for v in variants]:
@@ -147,9 +155,9 @@ def render(data: dict) -> str:
             m, s = pooled(ours)
             soft = [r["soft"] for r in ours if r["soft"] is not None]
             soft_mean = float(np.mean(soft)) if soft else float("nan")
-            cells += [f"{m:.2f} ± {s:.2f}", f"{soft_mean:.2f}", f"{soft_mean - m:.2f}"]
+            cells += [f"{m:.2f} ± {s:.2f}", f"{soft_mean:.2f}", f"{soft_mean - m:.2f}", finetuned(ours)]
         else:
-            cells += ["", "", ""]
+            cells += ["", "", "", ""]
         if ppo:
             m, s = pooled(ppo)
             cells.append(f"{m:.2f} ± {s:.2f} ({len(ppo)} seed{'s' if len(ppo) != 1 else ''})")
