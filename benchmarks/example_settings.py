@@ -88,7 +88,7 @@ def render(data: dict) -> str:
     )
     for example, variant, machine in keys:
         mine = sorted(
-            (r for r in rows if example_variant_seed_machine(r)[:2] == (example, variant) and machine_of(r) == machine),
+            (r for r in rows if (r["example"], r["variant"], machine_of(r)) == (example, variant, machine)),
             key=lambda r: r["seed"],
         )
         pooled = np.concatenate([r["returns"] for r in mine])

@@ -166,14 +166,12 @@ def test_the_architecture_entropy_bonus_holds_omega_near_uniform():
     assert entropies[0] < entropies[1] and entropies[1] > start
 
 
-def test_correlated_noise_is_standard_normal_per_step_and_lasts():
-    """With ``noise_correlation`` ρ the exploration noise (action − mean) / std is N(0, 1)
-    at every step, its lag-1 autocorrelation is ρ within an episode, and it starts afresh
-    at each episode's first step (Pendulum's episodes end at step 200; row 200 is the
-    reset step, row 201 the next episode's first)."""
-    prog, tr = trainer(PENDULUM, envs=48, rollout=203, seed=0, noise_correlation=0.9)
-    envs = make_envs(prog.task, 48)
-    state = tr.start(envs)
+def exploration_noise(envs: int, rollout: int, **settings) -> tuple:
+    """One Pendulum rollout's exploration noise, (action − mean) / std, [T, envs], its buffer
+    and the envs' state after it."""
+    prog, tr = trainer(PENDULUM, envs=envs, rollout=rollout, seed=0, **settings)
+    vector = make_envs(prog.task, envs)
+    state = tr.start(vector)
     seen = []
     original = tr._sample
 
@@ -183,9 +181,17 @@ def test_correlated_noise_is_standard_normal_per_step_and_lasts():
         return action
 
     tr._sample = spy
-    buf = tr.collect(envs, state)
-    envs.close()
-    noise = np.array(seen)  # [T, N]
+    buf = tr.collect(vector, state)
+    vector.close()
+    return np.array(seen), buf, state
+
+
+def test_correlated_noise_is_standard_normal_per_step_and_lasts():
+    """With ``noise_correlation`` ρ the exploration noise (action − mean) / std is N(0, 1)
+    at every step, its lag-1 autocorrelation is ρ within an episode, and it starts afresh
+    at each episode's first step (Pendulum's episodes end at step 200; row 200 is the
+    reset step, row 201 the next episode's first)."""
+    noise, buf, _ = exploration_noise(envs=48, rollout=203, noise_correlation=0.9)
     assert buf.valid[200].sum() == 0 and buf.valid[201].all()
     assert abs(noise.mean()) < 0.05 and abs(noise.std() - 1) < 0.05
     within = np.corrcoef(noise[:199].ravel(), noise[1:200].ravel())[0, 1]
@@ -199,22 +205,8 @@ def test_pink_noise_is_standard_normal_per_step_mixes_time_scales_and_restarts_e
     step limit (Pendulum: 200): N(0, 1) at every step, correlated over many lags — lag 1
     near 0.7, still clearly above 0 at lag 20, where AR(1) noise of ρ = 0.7 has
     forgotten it (0.7^20 ≈ 0.001) — and independent of the episode before."""
-    prog, tr = trainer(PENDULUM, envs=64, rollout=203, seed=0, noise_color=1.0)
-    envs = make_envs(prog.task, 64)
-    state = tr.start(envs)
+    noise, _, state = exploration_noise(envs=64, rollout=203, noise_color=1.0)
     assert state.episode_limit == 200
-    seen = []
-    original = tr._sample
-
-    def spy(dist, st):
-        action = original(dist, st)
-        seen.append(((action - dist.mean) / dist.stddev).squeeze(-1).numpy().copy())
-        return action
-
-    tr._sample = spy
-    tr.collect(envs, state)
-    envs.close()
-    noise = np.array(seen)  # [T, N]
     assert abs(noise[:200].mean()) < 0.1 and abs(noise[:200].std() - 1) < 0.05
     lag = lambda k: np.corrcoef(noise[: 200 - k].ravel(), noise[k:200].ravel())[0, 1]  # noqa: E731
     assert 0.6 < lag(1) < 0.8 and lag(20) > 0.1
@@ -233,15 +225,7 @@ def test_powerlaw_noise_has_unit_variance_and_its_exponents_spectrum():
 
 
 def test_independent_noise_is_the_default():
-    prog, tr = trainer(PENDULUM, envs=2, rollout=300, seed=0)
-    envs = make_envs(prog.task, 2)
-    state = tr.start(envs)
-    seen = []
-    original = tr._sample
-    tr._sample = lambda dist, st: seen.append(((a := original(dist, st)) - dist.mean).squeeze(-1).numpy().copy()) or a
-    tr.collect(envs, state)
-    envs.close()
-    noise = np.array(seen)
+    noise, _, _ = exploration_noise(envs=2, rollout=300)
     assert abs(np.corrcoef(noise[:-1].ravel(), noise[1:].ravel())[0, 1]) < 0.1
 
 

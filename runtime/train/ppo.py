@@ -285,9 +285,7 @@ class PPOTrainer:
     def start(self, envs) -> _EnvState:
         obs, _ = envs.reset(seed=self.cfg.seed)
         self.features.reset()
-        state = _EnvState(obs, envs.num_envs, self.cfg.seed)
-        state.episode_limit = episode_limit(envs)
-        return state
+        return _EnvState(obs, envs.num_envs, self.cfg.seed, episode_limit(envs))
 
     def collect(self, envs, state: _EnvState) -> _Buffer:
         """``cfg.rollout`` steps of every env with the current policy.  A row is *valid*
@@ -565,7 +563,7 @@ class _EnvState:
     """Where the vector env is between rollouts, and what replays it: how each env's
     current episode began and the actions it has taken since."""
 
-    def __init__(self, obs, n: int, seed: int):
+    def __init__(self, obs, n: int, seed: int, episode_limit: int):
         self.obs = obs
         self.autoreset = np.zeros(n, dtype=bool)  # the next step only resets (NEXT_STEP)
         self.first = np.ones(n, dtype=bool)  # obs is an episode's first observation
@@ -573,7 +571,7 @@ class _EnvState:
         self.steps = 0  # valid environment steps so far
         self.noise: torch.Tensor | None = None  # the correlated exploration noise, per env (coloured: its sequences)
         self.noise_position = np.zeros(n, dtype=np.int64)  # each env's step in its coloured sequence
-        self.episode_limit = EPISODE_LIMIT  # a coloured sequence's length: the env's step limit
+        self.episode_limit = episode_limit  # a coloured sequence's length: the env's step limit
         self.discounted = np.zeros(n)  # each env's discounted return so far (normalize's reward scale)
         self.began: list = [{"seed": seed + i} for i in range(n)]  # each episode's reset: a seed, or the generator's state
         self.episode: list = [[] for _ in range(n)]  # each env's actions since its episode began
@@ -609,7 +607,7 @@ class _EnvState:
         its observation must be the one saved, or the environment is not deterministic."""
         envs.reset(seed=seed)
         obs = saved["obs"].numpy().copy()  # the runtime sees every observation as one array (dicts flattened)
-        state = cls(obs, envs.num_envs, seed)
+        state = cls(obs, envs.num_envs, seed, episode_limit(envs))
         for i, env in enumerate(envs.envs):
             began = state.began[i] = saved["began"][i]
             if "rng" in began:
@@ -632,7 +630,6 @@ class _EnvState:
         state.ep_return = saved["ep_return"].numpy().copy()
         state.steps, state.noise = saved["steps"], saved["noise"]
         state.noise_position = saved["noise_position"].numpy().copy()
-        state.episode_limit = episode_limit(envs)
         state.discounted = saved["discounted"].numpy().copy()
         return state
 
