@@ -17,6 +17,7 @@ documents it.
 
 __version__ = "0.2.0"
 
+from btc import _kernels  # noqa: F401  (first: it pins PyTorch's CPU kernels before any tensor operation)
 from btc._api import (
     Policy,
     Polished,
