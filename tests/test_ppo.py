@@ -145,6 +145,32 @@ def test_alternation_steps_one_group_at_a_time():
     assert omega_untouched and not all(theta_same)  # θ had moved before ω's first step
 
 
+MOUNTAINCAR = """task mountaincar {
+    env     = gym("MountainCar-v0")
+    input x = obs as [position, velocity]
+    actions = [push_left, no_push, push_right]
+}
+""" + CARTPOLE[CARTPOLE.index("grammar") :]
+
+
+def test_with_arch_wait_omega_waits_until_some_step_tells_actions_apart():
+    """MountainCar pays -1 a step wherever a random policy goes, and its episodes end by the
+    time limit only: every advantage is the critic's noise.  With ``arch_wait`` ω stays as
+    it started while θ steps; without, ω steps on the noise.  CartPole's first fall is
+    signal: ω steps in the first update."""
+    for wait in (1, 0):
+        prog, tr = trainer(MOUNTAINCAR, envs=2, rollout=64, steps=1280, seed=1, arch_wait=wait)
+        omega, theta = tr.model.omega.detach().clone(), [p.detach().clone() for p in tr.model.node_parameters()]
+        rows = list(tr.run())
+        assert rows[-1].episodes == 6 and not tr.informed
+        assert torch.equal(omega, tr.model.omega) == bool(wait)
+        assert not all(torch.equal(p, q) for p, q in zip(theta, tr.model.node_parameters()))
+    prog, tr = trainer(CARTPOLE, envs=2, rollout=32, steps=64, seed=1, arch_wait=1)
+    omega = tr.model.omega.detach().clone()
+    next(iter(tr.run()))
+    assert tr.informed and not torch.equal(omega, tr.model.omega)
+
+
 def test_the_architecture_entropy_bonus_holds_omega_near_uniform():
     """MountainCar's reward is -1 everywhere a random policy goes: with nothing to learn,
     ω drifts on noise; the entropy bonus on ω keeps its choice spread out instead."""

@@ -132,6 +132,12 @@ class SynthConfig:
     arch_entropy: float = setting(
         0.0, "entropy bonus on the architecture weights' choice of production: keeps ω from collapsing where the reward says nothing yet", 0
     )
+    arch_wait: int = setting(
+        0,
+        "1: ω takes no step until some step terminates an episode or pays a reward unlike the first (before that every advantage is the critic's noise); θ steps as ever",
+        0,
+        1,
+    )
     alternate: int = setting(1, "minibatch steps per phase of the ω / θ alternation (0: step both together)", 0)
     anneal: int = setting(1, "1: learning rates decay linearly to 0 over the run; 0: constant", 0, 1)
     grad_clip: float = setting(0.5, "gradient-norm clip, per parameter group", 0)

@@ -77,6 +77,7 @@ class PPOConfig:
     clip: float
     entropy: float
     arch_entropy: float
+    arch_wait: int
     temperature: float
     alternate: int
     anneal: int
@@ -177,6 +178,8 @@ class PPOTrainer:
         self.obs_stats = Moments.of([task.obs_shape])  # the critic's input standardisation
         self.return_stats = Moments.of([()])  # the discounted return's variance: the reward scale
         self.returns: list = []  # every finished episode's return, in order
+        self.informed = False  # has any step told actions apart: a termination, or a reward unlike the first?
+        self.first_reward: float | None = None
         self._at: tuple | None = None  # (update, envs' state, seconds) between two updates of run()
 
     # ---- the policy on a batch ------------------------------------------------------
@@ -259,6 +262,8 @@ class PPOTrainer:
             "opt_critic": self.opt_critic.state_dict(),
             "torch_rng": torch.get_rng_state(),
             "returns": list(self.returns),
+            "informed": self.informed,
+            "first_reward": self.first_reward,
             "best": self.best,
             "best_return": float(self.best_return),
             "effect": self.effect.state_dict(),
@@ -276,6 +281,7 @@ class PPOTrainer:
             opt.load_state_dict(saved[key])
         torch.set_rng_state(saved["torch_rng"])
         self.returns = list(saved["returns"])
+        self.informed, self.first_reward = saved["informed"], saved["first_reward"]
         self.best, self.best_return = saved["best"], saved["best_return"]
         for stats in ("effect", "obs_stats", "return_stats"):
             getattr(self, stats).load_state_dict(saved[stats])
@@ -316,6 +322,8 @@ class PPOTrainer:
                 raise NonFinite(f"the environment returned {kinds(reward if bad == 'reward' else next_obs)} in its {bad}", state.steps)
             valid = ~state.autoreset
             done = (term | trunc) & valid
+            if not self.informed:
+                self._look_for_signal(reward[valid], term & valid)
             buf.put(t, state.obs, hist, a, logp.numpy(), value.numpy(), reward * valid, term & valid, done, valid)
             buf.raw_rewards[t] = reward * valid
             state.ep_return += reward * valid
@@ -342,6 +350,17 @@ class PPOTrainer:
         going = torch.as_tensor(~state.first).unsqueeze(-1)  # an episode's first step starts afresh
         state.noise = torch.where(going, rho * state.noise + (1 - rho**2) ** 0.5 * fresh, fresh)
         return dist.mean + dist.stddev * state.noise
+
+    def _look_for_signal(self, rewards: np.ndarray, terminated: np.ndarray) -> None:
+        """Until some step terminates an episode or pays a reward unlike the first one, every
+        return is the same whatever the policy does (a constant reward a step, episodes cut
+        by the time limit only), and every advantage is the critic's noise, which PPO's
+        normalisation scales up to full-size steps.  With ``arch_wait`` ω sits those out —
+        on Acrobot its entropy otherwise halved in 40,000 steps of −500 episodes — while θ
+        steps: its drift on the noise is the exploration that finds the first signal."""
+        if rewards.size and self.first_reward is None:
+            self.first_reward = float(rewards[0])
+        self.informed = bool(terminated.any()) or bool(rewards.size and (rewards != self.first_reward).any())
 
     def _learn(self, buf: _Buffer, adv, ret, update: int, step: int) -> dict:
         cfg, task = self.cfg, self.task
@@ -374,6 +393,11 @@ class PPOTrainer:
                     b = slice(None) if perm is None else perm[j : j + mb]
                     phase = 2 if cfg.alternate == 0 else (k // cfg.alternate) % 2  # 0: θ, 1: ω, 2: both
                     if cfg.arch_lr == 0:
+                        phase = 0
+                    if cfg.arch_wait and not self.informed and phase != 0:
+                        if phase == 1:  # ω's turn, sat out
+                            k += 1
+                            continue
                         phase = 0
                     for group, on in ((theta, phase != 1), (omega, phase != 0)):
                         for p in group:
