@@ -173,7 +173,8 @@ def test_with_arch_wait_omega_waits_until_some_step_tells_actions_apart():
 
 def test_the_architecture_entropy_bonus_holds_omega_near_uniform():
     """MountainCar's reward is -1 everywhere a random policy goes: with nothing to learn,
-    ω drifts on noise; the entropy bonus on ω keeps its choice spread out instead."""
+    ω drifts on noise (``arch_wait = 0``: ω steps before any signal); the entropy bonus on ω
+    keeps its choice spread out instead."""
     task = """task mountaincar {
     env     = gym("MountainCar-v0")
     input x = obs as [position, velocity]
@@ -183,7 +184,7 @@ def test_the_architecture_entropy_bonus_holds_omega_near_uniform():
     text = task + CARTPOLE[CARTPOLE.index("grammar") :]
     entropies = []
     for bonus in (0.0, 1.0):
-        prog, tr = trainer(text, envs=2, rollout=64, steps=1280, seed=1, arch_entropy=bonus, arch_lr=0.05)
+        prog, tr = trainer(text, envs=2, rollout=64, steps=1280, seed=1, arch_entropy=bonus, arch_lr=0.05, arch_wait=0)
         with torch.no_grad():
             tr.model.omega.normal_(0.0, 1.0, generator=torch.Generator().manual_seed(0))
         start = float(tr.model.arch_entropy().detach())

@@ -133,7 +133,7 @@ class SynthConfig:
         0.0, "entropy bonus on the architecture weights' choice of production: keeps ω from collapsing where the reward says nothing yet", 0
     )
     arch_wait: int = setting(
-        0,
+        1,
         "1: ω takes no step until some step terminates an episode or pays a reward unlike the first (before that every advantage is the critic's noise); θ steps as ever",
         0,
         1,
