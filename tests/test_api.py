@@ -152,6 +152,21 @@ def test_each_stage_reports_its_score_and_what_it_kept():
     )
 
 
+def test_a_search_that_saw_no_signal_says_so():
+    """MountainCar pays -1 a step wherever a short random search goes and ends its episodes
+    by the time limit only: nothing told the actions apart, and the search's report says
+    so (with ω held, as by default, or stepped on noise); CartPole's falls are signal."""
+    for wait, what in ((1, "ω kept its initial weights"), (0, "ω stepped on noise")):
+        result = btc.synthesize(EXAMPLES / "mountaincar.bt", search=2048, polish=0, eval_episodes=2, arch_wait=wait)
+        assert result.stages[0].note == f"no step told the actions apart (no episode ended, every reward the same): {what}"
+        assert (
+            result.stages[0]
+            .line()
+            .endswith(f"(training return) — no step told the actions apart (no episode ended, every reward the same): {what}")
+        )
+    assert btc.synthesize(EXAMPLES / "cartpole.bt", search=512, finetune=0, eval_episodes=2).stages[0].note == ""
+
+
 def test_input_vector_is_what_the_trees_conditions_read():
     """``btc.input_vector``: the task's inputs for one raw observation (MiniGrid's
     dictionary as gymnasium returns it, or the flat vector of the task's own environment),

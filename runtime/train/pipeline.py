@@ -75,6 +75,7 @@ class SearchResult:
     # the parameters the search ended with, and the best by recent training return
     states: dict = field(default_factory=dict)
     failure: NonFinite | None = None  # what stopped it, when a value went non-finite
+    informed: bool = True  # did some step tell the actions apart (a termination, or a reward unlike the first)?
 
 
 @dataclass
@@ -161,13 +162,20 @@ def search(
     except NonFinite as e:
         e.stage = "the search"
         result.interrupted, result.failure = True, e
+    result.informed = trainer.informed
     result.states["final"] = {k: v.detach().clone() for k, v in trainer.model.state_dict().items()}
     if trainer.best is not None:
         result.states["best"] = trainer.best
         trainer.model.load_state_dict(trainer.best, strict=False)
     result.seconds = time.time() - start
     if checkpoint is not None and not result.interrupted:
-        state = {"states": result.states, "history": result.history, "env_steps": result.env_steps, "temperature": model.temperature}
+        state = {
+            "states": result.states,
+            "history": result.history,
+            "env_steps": result.env_steps,
+            "temperature": model.temperature,
+            "informed": result.informed,
+        }
         checkpoint.save("searched", state, drop=("search",))
     return result
 
@@ -181,7 +189,9 @@ def searched(graph: DerivationGraph, task: Task, config: SynthConfig, saved: dic
     model = search_model(graph, task, config)
     model.load_state_dict(saved["states"].get("best", saved["states"]["final"]), strict=False)
     model.temperature = saved["temperature"]
-    return SearchResult(graph, model, list(saved["history"]), saved["env_steps"], states=dict(saved["states"]))
+    return SearchResult(
+        graph, model, list(saved["history"]), saved["env_steps"], states=dict(saved["states"]), informed=saved.get("informed", True)
+    )
 
 
 ANNEAL_FROM = 0.5  # the search's first half learns at the starting temperatures
@@ -340,6 +350,16 @@ def stop_note(stage) -> str:
     return "interrupted" if stage.interrupted else ""
 
 
+def search_note(result: SearchResult, config: SynthConfig) -> str:
+    """What the search's report says: how it stopped, or that nothing it saw told the
+    actions apart (no episode ended but by the time limit, every reward the same), so its
+    soft policy learned nothing and the tree after it is the later stages' work."""
+    if (note := stop_note(result)) or result.informed:
+        return note
+    what = "ω kept its initial weights" if config.arch_wait else "ω stepped on noise"
+    return f"no step told the actions apart (no episode ended, every reward the same): {what}"
+
+
 def run(
     graph: DerivationGraph,
     task: Task,
@@ -375,7 +395,7 @@ def run(
             on_stage(stage)
 
     finite = [r["mean_return"] for r in result.history if r["mean_return"] == r["mean_return"]]
-    ended(StageReport("search", soft=finite[-1] if finite else None, note=stop_note(result)))
+    ended(StageReport("search", soft=finite[-1] if finite else None, note=search_note(result, config)))
     if not result.interrupted and config.finetune > 0:
         steps = config.finetune - extraction.env_steps
         out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint)
