@@ -348,14 +348,14 @@ def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
     every input of ``program``'s task, in order, its components flattened (the names
     ``btc.show`` writes, ``program.task.inputs[i].components``).  ``obs`` is the
     observation as the environment gives it: a dictionary observation as gymnasium returns
-    it (e.g. MiniGrid's ``image``/``direction``/``mission``), or the flat vector of
-    ``Policy.make_env``'s environment.  For training another learner on the same
+    it (e.g. MiniGrid's ``image``/``direction``/``mission``), a Discrete's integer or a
+    tuple (Blackjack's), or the flat vector of ``Policy.make_env``'s environment.  For training another learner on the same
     features (``benchmarks/minigrid.py``'s PPO-abs)."""
     from collections.abc import Mapping
 
     import numpy as np
 
-    from btc.runtime.task import flatten_obs
+    from btc.runtime.task import flatten_obs, keyed
 
     if not isinstance(program, Program):
         program = load(program)
@@ -366,6 +366,8 @@ def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
         if not task.obs_fields:
             raise ValueError(f"{task.name} reads a Box observation, not a dictionary")
         obs = flatten_obs(task.obs_fields, obs)
+    elif task.obs_fields and not keyed(task.obs_fields) and np.shape(obs) != tuple(task.obs_shape):
+        obs = flatten_obs(task.obs_fields, obs)  # a Discrete's integer, or a tuple as gymnasium gives it
     flat = np.asarray(obs, dtype=np.float64)
     if flat.shape != tuple(task.obs_shape):
         raise ValueError(f"one observation of {task.name} has shape {tuple(task.obs_shape)}, not {flat.shape}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from btc.runtime.tree import count_nodes, count_params
 
-from ._exprs import describe
+from ._exprs import describe, describe_obs
 from ._lower import label
 
 
@@ -20,9 +20,7 @@ def describe_program(program, graph) -> str:
             action = (
                 f"continuous action vec[{act.n}] in [{', '.join(f'{l:g}' for l in act.low)}] .. [{', '.join(f'{h:g}' for h in act.high)}]"
             )
-        obs = describe(task.obs_shape)
-        if task.obs_fields:
-            obs = "{" + ", ".join(f'"{f.key}": {describe(f.shape)}' for f in task.obs_fields) + "}"
+        obs = describe_obs(task)
         if act.env_actions:
             action += " of the environment's " + ", ".join(str(a) for a in act.env_actions)
         lines.append(f"task {task.name}: {task.env_id}, observation {obs}, {action}")

@@ -33,6 +33,20 @@ def describe(shape: tuple) -> str:
     return "array[" + ", ".join(str(d) for d in shape) + "]"
 
 
+def describe_obs(task) -> str:
+    """A task's observation as it reads it: a Box's shape, a dictionary's keys, a tuple's
+    entries, or a Discrete's integer (each as the flat vector ``obs`` denotes)."""
+    fields = task.obs_fields
+    if not fields:
+        return describe(task.obs_shape)
+    part = lambda f: "int" if f.dtype == "discrete" else describe(f.shape)  # noqa: E731
+    if any(isinstance(f.key, str) for f in fields):
+        return "{" + ", ".join(f'"{f.key}": {describe(f.shape)}' for f in fields) + "}"
+    if fields[0].key is None:
+        return f"a Discrete's int, read as {describe(task.obs_shape)}"
+    return "(" + ", ".join(part(f) for f in fields) + f"), read as {describe(task.obs_shape)}"
+
+
 @dataclass(eq=False)
 class DictValue:
     """A dictionary observation (``obs``): only its keys can be read, ``obs["image"]``."""

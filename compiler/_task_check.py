@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from btc.runtime import expr as ir
-from btc.runtime.task import ActionSpace, Input, ObsField, Report, SuccessRule, Task
+from btc.runtime.task import ActionSpace, Input, ObsField, Report, SuccessRule, Task, keyed
 
 from . import ast
-from ._exprs import DictValue, ExprChecker, Scope, constant, describe, suggest
+from ._exprs import DictValue, ExprChecker, Scope, constant, describe, describe_obs, suggest
 from ._source import CompileError
 
 
@@ -93,14 +93,31 @@ def _reports(block: ast.TaskBlock, obs_shape: tuple, fields: tuple, inputs: list
 
 
 def obs_fields(space, env_id: str, span) -> tuple:
-    """A dictionary observation's readable keys (Box and Discrete ones, in the space's
-    order); ``()`` for a Box.  Anything else is refused at ``span``."""
+    """The parts of an observation that is not a Box: a dictionary's readable keys (Box and
+    Discrete ones, in the space's order), a tuple's entries (each a Box or a Discrete), or
+    a Discrete observation itself; ``()`` for a Box.  Anything else is refused at ``span``."""
     from gymnasium import spaces
 
     if isinstance(space, spaces.Box):
         return ()
+    if isinstance(space, spaces.Discrete):
+        return (ObsField(None, (), "discrete"),)
+    if isinstance(space, spaces.Tuple):
+        entries = []
+        for i, sub in enumerate(space.spaces):
+            if isinstance(sub, spaces.Box):
+                entries.append(ObsField(i, tuple(int(d) for d in sub.shape), np.dtype(sub.dtype).name))
+            elif isinstance(sub, spaces.Discrete):
+                entries.append(ObsField(i, (), "discrete"))
+            else:
+                raise CompileError(
+                    span, f"{env_id}'s observation space is {space}; btc reads a tuple of Box and Discrete spaces, and entry {i} is {sub}"
+                )
+        return tuple(entries)
     if not isinstance(space, spaces.Dict):
-        raise CompileError(span, f"{env_id}'s observation space is {space}; btc needs a Box or a Dict of Box and Discrete spaces")
+        raise CompileError(
+            span, f"{env_id}'s observation space is {space}; btc needs a Box, a Discrete, or a Tuple or Dict of Box and Discrete spaces"
+        )
     fields = []
     for key, sub in space.spaces.items():
         if isinstance(sub, spaces.Box):
@@ -113,10 +130,11 @@ def obs_fields(space, env_id: str, span) -> tuple:
 
 
 def obs_value(obs_shape: tuple, fields: tuple):
-    """What ``obs`` denotes in an input: the observation, or for a dictionary observation
-    its keys, each read out of the flat vector."""
+    """What ``obs`` denotes in an input: the observation (a tuple's or a Discrete's as the
+    flat vector of its entries), or for a dictionary observation its keys, each read out of
+    the flat vector."""
     flat = ir.Ref(obs_shape, "obs", "obs")
-    if not fields:
+    if not keyed(fields):
         return flat
     values: dict = {}
     offset = 0
@@ -364,11 +382,11 @@ def check_env_override(task: Task, env: str) -> Task:
     finally:
         made.close()
     if task.obs_fields:
-        fits_obs = isinstance(obs, spaces.Dict) and obs_fields(obs, env_id, span) == task.obs_fields
+        fits_obs = isinstance(obs, (spaces.Dict, spaces.Tuple, spaces.Discrete)) and obs_fields(obs, env_id, span) == task.obs_fields
     else:
         fits_obs = isinstance(obs, spaces.Box) and tuple(obs.shape) == task.obs_shape
     if not fits_obs:
-        reads = ", ".join(f"{f.key}: {describe(f.shape)}" for f in task.obs_fields) if task.obs_fields else describe(task.obs_shape)
+        reads = describe_obs(task)
         raise CompileError(span, f"{env_id}'s observations are {obs}, but task '{task.name}' reads {reads}")
     subset = task.action.env_actions
     fits = (

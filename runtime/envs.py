@@ -55,7 +55,7 @@ def make_env(adapter: str, env_id: str, kwargs: dict, obs_fields: tuple = (), en
 
 
 class Adapted(gym.Wrapper):
-    """A dictionary observation as the flat vector; the task's action subset."""
+    """A dictionary, tuple or Discrete observation as the flat vector; the task's action subset."""
 
     def __init__(self, env, obs_fields: tuple, env_actions: tuple):
         super().__init__(env)

@@ -23,12 +23,14 @@ class Input:
 
 @dataclass(frozen=True)
 class ObsField:
-    """One key of a dictionary observation, as the task reads it: a Box (its shape and
-    dtype) or a Discrete (shape ``()``, dtype ``"discrete"``).  The runtime sees a
-    dictionary observation as one float vector: the fields' elements, row-major, in the
-    order of the space's keys (keys of other kinds, such as text, are left out)."""
+    """One part of an observation that is not a Box, as the task reads it: a key of a
+    dictionary (``key`` a str), an entry of a tuple (an int) or a whole Discrete
+    observation (None); a Box part (its shape and dtype) or a Discrete one (shape ``()``,
+    dtype ``"discrete"``, its integer).  The runtime sees such an observation as one float
+    vector: the parts' elements, row-major, in the space's order (a dictionary's keys of
+    other kinds, such as text, are left out)."""
 
-    key: str
+    key: str | int | None
     shape: tuple
     dtype: str  # numpy dtype name of a Box ("uint8", "float32", …) or "discrete"
 
@@ -38,8 +40,15 @@ class ObsField:
 
 
 def flatten_obs(fields: tuple, obs) -> np.ndarray:
-    """A dictionary observation (one, not a batch) as the runtime's flat vector."""
-    return np.concatenate([np.asarray(obs[f.key], dtype=np.float64).reshape(-1) for f in fields])
+    """A dictionary, tuple or Discrete observation (one, not a batch) as the runtime's flat
+    vector."""
+    return np.concatenate([np.asarray(obs if f.key is None else obs[f.key], dtype=np.float64).reshape(-1) for f in fields])
+
+
+def keyed(fields: tuple) -> bool:
+    """Is the observation a dictionary (``obs["key"]``), rather than a vector (a Box, or the
+    flat vector of a Discrete or a tuple observation)?"""
+    return any(isinstance(f.key, str) for f in fields)
 
 
 @dataclass(eq=False)
@@ -143,7 +152,7 @@ class Task:
     settings: dict = field(default_factory=dict)
     # the standard library's constant() for this action space: extraction's catch-all
     constant: NodeInstance | None = None
-    # a dictionary observation's keys; empty for a Box (obs_shape is then its shape)
+    # the parts of a dictionary, tuple or Discrete observation; empty for a Box (obs_shape is then its shape)
     obs_fields: tuple = ()
     # ``report NAME = EXPR`` lines: episode metrics btc eval shows besides the return
     reports: tuple = ()

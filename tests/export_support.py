@@ -11,6 +11,7 @@ import subprocess
 import types
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -18,6 +19,7 @@ from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
 
 from btc.compiler import load_text
+from btc.runtime.task import flatten_obs
 from btc.runtime.tick import TreePolicy
 from btc.runtime.tree import Fallback, Leaf, Sequence, Tree
 
@@ -535,3 +537,25 @@ def handmade_skill_tree():
     p = ir.Stack((2, 1), (ir.Skill((1,), "swing", s, swing), ir.Skill((1,), "spin", ir.Index((), s, 2), spin)))
     mix = prog.templates["mix"].instantiate(((2, 1),), prog.task.action)
     return prog, Tree("skills", Leaf(mix, {"p": p}, {"logits": np.array([0.5, -0.25])}))
+
+
+def interpreter_actions(program, env_id: str, episodes: int, **kwargs):
+    """(raw observation, environment action) of the tick interpreter's episodes of
+    ``env_id``: the observations as gymnasium gives them, for the exports to take."""
+    task = program.task
+    policy = TreePolicy(task, program.trees[0].root)
+    env = gym.make(env_id, **kwargs)
+    out = []
+    try:
+        for e in range(episodes):
+            obs, _ = env.reset(seed=e)
+            policy.reset()
+            done = False
+            while not done:
+                action = task.action.env_action(policy.act(flatten_obs(task.obs_fields, obs)))
+                out.append((obs, action))
+                obs, _, terminated, truncated, _ = env.step(action)
+                done = terminated or truncated
+    finally:
+        env.close()
+    return out

@@ -285,27 +285,6 @@ def test_cli_eval_env_expression_and_its_located_errors(hand, tmp_path):
 # ---- the exports in real MiniGrid loops ----------------------------------------------
 
 
-def interpreter_actions(program, env_id: str, episodes: int, **kwargs):
-    """(raw observation, environment action) of the tick interpreter's episodes."""
-    task = program.task
-    policy = TreePolicy(task, program.trees[0].root)
-    env = gym.make(env_id, **kwargs)
-    out = []
-    try:
-        for e in range(episodes):
-            obs, _ = env.reset(seed=e)
-            policy.reset()
-            done = False
-            while not done:
-                action = task.action.env_action(policy.act(flatten_obs(task.obs_fields, obs)))
-                out.append((obs, action))
-                obs, _, terminated, truncated, _ = env.step(action)
-                done = terminated or truncated
-    finally:
-        env.close()
-    return out
-
-
 def test_python_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
     files = export(hand, hand.trees[0], "python", name="mg_policy")
     (tmp_path / "mg_policy.py").write_text(files["mg_policy.py"], encoding="utf-8")
@@ -315,7 +294,7 @@ def test_python_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
     spec.loader.exec_module(module)
     assert "btc" not in module.__dict__
     policy = module.Policy()
-    steps = interpreter_actions(hand, "MiniGrid-Empty-5x5-v0", 5, agent_start_pos=None, size=7)
+    steps = es.interpreter_actions(hand, "MiniGrid-Empty-5x5-v0", 5, agent_start_pos=None, size=7)
     policy.reset()
     assert [policy.act(obs) for obs, _ in steps] == [a for _, a in steps]
 
@@ -334,8 +313,8 @@ def test_c_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
     lib.mg_act.restype = ctypes.c_int
     state = ctypes.create_string_buffer(4096)
     lib.mg_reset(state)
-    steps = interpreter_actions(hand, "MiniGrid-SimpleCrossingS9N1-v0", 4)
-    steps += interpreter_actions(hand, "MiniGrid-Empty-5x5-v0", 4, agent_start_pos=None, size=8)
+    steps = es.interpreter_actions(hand, "MiniGrid-SimpleCrossingS9N1-v0", 4)
+    steps += es.interpreter_actions(hand, "MiniGrid-Empty-5x5-v0", 4, agent_start_pos=None, size=8)
     actions = []
     for obs, _ in steps:
         image = np.ascontiguousarray(obs["image"], dtype=np.uint8)
@@ -430,7 +409,7 @@ def test_btcpp_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
     ]
     cmd += [f"-L{prefix / 'lib'}", "-lbehaviortree_cpp", f"-Wl,-rpath,{prefix / 'lib'}", "-o", str(exe)]
     subprocess.run(cmd, check=True, capture_output=True)
-    steps = interpreter_actions(hand, "MiniGrid-SimpleCrossingS9N1-v0", 3)
+    steps = es.interpreter_actions(hand, "MiniGrid-SimpleCrossingS9N1-v0", 3)
     data = bytearray()
     previous = None
     for obs, _ in steps:

@@ -16,6 +16,7 @@ import re
 import numpy as np
 
 from btc.runtime import expr as ir
+from btc.runtime.task import keyed
 
 from .._format import c_double
 from .._source import CompileError
@@ -95,7 +96,8 @@ def c_context(low: Lowered, name: str) -> dict:
         "obs_params": ", ".join(p[0] for p in obs_params(task)),
         "header_obs_params": ", ".join(p[0] for p in obs_params(task)).replace("*obs_f", "*obs"),
         "obs_fill": obs_fill(task, "obs"),
-        "obs_fields": [(key, name, n) for _, key, name, n in obs_params(task)] if task.obs_fields else [],
+        "obs_fields": [(obs_label(key), name, n) for _, key, name, n in obs_params(task)] if task.obs_fields else [],
+        "obs_kind": obs_kind(task) if task.obs_fields else "",
         "env_actions": ", ".join(str(a) for a in action.env_actions),
         "action_values": [action.env_action(i) for i in range(action.n)] if action.discrete else [],
     }
@@ -170,14 +172,16 @@ C_TYPES = {
 
 def obs_params(task) -> list:
     """The observation parameters of the generated functions: ``const float *obs_f`` for a
-    Box; for a dictionary observation one per key in the space's order, a Box key as a
-    pointer to its elements (row-major, in the space's own dtype) and a Discrete key as
-    an int.  Returns (declaration, key, C name, size or None for an int) tuples."""
+    Box; for a dictionary or tuple observation one per key or entry in the space's order,
+    a Box part as a pointer to its elements (row-major, in the space's own dtype) and a
+    Discrete part (or a Discrete observation) as an int.  Returns (declaration, key, C
+    name, size or None for an int) tuples."""
     if not task.obs_fields:
         return [("const float *obs_f", None, "obs_f", size(task.obs_shape))]
     out: list = []
     for f in task.obs_fields:
-        name = f.key if re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", f.key) and f.key not in C_KEYWORDS | CPP_KEYWORDS else None
+        named = isinstance(f.key, str) and re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", f.key) and f.key not in C_KEYWORDS | CPP_KEYWORDS
+        name = f.key if named else None
         if name is None or name in ("s", "obs", "ok", "action", "i"):
             name = f"obs_{len(out)}"
         if f.dtype == "discrete":
@@ -185,9 +189,23 @@ def obs_params(task) -> list:
             continue
         ctype = C_TYPES.get(f.dtype)
         if ctype is None:
-            raise CompileError(None, f"observation key '{f.key}' has dtype {f.dtype}, which the C export cannot take")
+            raise CompileError(None, f"observation part {obs_label(f.key)} has dtype {f.dtype}, which the C export cannot take")
         out.append((f"const {ctype} *{name}", f.key, name, f.size))
     return out
+
+
+def obs_label(key: str | int | None) -> str:
+    """How the documentation names a part of the observation."""
+    return "obs" if key is None else f"obs[{key}]" if isinstance(key, int) else f'obs["{key}"]'
+
+
+def obs_kind(task) -> str:
+    """What the generated header says of how the observation is passed."""
+    if keyed(task.obs_fields):
+        return "a dictionary; its keys are passed one by one, in the space's order"
+    if task.obs_fields[0].key is None:
+        return "a Discrete space's integer"
+    return "a tuple; its entries are passed one by one, in order"
 
 
 def obs_fill(task, target: str, cast: str = "") -> list:

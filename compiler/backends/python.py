@@ -12,6 +12,7 @@ import keyword
 import numpy as np
 
 from btc.runtime import expr as ir
+from btc.runtime.task import keyed
 
 from .._format import py_float
 from .._source import CompileError
@@ -62,7 +63,11 @@ def _context(low: Lowered) -> dict:
         "history": indent(history, 2),
         "tree": indent(tree, 2),
         "env_kwargs": ", ".join(f"{k}={v!r}" for k, v in task.env_kwargs.items()),
-        "obs_keys": [(f.key, f.size) for f in task.obs_fields],
+        "obs_keys": [(f.key, f.size) for f in task.obs_fields] if keyed(task.obs_fields) else [],
+        "obs_entries": [] if keyed(task.obs_fields) else [f.key for f in task.obs_fields],
+        "obs_entries_what": "a Discrete space's integer"
+        if task.obs_fields and task.obs_fields[0].key is None
+        else "a tuple: its entries (Box and Discrete ones), in order",
         "env_actions": list(action.env_actions),
         "env_import": "import minigrid  # registers the MiniGrid environments\n    "
         if task.env_id.startswith(("MiniGrid-", "BabyAI-"))

@@ -1,0 +1,184 @@
+"""Observations that are not a Box: a Discrete one (FrozenLake's cell index) and a tuple
+(Blackjack's player sum, dealer card and usable ace) read as the flat vector of their
+entries; the tick interpreter, the Python export and the C export take them raw, as
+gymnasium gives them, and agree action for action in real episodes."""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import subprocess
+
+import export_support as es
+import gymnasium as gym
+import pytest
+from click.testing import CliRunner
+
+import btc
+from btc.compiler import CompileError, load_text
+from btc.compiler.backends import export
+from btc.compiler.cli import main
+
+GRAMMAR = """
+grammar {
+    BT   := seq(Cond, BT) | fallback(Cond, BT, BT) | Act
+    Cond := affine(x)
+    Act  := constant()
+}
+"""
+
+# Non-slippery FrozenLake 4x4 (SFFF / FHFH / FFFH / HFFG): down from cells 0, 4 and 9,
+# right from the others: 0 4 8 9 13 14 15, around the holes.
+FROZENLAKE = (
+    """task frozenlake {
+    env     = gym("FrozenLake-v1", is_slippery = false)
+    input x = obs[0] == [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15]
+    actions = [left, down, right, up]
+    success = episode_return >= 1
+}
+"""
+    + GRAMMAR
+    + """
+tree around_the_holes {
+    fallback {
+        seq {
+            affine(x, w = [1, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0], b = -0.5)
+            constant(a = [0, 1, 0, 0])
+        }
+        constant(a = [0, 0, 1, 0])
+    }
+}
+"""
+)
+
+# Blackjack's basic "stick from 17": hit below it, and on a soft hand below 18.
+BLACKJACK = (
+    """task blackjack {
+    env     = gym("Blackjack-v1")
+    input x = obs as [player, dealer, usable_ace]
+    actions = [stick, hit]
+}
+"""
+    + GRAMMAR
+    + """
+tree from_17 {
+    fallback {
+        seq {
+            affine(x, w = [1, 0, -1], b = -16.5)
+            constant(a = [1, 0])
+        }
+        constant(a = [0, 1])
+    }
+}
+"""
+)
+
+
+@pytest.fixture(scope="module")
+def frozenlake():
+    return load_text(FROZENLAKE, "frozenlake.bt")
+
+
+@pytest.fixture(scope="module")
+def blackjack():
+    return load_text(BLACKJACK, "blackjack.bt")
+
+
+def check_output(text: str, tmp_path) -> list:
+    (tmp_path / "task.bt").write_text(text, encoding="utf-8")
+    result = CliRunner().invoke(main, ["check", str(tmp_path / "task.bt")])
+    assert result.exit_code == 0, result.output
+    return result.output.splitlines()
+
+
+def test_a_discrete_or_tuple_observation_reads_as_the_vector_of_its_entries(frozenlake, blackjack, tmp_path):
+    assert frozenlake.task.obs_shape == (1,) and frozenlake.task.input("x").width == 16
+    assert blackjack.task.obs_shape == (3,) and [f.key for f in blackjack.task.obs_fields] == [0, 1, 2]
+    assert list(btc.input_vector(blackjack, (15, 10, 1))) == [15.0, 10.0, 1.0]
+    assert list(btc.input_vector(frozenlake, 2)) == [1.0 if i == 2 else 0.0 for i in range(16)]
+    lines = check_output(BLACKJACK, tmp_path)
+    assert lines[1] == "task blackjack: Blackjack-v1, observation (int, int, int), read as vec[3], 2 discrete actions (stick, hit)"
+    lines = check_output(FROZENLAKE, tmp_path)
+    assert lines[1] == (
+        "task frozenlake: FrozenLake-v1, observation a Discrete's int, read as vec[1], 4 discrete actions (left, down, right, up)"
+    )
+
+
+def test_the_trees_play_their_tasks(frozenlake, blackjack):
+    score = btc.evaluate(frozenlake, episodes=3)
+    assert score.success_rate == 1.0 and score.lengths == [6, 6, 6]
+    cards = btc.evaluate(blackjack, episodes=2000)
+    assert -0.2 < cards.mean < 0.0  # the basic strategy's house edge is a few percent
+
+
+def test_a_tuple_with_an_entry_btc_cannot_read_is_refused():
+    class Cards(gym.Env):
+        observation_space = gym.spaces.Tuple((gym.spaces.Discrete(3), gym.spaces.MultiBinary(2)))
+        action_space = gym.spaces.Discrete(2)
+
+    gym.register("btc-test/Cards-v0", entry_point=Cards)
+    text = 'task cards {\n    env     = gym("btc-test/Cards-v0")\n    input x = obs\n}\n' + GRAMMAR
+    with pytest.raises(CompileError) as e:
+        load_text(text, "cards.bt")
+    assert str(e.value).startswith(
+        "cards.bt:2:15: error: btc-test/Cards-v0's observation space is Tuple(Discrete(3), MultiBinary(2)); "
+        "btc reads a tuple of Box and Discrete spaces, and entry 1 is MultiBinary(2)"
+    )
+
+
+def interpreter_steps(program, episodes: int) -> list:
+    return es.interpreter_actions(program, program.task.env_id, episodes, **program.task.env_kwargs)
+
+
+def python_policy(program, tmp_path, name: str):
+    files = export(program, program.trees[0], "python", name=name)
+    (tmp_path / f"{name}.py").write_text(files[f"{name}.py"], encoding="utf-8")
+    spec = importlib.util.spec_from_file_location(name, tmp_path / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.Policy()
+
+
+@pytest.mark.parametrize("which", ["frozenlake", "blackjack"])
+def test_python_export_takes_the_raw_observation(which, request, tmp_path):
+    program = request.getfixturevalue(which)
+    policy = python_policy(program, tmp_path, f"{which}_policy")
+    steps = interpreter_steps(program, 30)
+    policy.reset()
+    assert [policy.act(obs) for obs, _ in steps] == [a for _, a in steps]
+
+
+@es.needs_gcc
+@pytest.mark.parametrize("which", ["frozenlake", "blackjack"])
+def test_c_export_takes_the_entries_as_ints(which, request, tmp_path):
+    program = request.getfixturevalue(which)
+    files = export(program, program.trees[0], "c", name=which)
+    for name, text in files.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    entries = len(program.task.obs_fields)
+    params = ", ".join(f"int obs_{i}" for i in range(entries))
+    assert f"int {which}_act({which}_state *s, {params});" in files[f"{which}.h"]
+    lib_path = tmp_path / f"lib{which}.so"
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-shared", "-fPIC"]
+    subprocess.run(["gcc", *flags, "-o", str(lib_path), str(tmp_path / f"{which}.c"), "-lm"], check=True, capture_output=True)
+    lib = ctypes.CDLL(str(lib_path))
+    act = getattr(lib, f"{which}_act")
+    act.argtypes = [ctypes.c_void_p] + [ctypes.c_int] * entries
+    act.restype = ctypes.c_int
+    state = ctypes.create_string_buffer(4096)
+    getattr(lib, f"{which}_reset")(state)
+    steps = interpreter_steps(program, 30)
+    ints = lambda obs: [int(obs)] if entries == 1 else [int(v) for v in obs]  # noqa: E731
+    assert [act(state, *ints(obs)) for obs, _ in steps] == [a for _, a in steps]
+
+
+def test_btcpp_export_observes_the_entries(blackjack):
+    header = export(blackjack, blackjack.trees[0], "btcpp", name="bj")["bj_nodes.hpp"]
+    assert "void observe(int obs_0, int obs_1, int obs_2)" in header
+
+
+def test_synthesis_trains_on_a_tuple_observation():
+    result = btc.synthesize(load_text(BLACKJACK, "blackjack.bt"), search=2048, finetune=1024, eval_episodes=20)
+    assert result.score.episodes == 20 and -1.0 <= result.score.mean <= 1.0
+    assert btc.evaluate(result, episodes=20).returns == result.score.returns
