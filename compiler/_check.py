@@ -46,6 +46,7 @@ class Program:
     task_text: str = ""
     synth_span: Span | None = None
     synth_spans: dict = field(default_factory=dict)  # setting name -> Span of its value in the synth block
+    env_span: Span | None = None  # the task's env = gym(...) expression
     library: Library | None = None  # named constants and functions
     library_texts: list = field(default_factory=list)  # their definitions (std imports as import lines), for output
     skills: dict = field(default_factory=dict)  # name -> SkillSpec, in the file's order
@@ -159,6 +160,7 @@ class Checker:
             task_text=slice_text(source, task_block.span) if task_block else "",
             synth_span=synth_block.span if synth_block else None,
             synth_spans=setting_spans(synth_block),
+            env_span=next((s.value.span for s in task_block.settings if s.name.id == "env"), None) if task_block else None,
             library=self.library,
             library_texts=self.library_texts,
             skills=dict(self.library.skills),

@@ -29,6 +29,7 @@ def check_task(block: ast.TaskBlock, templates: dict) -> Task:
     adapter, env_id, kwargs, env = _env(settings["env"].value)
     try:
         obs_space, act_space = env.observation_space, env.action_space
+        step_limit = declared_step_limit(env)
         info = _step_info(env, env_id, settings["env"].value.span) if block.reports else {}
     finally:
         env.close()
@@ -40,8 +41,30 @@ def check_task(block: ast.TaskBlock, templates: dict) -> Task:
     reports = _reports(block, obs_shape, fields, inputs, info)
     fallback = templates["constant"].instantiate((), action)
     return Task(
-        block.name.id, env_id, kwargs, obs_shape, inputs, action, success, adapter, constant=fallback, obs_fields=fields, reports=reports
+        block.name.id,
+        env_id,
+        kwargs,
+        obs_shape,
+        inputs,
+        action,
+        success,
+        adapter,
+        constant=fallback,
+        obs_fields=fields,
+        reports=reports,
+        step_limit=step_limit,
     )
+
+
+def declared_step_limit(env) -> int | None:
+    """The most steps an episode of ``env`` takes, where the environment says: gymnasium's
+    ``max_episode_steps`` (its TimeLimit), or an episode limit of the environment's own
+    (MiniGrid's ``max_steps``)."""
+    limit = env.spec.max_episode_steps if env.spec is not None else None
+    own = getattr(env.unwrapped, "max_steps", None)
+    if limit is None and isinstance(own, int):
+        limit = own
+    return int(limit) if limit else None
 
 
 EPISODE_VALUES = ("episode_return", "episode_length")  # what a report reads besides obs, the inputs and info

@@ -25,7 +25,22 @@ def program_warnings(program, config: SynthConfig | None = None) -> list:
         w = action_warning(program.grammar, config.depth, program.task, spans.get("depth"))
         if w is not None:
             out.append(w)
+    if program.task is not None and program.task.step_limit is None:
+        out.append(step_limit_warning(program.task, program.env_span, program.path))
     return out
+
+
+def step_limit_warning(task, span, path: str) -> CompileWarning:
+    """An environment that declares no step limit ends an episode only when it ends it
+    itself: a tree that never reaches the goal (a deterministic one walking into a wall)
+    would tick for ever in ``btc eval`` and in synthesis's evaluations."""
+    return CompileWarning(
+        span,
+        f"{task.env_id} declares no step limit, so an episode ends only when the environment ends it: a tree that never "
+        f"reaches the end would tick for ever in btc eval and in synthesis's evaluations; add max_episode_steps = N to gym(...) "
+        f"(gymnasium's TimeLimit)",
+        path,
+    )
 
 
 def setting_warnings(config: SynthConfig, spans: dict, path: str) -> list:

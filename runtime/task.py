@@ -156,6 +156,9 @@ class Task:
     obs_fields: tuple = ()
     # ``report NAME = EXPR`` lines: episode metrics btc eval shows besides the return
     reports: tuple = ()
+    # the most steps an episode takes, as the environment declares it (gymnasium's
+    # max_episode_steps, or MiniGrid's own max_steps); None: it declares none
+    step_limit: int | None = None
 
     def input(self, name: str) -> Input:
         return next(i for i in self.inputs if i.name == name)

@@ -88,7 +88,7 @@ def check_output(text: str, tmp_path) -> list:
     (tmp_path / "task.bt").write_text(text, encoding="utf-8")
     result = CliRunner().invoke(main, ["check", str(tmp_path / "task.bt")])
     assert result.exit_code == 0, result.output
-    return result.output.splitlines()
+    return result.stdout.splitlines()
 
 
 def test_a_discrete_or_tuple_observation_reads_as_the_vector_of_its_entries(frozenlake, blackjack, tmp_path):
