@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from btc.runtime import expr as ir
+from btc.runtime.task import keyed
 
 from . import ast
 from ._source import CompileError
@@ -39,12 +40,12 @@ def describe_obs(task) -> str:
     fields = task.obs_fields
     if not fields:
         return describe(task.obs_shape)
-    part = lambda f: "int" if f.dtype == "discrete" else describe(f.shape)  # noqa: E731
-    if any(isinstance(f.key, str) for f in fields):
+    if keyed(fields):
         return "{" + ", ".join(f'"{f.key}": {describe(f.shape)}' for f in fields) + "}"
     if fields[0].key is None:
         return f"a Discrete's int, read as {describe(task.obs_shape)}"
-    return "(" + ", ".join(part(f) for f in fields) + f"), read as {describe(task.obs_shape)}"
+    entries = ", ".join("int" if f.dtype == "discrete" else describe(f.shape) for f in fields)
+    return f"({entries}), read as {describe(task.obs_shape)}"
 
 
 @dataclass(eq=False)

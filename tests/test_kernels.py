@@ -11,7 +11,7 @@ from conftest import EXAMPLES
 
 from btc._kernels import _has_avx2
 
-needs_avx2 = pytest.mark.skipif(not _has_avx2(), reason="the CPU has no AVX2 kernels to pin")
+CAPABILITY = "import btc, torch; print(torch.backends.cpu.get_cpu_capability())"
 
 
 def run(code: str, **env: str) -> str:
@@ -19,15 +19,17 @@ def run(code: str, **env: str) -> str:
     return subprocess.run([sys.executable, "-c", code], env=environ, capture_output=True, text=True, check=True).stdout.strip()
 
 
-@needs_avx2
-def test_importing_btc_pins_the_avx2_kernels():
-    assert run("import btc, torch; print(torch.backends.cpu.get_cpu_capability())") == "AVX2"
+def test_importing_btc_pins_the_avx2_kernels_where_the_cpu_has_them():
+    if not _has_avx2():  # an ARM or pre-2015 CPU: PyTorch would run AVX2 kernels anyway, and crash
+        assert run("import btc, os; print(os.environ.get('ATEN_CPU_CAPABILITY'))") == "None"
+        return
+    assert run(CAPABILITY) == "AVX2"
     # in time even when torch came first, as long as no tensor operation ran before btc
     assert run("import torch, btc; print(torch.backends.cpu.get_cpu_capability())") == "AVX2"
 
 
 def test_a_capability_the_user_set_wins():
-    assert run("import btc, torch; print(torch.backends.cpu.get_cpu_capability())", ATEN_CPU_CAPABILITY="default") == "DEFAULT"
+    assert run(CAPABILITY, ATEN_CPU_CAPABILITY="default") == "DEFAULT"
 
 
 SYNTH = f"""
@@ -38,8 +40,11 @@ print(hashlib.sha256(repr(rows).encode()).hexdigest())
 """
 
 
-@pytest.mark.skipif(run("import torch; print(torch.backends.cpu.get_cpu_capability())") != "AVX512", reason="needs an AVX-512 CPU")
-def test_on_an_avx512_cpu_the_tree_is_the_avx2_one_not_the_native_one():
-    pinned, avx2, native = (run(SYNTH, **env) for env in ({}, {"ATEN_CPU_CAPABILITY": "avx2"}, {"ATEN_CPU_CAPABILITY": "avx512"}))
+def test_training_follows_the_avx2_kernels_and_on_an_avx512_cpu_not_the_native_ones():
+    if not _has_avx2():
+        pytest.skip("the CPU has no AVX2 kernels to pin")
+    pinned, avx2 = run(SYNTH), run(SYNTH, ATEN_CPU_CAPABILITY="avx2")
     assert pinned == avx2
-    assert native != avx2, "the AVX-512 kernels trained as the AVX2 ones: this check no longer shows the pin matters"
+    if run("import torch; print(torch.backends.cpu.get_cpu_capability())") == "AVX512":  # the native kernels differ only here
+        native = run(SYNTH, ATEN_CPU_CAPABILITY="avx512")
+        assert native != avx2, "the AVX-512 kernels trained as the AVX2 ones: this check no longer shows the pin matters"
