@@ -126,19 +126,22 @@ def test_same_seed_same_result():
     assert not all(torch.equal(a[1][k], c[1][k]) for k in a[1])
 
 
-def test_alternation_steps_one_group_at_a_time():
+def test_alternation_steps_one_group_at_a_time(monkeypatch):
     """With ``alternate`` = 1 the first minibatch step moves θ only, the second ω only."""
+    from btc.runtime.train import ppo
+
     prog, tr = trainer(CARTPOLE, envs=2, rollout=16, steps=32, epochs=1, minibatches=2, alternate=1, anneal=0)
     omega0 = tr.model.omega.detach().clone()
     theta0 = [p.detach().clone() for p in tr.model.node_parameters()]
     seen = []
-    original = tr.opt_omega.step
+    original = ppo.adam_step
 
-    def spy(*args, **kwargs):
-        seen.append((torch.equal(tr.model.omega, omega0), [torch.equal(p, q) for p, q in zip(tr.model.node_parameters(), theta0)]))
-        return original(*args, **kwargs)
+    def spy(opt):
+        if opt is tr.opt_omega:
+            seen.append((torch.equal(tr.model.omega, omega0), [torch.equal(p, q) for p, q in zip(tr.model.node_parameters(), theta0)]))
+        return original(opt)
 
-    tr.opt_omega.step = spy
+    monkeypatch.setattr(ppo, "adam_step", spy)
     list(tr.run())
     assert len(seen) == 1  # ω stepped once, on the second minibatch
     omega_untouched, theta_same = seen[0]
@@ -289,11 +292,13 @@ def test_a_critic_fitted_apart_learns_the_returns_faster():
     assert critic_error(16, 0) < 0.5 * critic_error(0, 0)
 
 
-def test_without_an_architecture_rate_theta_steps_every_minibatch():
+def test_without_an_architecture_rate_theta_steps_every_minibatch(monkeypatch):
+    from btc.runtime.train import ppo
+
     prog, tr = trainer(CARTPOLE, envs=2, rollout=16, steps=32, epochs=1, minibatches=2, arch_lr=0, anneal=0)
     steps = []
-    original = tr.opt_theta.step
-    tr.opt_theta.step = lambda *a, **k: steps.append(1) or original(*a, **k)
+    original = ppo.adam_step
+    monkeypatch.setattr(ppo, "adam_step", lambda opt: (opt is tr.opt_theta and steps.append(1)) or original(opt))
     omega0 = tr.model.omega.detach().clone()
     list(tr.run())
     assert len(steps) == 2 and torch.equal(tr.model.omega, omega0)
@@ -449,3 +454,41 @@ def test_an_environment_that_returns_nan_stops_training_at_that_step():
         assert e.step == 20  # each env's first ten steps were finite
     else:
         raise AssertionError("no NonFinite")
+
+
+def test_the_lean_adam_step_and_clipping_are_torchs_bit_for_bit():
+    """runtime/train/optim.py performs torch's foreach Adam and clip_grad_norm_ by hand;
+    over steps with changing rates, a frozen parameter and one group's grads absent, the
+    parameters, optimizer states and norms are identical to torch's own."""
+    from torch import nn
+
+    from btc.runtime.train.optim import adam_step, clip_grad_norm, zero_grad
+
+    gen = torch.Generator().manual_seed(0)
+    shapes = [(3, 5), (5,), (), (2, 1, 4)]
+    ours = [nn.Parameter(torch.randn(s, generator=gen)) for s in shapes]
+    theirs = [nn.Parameter(p.detach().clone()) for p in ours]
+    opt_ours = torch.optim.Adam(ours, lr=0.01, eps=1e-5, foreach=True)
+    opt_theirs = torch.optim.Adam(theirs, lr=0.01, eps=1e-5, foreach=True)
+    for step in range(40):
+        grads = [torch.randn(s, generator=gen) * (10.0 if step % 7 == 0 else 0.1) for s in shapes]
+        frozen = step % 5 == 3  # the second parameter sits this step out
+        for opt in (opt_ours, opt_theirs):
+            opt.param_groups[0]["lr"] = 0.01 * (1 - step / 40)
+        zero_grad(ours)
+        opt_theirs.zero_grad(set_to_none=True)
+        for params in (ours, theirs):
+            for i, (p, g) in enumerate(zip(params, grads)):
+                if not (frozen and i == 1):
+                    p.grad = g.clone()
+        n_ours = clip_grad_norm(ours, 0.5)
+        n_theirs = nn.utils.clip_grad_norm_(theirs, 0.5, foreach=True)
+        assert torch.equal(n_ours, n_theirs)
+        adam_step(opt_ours)
+        opt_theirs.step()
+        for a, b in zip(ours, theirs):
+            assert torch.equal(a, b)
+    for a, b in zip(ours, theirs):
+        sa, sb = opt_ours.state[a], opt_theirs.state[b]
+        assert sa.keys() == sb.keys() and all(torch.equal(sa[k], sb[k]) and sa[k].dtype == sb[k].dtype for k in sa)
+    assert float(clip_grad_norm([nn.Parameter(torch.zeros(2))], 0.5)) == 0.0  # no gradient at all

@@ -53,6 +53,7 @@ from .checkpoint import CheckpointError
 from .config import SynthConfig
 from .finite import NonFinite, culprit, finite, gradient_culprit, kinds
 from .noise import colored_step
+from .optim import adam_step, clip_grad_norm, zero_grad
 from .soft import SoftGraph, _batch_size
 from .torch_ops import torch_ops
 
@@ -384,6 +385,7 @@ class PPOTrainer:
         sums = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "approx_kl": 0.0}
         count = 0
         theta, omega = self.model.node_parameters(), self.model.arch_parameters()
+        all_params = theta + omega + list(self.critic.parameters())
         steps = self._step_scales(inputs, hist) if cfg.precondition else None
         try:
             for _ in range(cfg.epochs):
@@ -420,21 +422,20 @@ class PPOTrainer:
                         mb_inputs = {name: v[b] for name, v in inputs.items()}
                         what, node = culprit(self.model, mb_inputs, {key: v[b] for key, v in hist.items()})
                         raise NonFinite(f"the PPO loss is {kinds(loss.detach())} ({what})", step, node)
-                    for opt in (self.opt_theta, self.opt_omega, self.opt_critic):
-                        opt.zero_grad(set_to_none=True)
+                    zero_grad(all_params)
                     loss.backward()
                     groups = [] if cfg.critic_minibatches else [(self.opt_critic, list(self.critic.parameters()))]
                     if phase != 1:
                         groups.append((self.opt_theta, theta))
                     if phase != 0:
                         groups.append((self.opt_omega, omega))
-                    norms = [nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True) for _, params in groups]
+                    norms = [clip_grad_norm(params, cfg.grad_clip) for _, params in groups]
                     if not all(torch.isfinite(n) for n in norms):  # before any step: the parameters stay finite
                         what, node = gradient_culprit(self.model)
                         raise NonFinite(what, step, node)
                     before = [p.detach().clone() for p in theta[: len(steps)]] if steps and phase != 1 else []
                     for opt, _ in groups:
-                        opt.step()
+                        adam_step(opt)
                     if before and steps:
                         with torch.no_grad():
                             for p, old, scale in zip(theta, before, steps):
@@ -513,13 +514,13 @@ class PPOTrainer:
             for j in range(0, size - mb + 1, mb):
                 b = perm[j : j + mb]
                 loss = 0.5 * ((self._critic(obs[b]).squeeze(-1) - returns[b]) ** 2).mean()
-                self.opt_critic.zero_grad(set_to_none=True)
+                zero_grad(params)
                 loss.backward()
-                if not torch.isfinite(nn.utils.clip_grad_norm_(params, cfg.grad_clip, foreach=True)):
+                if not torch.isfinite(clip_grad_norm(params, cfg.grad_clip)):
                     raise NonFinite(
                         f"the critic's loss or gradient is {kinds(loss.detach())} (returns up to {float(returns.abs().max()):.3g})", step
                     )
-                self.opt_critic.step()
+                adam_step(self.opt_critic)
                 total, count = total + float(loss.detach()), count + 1
         return total / max(count, 1)
 
