@@ -307,6 +307,31 @@ def test_without_an_architecture_rate_theta_steps_every_minibatch(monkeypatch):
 # ---- precondition and normalize ------------------------------------------------------------
 
 
+PARAMETER_FREE = (
+    """condition leaning(x: vec) { return x[2] }
+action right() { return [0, 1] }
+action toward(x: vec) { return [-x[2], x[2]] }
+"""
+    + TASKS["cartpole"]
+    + """grammar {
+    BT   := fallback(Cond, Act, Act) | Act
+    Cond := affine(x) | leaning(x)
+    Act  := constant() | right() | toward(x)
+}
+"""
+)
+
+
+def test_nodes_without_parameters_train_beside_preconditioned_ones():
+    """A node with no ``param`` has nothing to precondition: its group is skipped (it
+    used to crash the effect measurement), and the other nodes' parameters still step."""
+    prog, tr = trainer(PARAMETER_FREE, envs=2, rollout=16, steps=64, precondition=1)
+    theta0 = [p.detach().clone() for p in tr.model.node_parameters()]
+    assert any(not len(tr.model.theta_group(g)) for g in range(len(tr.model.site_groups)))
+    list(tr.run())
+    assert not all(torch.equal(p, q) for p, q in zip(tr.model.node_parameters(), theta0))
+
+
 def test_moments_match_numpy_over_uneven_batches():
     from btc.runtime.train.ppo import Moments
 

@@ -488,6 +488,8 @@ class PPOTrainer:
         squares = []
         for g in range(len(model.site_groups)):
             group = model.theta_group(g)
+            if not len(group):  # a node without parameters: nothing to scale
+                continue
             expanded = {
                 name: p.detach().reshape(p.shape[0], 1, *p.shape[1:]).expand(p.shape[0], n, *p.shape[1:]).clone().requires_grad_(True)
                 for name, p in group.items()
