@@ -321,11 +321,15 @@ class Policy:
     """The tick interpreter as a policy for your own gymnasium loop::
 
         policy = btc.Policy(btc.load("out/cartpole.bt"))
+        env = gym.make("CartPole-v1")  # or policy.make_env()
         obs, _ = env.reset(seed=0); policy.reset()
         action = policy.act(obs)
 
     ``reset()`` at each episode's start (it clears history features), ``act(obs)`` each
-    step: the action in the environment's own format."""
+    step.  Like the exported Python module's ``Policy``, ``act`` takes the observation as
+    the environment gives it (a dictionary, a Discrete's integer, a tuple, a Box's array;
+    the flat vector is accepted too) and returns the environment's own action: a task
+    that acts through ``subset(...)`` of a discrete space gets the environment's index."""
 
     def __init__(self, obj: Treelike, tree: str | None = None):
         self.program, self.tree = resolve(obj, tree)
@@ -335,33 +339,31 @@ class Policy:
         self._policy.reset()
 
     def act(self, obs: Any) -> Any:
-        return self._policy.act(obs)
+        task = self.program.task
+        action = self._policy.act(_flat_observation(task, obs))
+        return task.action.env_action(action) if task.action.discrete else action
 
     def make_env(self, **kwargs: Any) -> Any:
-        """The task's environment (gymnasium), e.g. ``make_env(render_mode="human")``."""
-        assert self.program.task is not None  # a program with a tree has a task
-        return self.program.task.make_env(**kwargs)
+        """The task's environment as gymnasium makes it (the task's ``gym(...)`` keyword
+        arguments, updated by ``kwargs``, e.g. ``make_env(render_mode="human")``): its
+        observations and actions are what :meth:`act` takes and returns."""
+        from btc.runtime.envs import make_env
+
+        task = self.program.task
+        assert task is not None  # a program with a tree has a task
+        return make_env(task.adapter, task.env_id, {**task.env_kwargs, **kwargs})
 
 
-def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
-    """What the tree's conditions read for one observation, as one float vector (numpy):
-    every input of ``program``'s task, in order, its components flattened (the names
-    ``btc.show`` writes, ``program.task.inputs[i].components``).  ``obs`` is the
-    observation as the environment gives it: a dictionary observation as gymnasium returns
-    it (e.g. MiniGrid's ``image``/``direction``/``mission``), a Discrete's integer or a
-    tuple (Blackjack's), or the flat vector of ``Policy.make_env``'s environment.  For training another learner on the same
-    features (``benchmarks/minigrid.py``'s PPO-abs)."""
+def _flat_observation(task: Any, obs: Any) -> Any:
+    """One observation as the runtime's flat float vector: a dictionary, tuple or
+    Discrete observation as gymnasium gives it is flattened; a vector of the task's shape
+    is taken as it is."""
     from collections.abc import Mapping
 
     import numpy as np
 
     from btc.runtime.task import flatten_obs, keyed
 
-    if not isinstance(program, Program):
-        program = load(program)
-    task = program.task
-    if task is None:
-        raise CompileError(None, "no task block: the input vector is the task's inputs", path=program.path)
     if isinstance(obs, Mapping):
         if not task.obs_fields:
             raise ValueError(f"{task.name} reads a Box observation, not a dictionary")
@@ -371,6 +373,25 @@ def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
     flat = np.asarray(obs, dtype=np.float64)
     if flat.shape != tuple(task.obs_shape):
         raise ValueError(f"one observation of {task.name} has shape {tuple(task.obs_shape)}, not {flat.shape}")
+    return flat
+
+
+def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
+    """What the tree's conditions read for one observation, as one float vector (numpy):
+    every input of ``program``'s task, in order, its components flattened (the names
+    ``btc.show`` writes, ``program.task.inputs[i].components``).  ``obs`` is the
+    observation as the environment gives it: a dictionary observation as gymnasium returns
+    it (e.g. MiniGrid's ``image``/``direction``/``mission``), a Discrete's integer or a
+    tuple (Blackjack's), or the flat vector of them.  For training another learner on the same
+    features (``benchmarks/minigrid.py``'s PPO-abs)."""
+    import numpy as np
+
+    if not isinstance(program, Program):
+        program = load(program)
+    task = program.task
+    if task is None:
+        raise CompileError(None, "no task block: the input vector is the task's inputs", path=program.path)
+    flat = _flat_observation(task, obs)
     values = task.input_values(flat)
     return np.concatenate([np.asarray(values[i.name], dtype=np.float64).reshape(-1) for i in task.inputs])
 

@@ -98,6 +98,58 @@ def test_policy_in_a_plain_gymnasium_loop_scores_what_evaluate_scores():
     assert score.returns == returns and score.env_id == "CartPole-v1" and score.seed == 10
 
 
+def play(policy, env, seeds) -> list:
+    returns = []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(policy.act(obs))
+            total, done = total + float(reward), terminated or truncated
+        returns.append(total)
+    return returns
+
+
+SUBSET_MOUNTAINCAR = """task mc {
+    env     = gym("MountainCar-v0")
+    input x = obs as [position, velocity]
+    actions = subset(go_left = 0, go_right = 2)
+}
+tree swing {
+    fallback {
+        seq { affine(x, w = [0, 1], b = 0) constant(a = [0, 1]) }
+        constant(a = [1, 0])
+    }
+}
+"""
+
+
+@pytest.mark.parametrize("case", ["minigrid", "subset", "discrete"])
+def test_policy_takes_the_environments_own_observations_and_returns_its_actions(case):
+    """``Policy.act`` reads what ``gym.make`` gives (MiniGrid's dictionary, FrozenLake's
+    integer) and returns the environment's action (``subset``: the environment's index,
+    go_right = 2), so a plain loop scores what ``btc.evaluate`` scores; ``make_env`` is
+    that plain environment."""
+    if case == "minigrid":
+        program, env_id, seeds = btc.load(EXAMPLES / "minigrid_hand.bt"), "MiniGrid-SimpleCrossingS9N1-v0", range(2)
+    elif case == "subset":
+        program, env_id, seeds = btc.loads(SUBSET_MOUNTAINCAR, "mc.bt"), "MountainCar-v0", range(2)
+    else:
+        from test_obs_spaces import FROZENLAKE
+
+        program, env_id, seeds = btc.loads(FROZENLAKE, "frozenlake.bt"), "FrozenLake-v1", range(3)
+    import minigrid  # noqa: F401  (registers the MiniGrid ids with gymnasium)
+
+    policy = btc.Policy(program)
+    returns = play(policy, gym.make(env_id, **program.task.env_kwargs), seeds)
+    assert returns == btc.evaluate(program, episodes=len(seeds), seed=0).returns == play(policy, policy.make_env(), seeds)
+    if case == "subset":
+        assert returns[0] > -200  # it swings up: go_right reached the environment as 2, not 1 ("no push")
+        assert policy.act(np.array([-0.5, 0.01])) == 2
+    assert policy.make_env().spec.id == env_id
+
+
 def test_export_returns_the_files_and_writes_them_when_asked(tmp_path):
     program = btc.load(HAND)
     files = btc.export(program, "python")
