@@ -108,7 +108,7 @@ class Synthesis:
         from btc.compiler._outputs import write_outputs
 
         directory = os.fspath(directory)
-        refuse_nonempty(directory, force)
+        check_output_dir(directory, force)
         paths = write_outputs(directory, self, command or self.command())
         if self.checkpoint is not None and not self.interrupted and os.path.exists(self.checkpoint):
             os.remove(self.checkpoint)
@@ -123,9 +123,18 @@ class Synthesis:
         return " ".join(parts)
 
 
-def refuse_nonempty(directory: str, force: bool, flag: str = "force=True") -> None:
+def check_output_dir(directory: str, force: bool, flag: str = "force=True") -> None:
+    """Refuse, before anything is written, an output directory that holds other files
+    (unless ``force``) or that cannot be made (a file on its path, no permission)."""
     if not force and os.path.isdir(directory) and os.listdir(directory):
         raise CompileError(None, f"{directory} is not empty: choose another directory, or pass {flag} to replace btc's files there")
+    existing = os.path.abspath(directory)
+    while not os.path.exists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        raise CompileError(None, f"cannot make the output directory {directory}: {existing} is a file")
+    if not os.access(existing, os.W_OK):
+        raise CompileError(None, f"cannot make the output directory {directory}: {existing} is not writable")
 
 
 def synthesize(
@@ -210,7 +219,7 @@ def sweep(
     if not isinstance(program, Program):
         program = load(program)
     directory = os.fspath(out)
-    refuse_nonempty(directory, force)
+    check_output_dir(directory, force)
     if isinstance(seeds, str):
         seeds = parse_seeds(seeds)
     seeds = list(seeds)

@@ -187,7 +187,7 @@ def _env(node):
         env = gym.make(env_id, **kwargs)
     except Exception as e:  # gymnasium raises many kinds for bad keyword arguments
         span = node.keywords[0].span if node.keywords else node.span
-        raise CompileError(span, f"gym.make('{env_id}') failed: {e}") from None
+        raise CompileError(span, make_failed(env_id, e)) from None
     if node.keywords:
         _step_once(env, env_id, node)
     return "gym", env_id, kwargs, env
@@ -217,11 +217,20 @@ def _literal(node):
         return node.id == "true"
     if isinstance(node, ast.Name) and node.id == "none":
         return None
+    if isinstance(node, ast.Vector) and not _numeric(node):  # e.g. FrozenLake's desc = ["SFFF", "FHFH", …]
+        return [_literal(item) for item in node.items]
     value = constant(node, "an environment's keyword argument")
     if value.shape == ():
         v = float(value)
         return int(v) if isinstance(node, ast.Number) and v == int(v) and "." not in node.text and "e" not in node.text.lower() else v
     return value.tolist()
+
+
+def _numeric(node) -> bool:
+    """Does a list hold numbers only (a constant array), not strings or true/false/none?"""
+    if isinstance(node, ast.Vector):
+        return all(_numeric(item) for item in node.items)
+    return not isinstance(node, ast.String) and not (isinstance(node, ast.Name) and node.id in ("true", "false", "none"))
 
 
 def _action_space(space, env_id: str, settings: dict) -> ActionSpace:
@@ -373,6 +382,14 @@ def unknown_env(env_id: str) -> str | None:
     return f"unknown gymnasium environment '{env_id}'" + (suggest(name, gym.registry.keys()) or "; see gymnasium.registry for the ids")
 
 
+def make_failed(env_id: str, error: Exception) -> str:
+    """The message for a ``gym.make`` that raised: a lookup's bare key (FrozenLake's
+    ``map_name = "5x5"`` raises KeyError('5x5')) says what it is."""
+    if isinstance(error, LookupError):
+        return f"gym.make('{env_id}') failed: {type(error).__name__} {error} (a keyword argument names something the environment does not have)"
+    return f"gym.make('{env_id}') failed: {error}"
+
+
 def check_env_override(task: Task, env: str) -> Task:
     """``btc eval --env ENV``: ENV is a gymnasium id, or the language's own env expression
     ``gym("ID", key = value, …)`` (its mistakes located in the --env text).  The other
@@ -390,14 +407,17 @@ def check_env_override(task: Task, env: str) -> Task:
         _, env_id, kwargs, made = _env(node)
         span = node.span
         made.close()
-    else:
-        env_id, kwargs = env, dict(task.env_kwargs)
+    else:  # a bare id is gym.make(ID) itself: the task's keyword arguments are its environment's
+        env_id, kwargs = env, {}
         problem = unknown_env(env_id)
         if problem:
             raise CompileError(None, problem)
     import gymnasium as gym
 
-    made = gym.make(env_id, **kwargs)
+    try:
+        made = gym.make(env_id, **kwargs)
+    except Exception as e:  # gymnasium raises many kinds for bad keyword arguments
+        raise CompileError(span, make_failed(env_id, e)) from None
     try:
         obs, act = made.observation_space, made.action_space
         read = {k: (r.name, shape) for r in task.reports for k, shape in r.info_keys}

@@ -312,7 +312,7 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
     from ._report import ProgressLine, summary_text
 
     if not resume:
-        btc._api.refuse_nonempty(out, force, "--force")
+        btc._api.check_output_dir(out, force, "--force")  # before any training: the checkpoint goes there
     program = btc.load(file)
     overrides = _setting_values(sets)
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}

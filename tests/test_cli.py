@@ -69,6 +69,24 @@ def test_eval_env_with_other_spaces_is_a_user_error():
     assert result.output.endswith(", but task 'cartpole' reads vec[4]\n")
 
 
+def test_eval_env_as_a_bare_id_is_that_environment_without_the_tasks_keywords(tmp_path):
+    """``--env ID`` is ``gym.make(ID)``: the task's keyword arguments belong to its own
+    environment (they made MountainCar-v0 fail with an internal error, and kept
+    CartPole-v0 at this task's 100-step limit)."""
+    path = tmp_path / "short.bt"
+    path.write_text(
+        (EXAMPLES / "cartpole_hand.bt")
+        .read_text()
+        .replace('gym("CartPole-v1")', 'gym("CartPole-v1", sutton_barto_reward = true, max_episode_steps = 100)')
+    )
+    own = invoke("eval", str(path), "-n", "2")
+    assert own.exit_code == 0 and "0.00 ± 0.00 over 2 episodes, mean length 100.0" in own.output  # the task's keywords hold there
+    other = invoke("eval", str(path), "-n", "2", "--env", "CartPole-v0")
+    assert other.exit_code == 0 and other.output.startswith("cartpole on CartPole-v0: 200.00 ± 0.00 over 2 episodes")
+    wrong = invoke("eval", str(path), "--env", "MountainCar-v0")
+    assert wrong.exit_code == 1 and wrong.output.startswith("btc: error: MountainCar-v0's observations are Box(")
+
+
 def test_eval_file_without_tree():
     result = invoke("eval", str(EXAMPLES / "cartpole.bt"))
     assert result.exit_code == 1

@@ -182,3 +182,26 @@ def test_synthesis_trains_on_a_tuple_observation():
     result = btc.synthesize(load_text(BLACKJACK, "blackjack.bt"), search=2048, finetune=1024, eval_episodes=20)
     assert result.score.episodes == 20 and -1.0 <= result.score.mean <= 1.0
     assert btc.evaluate(result, episodes=20).returns == result.score.returns
+
+
+def test_a_list_of_strings_is_a_keyword_argument():
+    """FrozenLake's own map, ``desc = ["SF", "HG"]``: right from the start, then down to
+    the goal (a list of strings was refused as if it had to be numbers)."""
+    program = load_text(
+        """task tiny {
+    env     = gym("FrozenLake-v1", desc = ["SF", "HG"], is_slippery = false)
+    input x = obs[0] == [0, 1]
+    actions = [left, down, right, up]
+}
+tree right_then_down {
+    fallback {
+        seq { affine(x, w = [1, 0], b = -0.5) constant(a = [0, 0, 1, 0]) }
+        constant(a = [0, 1, 0, 0])
+    }
+}
+""",
+        "tiny.bt",
+    )
+    assert program.task.env_kwargs["desc"] == ["SF", "HG"]
+    score = btc.evaluate(program, episodes=2)
+    assert score.returns == [1.0, 1.0] and score.mean_length == 2

@@ -55,6 +55,12 @@ def test_user_mistakes_are_reported(tmp_path):
     r = runner.invoke(main, ["synth", str(deep), "-o", str(tmp_path / "o"), "--depth", "1"])
     assert r.exit_code == 1 and "needs depth 2" in r.output and "deep.bt:7:5" in r.output
     assert not (tmp_path / "o").exists()
+    (tmp_path / "afile").write_text("")
+    r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / "afile" / "sub"), "--search", "100"])
+    assert (
+        r.exit_code == 1
+        and r.output == f"btc: error: cannot make the output directory {tmp_path / 'afile' / 'sub'}: {tmp_path / 'afile'} is a file\n"
+    )
 
 
 def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
