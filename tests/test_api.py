@@ -204,6 +204,20 @@ def test_each_stage_reports_its_score_and_what_it_kept():
     )
 
 
+def test_a_stage_line_says_what_it_could_not_measure():
+    """A search in which no episode ended has no training return, and an evaluation the
+    budget ended inside scored nothing: the lines say so (they printed a bare "search:"
+    and "nan ± nan over 0 episodes")."""
+    from btc.runtime.evaluate import Score
+    from btc.runtime.train.pipeline import StageReport
+
+    unscored = Score(float("nan"), float("nan"), 0, 0.0, None, [])
+    assert StageReport("search").line() == "  search: no training episode ended"
+    assert StageReport("extract", hard=unscored, note="greedy()").line() == (
+        " extract: hard tree not scored: the budget ended inside its first episodes — greedy()"
+    )
+
+
 def test_a_search_that_saw_no_signal_says_so():
     """MountainCar pays -1 a step wherever a short random search goes and ends its episodes
     by the time limit only: nothing told the actions apart, and the search's report says

@@ -57,8 +57,12 @@ class StageReport:
         parts = [f"{self.stage:>8}:"]
         if self.soft is not None:
             parts.append(f"soft policy {self.soft:.2f} (training return)")
-        if self.hard is not None:
+        elif self.stage == "search":
+            parts.append("no training episode ended")
+        if self.hard is not None and self.hard.episodes:
             parts.append(f"hard tree {self.hard.mean:.2f} ± {self.hard.std:.2f} over {self.hard.episodes} episodes")
+        elif self.hard is not None:
+            parts.append("hard tree not scored: the budget ended inside its first episodes")
         if self.note:
             parts.append(f"— {self.note}")
         return " ".join(parts)
