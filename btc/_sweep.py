@@ -140,7 +140,7 @@ def run_trial(spec: dict) -> dict:
 def trial_command(program: Program, seed: int, settings: dict) -> str:
     """The ``btc synth`` command that reproduces a trial on its own."""
     name = os.path.basename(program.path)
-    sets = [f"--set {k}={v}" for k, v in settings.items()]
+    sets = [f"--set {k}={int(v) if isinstance(v, float) and v.is_integer() else v}" for k, v in settings.items()]
     return " ".join(["btc synth", name, f"--seed {seed}", *sets, "-o OUT"])
 
 

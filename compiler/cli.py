@@ -473,7 +473,7 @@ def sweep(file, seeds, out, force, sets, workers, ray_address, validation_episod
         else:
             how = "not scored"
         note = "" if trial.status == "ok" else f" — {trial.status}"
-        click.echo(f"trial {done[0]}/{total} ({trial.label}): {how}, {trial.seconds:.0f}s{note}", err=True)
+        click.echo(f"trial {trial.index} ({trial.label}): {how}, {trial.seconds:.0f}s{note} [{done[0]}/{total} done]", err=True)
 
     result = btc.sweep(
         program,

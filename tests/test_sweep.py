@@ -27,6 +27,14 @@ def test_seeds_are_numbers_and_ranges():
         parse_seeds("5-2")
 
 
+def test_a_trials_command_writes_whole_numbers_as_the_command_line_takes_them():
+    from btc._sweep import trial_command
+
+    program = btc.load(EXAMPLES / "cartpole.bt")
+    command = trial_command(program, 3, {"search": 1000.0, "lr": 0.02})
+    assert command == "btc synth cartpole.bt --seed 3 --set search=1000 --set lr=0.02 -o OUT"
+
+
 def rows(directory):
     with open(directory / "summary.csv") as f:
         return list(csv.DictReader(f))
@@ -62,7 +70,7 @@ def test_a_failing_trial_is_reported_and_the_sweep_exits_1(tmp_path):
     source.write_text(SHAKY + "grammar {\n    BT := seq(Cond, BT) | Act\n    Cond := shaky(x)\n    Act := constant()\n}\n")
     r = CliRunner().invoke(main, ["sweep", str(source), "--seeds", "0", "-o", str(tmp_path / "s"), "--set", "search=2000"])
     assert r.exit_code == 1, r.output
-    assert "trial 1/1 (seed = 0): not scored" in r.stderr
+    assert "trial 0 (seed = 0): not scored" in r.stderr and "[1/1 done]" in r.stderr  # numbered as summary.csv numbers it
     assert "stopped: the search stopped at environment step 24: condition 'shaky' gave nan on these states" in r.stderr
     assert rows(tmp_path / "s")[0]["status"].startswith("stopped: the search stopped at environment step 24")
 
