@@ -10,7 +10,7 @@ from btc.runtime.task import Task
 from btc.runtime.tree import Fallback, Leaf, Sequence
 
 from . import ast
-from ._exprs import ExprChecker, Scope, constant, describe, suggest
+from ._exprs import ExprChecker, Scope, component_reads, constant, describe, suggest
 from ._nodes import NodeTemplate
 from ._source import CompileError
 
@@ -54,7 +54,9 @@ def call_site(call: ast.Call, task: Task, templates: dict):
         if f not in bound:
             raise CompileError(call.span, f"missing argument '{f}' of '{name}'")
     scope_values = {i.name: ir.Ref(i.expr.shape, i.name, "input") for i in task.inputs}
-    checker = ExprChecker(Scope(scope_values, f"an argument of '{name}' (arguments read the task's inputs)"))
+    checker = ExprChecker(
+        Scope(scope_values, f"an argument of '{name}' (arguments read the task's inputs)", components=component_reads(task.inputs))
+    )
     args = {f: checker.check(bound[f]) for f in formals}
     shapes = {f: e.shape for f, e in args.items()}
     for formal in template.definition.formals:

@@ -92,14 +92,22 @@ class Scope:
     ``let``).  ``what`` says in error messages what kind of place this is.
     """
 
-    def __init__(self, values: dict, what: str, history: bool = False, functions=True, library: Library | None = None):
+    def __init__(
+        self, values: dict, what: str, history: bool = False, functions=True, library: Library | None = None, components: dict | None = None
+    ):
         self.values = values
+        self.components = components or {}  # an input's component name -> how to read it, e.g. "x[0]"
         self.what = what
         self.history = history  # are integral/prev allowed here?
         self.functions = functions
         self.library = library if library is not None else (LIBRARY.get() or Library())
         self.slots: list = []  # History nodes created, in order
         self.calling: tuple = ()  # the functions being inlined, innermost last
+
+
+def component_reads(inputs) -> dict:
+    """Each input component's name -> the expression that reads it (``x[0]``)."""
+    return {c: f"{i.name}[{k}]" for i in inputs for k, c in enumerate(i.components or ())}
 
 
 class ExprChecker:
@@ -131,6 +139,12 @@ class ExprChecker:
         value = self.scope.values.get(node.id)
         if value is None:
             value = self.scope.library.consts.get(node.id) if self.scope.functions else None
+        if value is None and node.id in self.scope.components:
+            raise CompileError(
+                node.span,
+                f"unknown name '{node.id}' in {self.scope.what}; it is the name printed trees give"
+                f" {self.scope.components[node.id]}: write {self.scope.components[node.id]}",
+            )
         if value is None:
             known = list(self.scope.values) + (list(self.scope.library.consts) if self.scope.functions else [])
             raise CompileError(node.span, f"unknown name '{node.id}' in {self.scope.what}" + suggest(node.id, known))
