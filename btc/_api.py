@@ -349,6 +349,7 @@ class Policy:
 
     def act(self, obs: Any) -> Any:
         task = self.program.task
+        assert task is not None  # a program with a tree has a task
         action = self._policy.act(_flat_observation(task, obs))
         return task.action.env_action(action) if task.action.discrete else action
 

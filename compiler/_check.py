@@ -8,13 +8,13 @@ from dataclasses import dataclass, field
 from importlib.resources import files
 
 from btc.runtime import expr as ir
-from btc.runtime.task import Task
+from btc.runtime.task import ActionSpace, Task
 from btc.runtime.train.config import SynthConfig
 from btc.runtime.tree import Tree
 
 from . import ast
 from ._call_check import CONTROL_NAMES, tree_node
-from ._exprs import LIBRARY, Library, constant
+from ._exprs import LIBRARY, Library, check_function_names, constant
 from ._grammar_check import Grammar, PCall, PControl, PSymbol, check_grammar, min_heights
 from ._nodes import NodeTemplate
 from ._parse import parse_bytes
@@ -118,6 +118,7 @@ class Checker:
         self.definitions: dict = {}  # name -> span of its definition
         self.library = Library()
         self.library_texts: list = []
+        self.user_functions: list = []  # names of the functions this file and its imports define
 
     def program(self, skills_only: bool = False) -> Program:
         token = LIBRARY.set(self.library)
@@ -149,6 +150,7 @@ class Checker:
                 raise CompileError(grammar_block.span, "a grammar needs a task block: the nodes' inputs come from it")
             grammar = check_grammar(grammar_block, task, synth, synth_block, self.templates)
         trees = self._trees(task)
+        self._check_uncalled(task)
         return Program(
             path=self.path,
             source=source,
@@ -226,6 +228,7 @@ class Checker:
                 self._define(item.name, "function")
                 self.library.functions[item.name.id] = item
                 if not from_stdlib:
+                    self.user_functions.append(item.name.id)
                     self.library_texts.append(slice_text(item.span.source, item.span))
                 continue
             if not isinstance(item, ast.NodeDef):
@@ -261,6 +264,16 @@ class Checker:
             where = "the standard library" if prev.source.path.startswith("<stdlib>") else f"{prev.source.path}:{prev.line}"
             raise CompileError(name.span, f"duplicate definition of {what} '{name.id}' (first defined in {where})")
         self.definitions[name.id] = name.span
+
+    def _check_uncalled(self, task: Task | None) -> None:
+        """The file's own definitions that no grammar or tree calls: what is wrong with
+        them whatever their arguments (an unknown name) is reported now, not at their first use."""
+        action = task.action if task is not None else ActionSpace(True, 2)
+        for template in self.templates.values():
+            if not template.from_stdlib and not template.used:
+                template.check_names(action)
+        for name in self.user_functions:
+            check_function_names(self.library.functions[name], self.library)
 
     @staticmethod
     def _check_function(item: ast.NodeDef) -> None:

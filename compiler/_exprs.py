@@ -85,6 +85,11 @@ def number(node: ast.Number) -> float:
     return node.value
 
 
+class NameMistake(CompileError):
+    """A mistake no argument sizes could avoid (an unknown name or function, history over
+    a parameter): reported even in a definition that nothing calls."""
+
+
 class Scope:
     """What names an expression may read.
 
@@ -103,6 +108,21 @@ class Scope:
         self.library = library if library is not None else (LIBRARY.get() or Library())
         self.slots: list = []  # History nodes created, in order
         self.calling: tuple = ()  # the functions being inlined, innermost last
+
+
+def check_function_names(definition: ast.NodeDef, library: Library) -> None:
+    """A function nothing calls, its body checked with real arguments: only a
+    :class:`NameMistake` is reported (a call's arguments may have any shapes)."""
+    values: dict = {f.name.id: ir.Ref((), f.name.id, "arg") for f in definition.formals}
+    checker = ExprChecker(Scope(values, f"the body of function '{definition.name.id}'", library=library))
+    try:
+        for let in definition.lets:
+            values[let.name.id] = checker.check_any(let.expr)
+        checker.check(definition.body)
+    except NameMistake:
+        raise
+    except CompileError:
+        pass
 
 
 def component_reads(inputs) -> dict:
@@ -147,7 +167,7 @@ class ExprChecker:
             )
         if value is None:
             known = list(self.scope.values) + (list(self.scope.library.consts) if self.scope.functions else [])
-            raise CompileError(node.span, f"unknown name '{node.id}' in {self.scope.what}" + suggest(node.id, known))
+            raise NameMistake(node.span, f"unknown name '{node.id}' in {self.scope.what}" + suggest(node.id, known))
         return value
 
     # ---- composite
@@ -295,7 +315,7 @@ class ExprChecker:
         if fn not in ir.FUNCTIONS or not self.scope.functions:
             library = [*self.scope.library.functions, *self.scope.library.skills]
             known = ", ".join(sorted(ir.FUNCTIONS) + list(HISTORY_OPS) + library)
-            raise CompileError(
+            raise NameMistake(
                 node.func.span, f"unknown function '{fn}'" + (suggest(fn, [*ir.FUNCTIONS, *library]) or f" (functions: {known})")
             )
         if node.keywords:
@@ -371,7 +391,7 @@ class ExprChecker:
         operand = self.check(node.args[0])
         for kind, name in ir.refs(operand):
             if kind == "param":
-                raise CompileError(
+                raise NameMistake(
                     node.args[0].span,
                     f"'{fn}' over parameter '{name}': history operators may only read arguments and constants, "
                     "so that their values are features computed once per tick",

@@ -14,7 +14,7 @@ from btc.runtime.nodes import NodeInstance, Normal, ParamSpec, Uniform, Value
 from btc.runtime.task import ActionSpace
 
 from . import ast
-from ._exprs import LIBRARY, ExprChecker, Scope, constant, describe, number
+from ._exprs import LIBRARY, ExprChecker, NameMistake, Scope, constant, describe, number
 from ._source import CompileError
 
 TYPE_NAMES = ("real", "vec", "mat", "act", "prims")
@@ -61,6 +61,27 @@ class NodeTemplate:
                     item.type.name.span,
                     f"unknown type '{item.type.name.id}'; the types are " + ", ".join(TYPE_NAMES),
                 )
+
+    @property
+    def used(self) -> bool:
+        """Has a call instantiated it?"""
+        return bool(self._instances)
+
+    def check_names(self, action: ActionSpace) -> None:
+        """For a definition nothing calls: its body checked at sample argument sizes (a
+        vector of 4, a 4×4 matrix), reporting only the mistakes no sizes could excuse
+        (:class:`NameMistake`: an unknown name or function, history over a parameter)."""
+        sample = {"vec": (4,), "mat": (4, 4), "prims": (2, action.n)}
+        try:
+            shapes = []
+            for f in self.definition.formals:
+                shape = self.type_shape(f.type, {}, action, what=f"argument '{f.name.id}'", formal=True)
+                shapes.append(sample[f.type.name.id] if shape is None else shape)
+            self._instantiate(tuple(shapes), action)
+        except NameMistake:
+            raise
+        except CompileError:
+            pass  # a size mistake at the sample sizes says nothing of the sizes a call will give
 
     def instantiate(self, arg_shapes: tuple, action: ActionSpace) -> NodeInstance:
         key = (arg_shapes, action.n)

@@ -38,3 +38,14 @@ def test_every_report_has_position_source_and_caret():
         first, source_line, caret = report.rstrip("\n").split("\n")
         assert first.startswith(f"{name}.bt:") and ": error: " in first
         assert caret.strip().startswith("^")
+
+
+def test_an_uncalled_definition_is_not_held_to_sample_sizes():
+    """Only mistakes no argument sizes excuse are reported in a definition nothing calls:
+    reading x[5], or a matrix product whose sizes a call decides, is not one."""
+    from btc.compiler import load_text
+
+    load_text(
+        "condition far(x: vec) { return x[5] - 1 }\naction steer(x: vec, m: mat) { return m @ x }\nfunction pick(v) { return v[3] }\n",
+        "library.bt",
+    )
