@@ -65,8 +65,8 @@ PARTS = {
     "environment steps": [("sync_vector_env.py", "step")],
     "rollouts (acting and bookkeeping, environment steps excluded)": [("ppo.py", "collect")],
     "backward passes": [("_tensor.py", "backward")],
-    "Adam steps": [("adam.py", "adam"), ("adam.py", "step")],
-    "gradient clipping": [("clip_grad.py", "clip_grad_norm_"), ("clip_grad.py", "_clip_grads_with_norm_")],
+    "Adam steps": [("optim.py", "adam_step"), ("adam.py", "adam"), ("adam.py", "step")],
+    "gradient clipping": [("optim.py", "clip_grad_norm"), ("clip_grad.py", "clip_grad_norm_"), ("clip_grad.py", "_clip_grads_with_norm_")],
     "learning (forward passes, losses; backward, Adam, clipping excluded)": [("ppo.py", "_learn")],
     "GAE": [("ppo.py", "gae")],
 }

@@ -29,6 +29,20 @@ def test_a_catch_all_that_never_runs_is_dropped_and_the_score_is_the_same():
     assert not again.dropped and "nothing dropped" in again.lines()[0]
 
 
+def test_too_few_episodes_prune_nothing_and_say_so():
+    """Below ``min_episodes`` nothing is dropped (synthesis asks for 20: with 3 episodes of
+    Blackjack, 3 ticks, pruning dropped every action); the score is the same."""
+    from btc.runtime.train.pipeline import PRUNE_EPISODES
+
+    task, hand = HAND.task, HAND.trees[0].root
+    tree = Fallback([hand, constant(task, [0.0, 1.0])])
+    kept, report, score = prune(task, tree, episodes=2, seed=0, min_episodes=PRUNE_EPISODES)
+    assert kept is tree and not report.dropped and score.mean == 500
+    assert report.lines() == [
+        f"pruning: skipped: 1000 ticks over 2 episodes are too few to tell which nodes never run (it prunes over {PRUNE_EPISODES} or more)"
+    ]
+
+
 def test_a_branch_behind_a_condition_that_never_holds_is_dropped():
     task, hand = HAND.task, HAND.trees[0].root
     never = Leaf(

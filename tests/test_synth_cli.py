@@ -220,7 +220,7 @@ def test_a_node_that_goes_nan_stops_synth_with_a_located_error_and_keeps_the_bes
         "    condition shaky(x: vec) {\n"
         "              ^~~~~\n"
     )
-    assert "  search: — stopped at step 24: condition 'shaky' gave nan on these states\n" in r.stderr
+    assert "  search: no training episode ended — stopped at step 24: condition 'shaky' gave nan on these states\n" in r.stderr
     assert r.stdout.startswith("stopped during the search: kept the best tree found so far\n")
     text = (out / "cartpole.bt").read_text()
     assert "# Stopped: the search stopped at environment step 24: condition 'shaky' gave nan on these states." in text

@@ -337,12 +337,17 @@ def polish_tree(task: Task, config: SynthConfig, tree: Tree, progress=None, step
     )
 
 
+PRUNE_EPISODES = 20  # the fewest final episodes that pruning trusts
+
+
 def prune_and_evaluate(task: Task, config: SynthConfig, tree: Tree) -> tuple[Tree, PruneReport, Score]:
     """The final score — the hard tree ticked by the interpreter over ``eval_episodes``
     episodes from seed 0, as ``btc eval`` runs them — and, counted in the same episodes,
     the tree without the nodes that never ran.  Pruning provably changes no action on a
-    counted tick, so the pruned tree scores exactly the same on these episodes."""
-    root, report, score = prune(task, tree.root, episodes=config.eval_episodes, seed=0)
+    counted tick, so the pruned tree scores exactly the same on these episodes.  Fewer
+    than :data:`PRUNE_EPISODES` episodes prune nothing (Blackjack's 3 ticks in 3 episodes
+    dropped every action)."""
+    root, report, score = prune(task, tree.root, episodes=config.eval_episodes, seed=0, min_episodes=PRUNE_EPISODES)
     return Tree(tree.name, root), report, score
 
 

@@ -82,8 +82,14 @@ class PruneReport:
     dropped: list = field(default_factory=list)
     nodes_before: int = 0
     nodes_after: int = 0
+    needed: int = 0  # > 0: too few episodes to prune (it takes this many); nothing dropped
 
     def lines(self) -> list:
+        if self.needed:
+            return [
+                f"pruning: skipped: {self.ticks} ticks over {self.episodes} episodes are too few to tell which nodes never run"
+                f" (it prunes over {self.needed} or more)"
+            ]
         if not self.dropped:
             return [f"pruning: every node ran in {self.ticks} ticks over {self.episodes} episodes; nothing dropped"]
         out = [
@@ -118,10 +124,11 @@ def drop_unrun(root, counts: dict, report: PruneReport):
     return out
 
 
-def prune(task, root, episodes: int = 100, seed: int = 0, env_id: str | None = None):
+def prune(task, root, episodes: int = 100, seed: int = 0, env_id: str | None = None, min_episodes: int = 1):
     """Run ``episodes`` evaluation episodes (as :func:`~btc.runtime.evaluate.run_episodes`
-    does: episode i from ``reset(seed=seed + i)``), then drop what never ran.
-    Returns (pruned root, :class:`PruneReport`, the episodes' Score)."""
+    does: episode i from ``reset(seed=seed + i)``), then drop what never ran — unless they
+    are fewer than ``min_episodes``: what a handful of episodes never reached may be what
+    the next one needs.  Returns (pruned root, :class:`PruneReport`, the episodes' Score)."""
     from ..batch import run_batch
     from ..evaluate import run_episodes
     from ..tick import batchable
@@ -134,4 +141,7 @@ def prune(task, root, episodes: int = 100, seed: int = 0, env_id: str | None = N
         score = run_episodes(policy, task, episodes=episodes, seed=seed, env_id=env_id)
         counts, ticks = policy.counts, policy.ticks
     report = PruneReport(ticks=ticks, episodes=episodes)
+    if episodes < min_episodes:
+        report.needed = min_episodes
+        return root, report, score
     return drop_unrun(root, counts, report), report, score
