@@ -203,14 +203,14 @@ def exploration_noise(envs: int, rollout: int, **settings) -> tuple:
     vector = make_envs(prog.task, envs)
     state = tr.start(vector)
     seen = []
-    original = tr._sample
+    original = tr.model.sample
 
-    def spy(dist, st):
-        action = original(dist, st)
-        seen.append(((action - dist.mean) / dist.stddev).squeeze(-1).numpy().copy())
-        return action
+    def spy(value, noise=None):
+        action, logp = original(value, noise)
+        seen.append(((action - value) / tr.model.log_std.exp()).squeeze(-1).numpy().copy())
+        return action, logp
 
-    tr._sample = spy
+    tr.model.sample = spy
     buf = tr.collect(vector, state)
     vector.close()
     return np.array(seen), buf, state

@@ -199,6 +199,34 @@ def test_log_prob_and_entropy_are_torch_distributions_own_bit_for_bit(name):
     assert len(g1) == len(g2) > 0 and all(torch.equal(a, b) for a, b in zip(g1, g2))
 
 
+@pytest.mark.parametrize("name", ["cartpole", "pendulum"])
+def test_acting_samples_what_the_distribution_samples_bit_for_bit(name):
+    """Rollouts take actions and log-probabilities from SoftGraph.sample, not from a
+    distribution object: the same random draws, the same values; with a given noise
+    draw (correlated or coloured exploration), the mean plus the std times it."""
+    prog = load_text(TASKS[name] + GRAMMARS[name], f"{name}.bt")
+    model = SoftGraph(lower(prog.grammar, 3), prog.task, temperature=1.0)
+    with torch.no_grad():
+        model.log_std.fill_(-0.3)
+    obs = torch.as_tensor(np.random.default_rng(2).normal(size=(8, *prog.task.obs_shape)), dtype=torch.get_default_dtype())
+    features = HistoryFeatures([(s.node, s.args) for s in model.graph.sites])
+    hist = {k: torch.as_tensor(v, dtype=obs.dtype) for k, v in features.step(prog.task.input_values(obs.numpy())).items()}
+    with torch.inference_mode():
+        value = model(prog.task.input_values(obs, torch_ops()), hist)
+        for seed in range(5):
+            torch.manual_seed(seed)
+            action, logp = model.sample(value)
+            torch.manual_seed(seed)
+            dist = model.distribution(value)
+            expected = dist.sample()
+            assert torch.equal(action, expected)
+            assert torch.equal(logp, dist.log_prob(expected) if prog.task.action.discrete else dist.log_prob(expected).sum(-1))
+        if not prog.task.action.discrete:
+            noise = torch.randn(value.shape)
+            action, logp = model.sample(value, noise)
+            assert torch.equal(action, dist.mean + dist.stddev * noise) and torch.equal(logp, dist.log_prob(action).sum(-1))
+
+
 PAPER = (
     TASKS["cartpole"]
     + """grammar {

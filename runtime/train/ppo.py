@@ -187,10 +187,6 @@ class PPOTrainer:
     def _value(self, obs: torch.Tensor, hist: dict) -> torch.Tensor:
         return self.model(self.task.input_values(obs, torch_ops()), hist)
 
-    def _log_prob(self, dist, action):
-        logp = dist.log_prob(action)
-        return logp if self.task.action.discrete else logp.sum(-1)
-
     @property
     def n_updates(self) -> int:
         """Whole updates within the step budget."""
@@ -310,9 +306,7 @@ class PPOTrainer:
                 if not torch.isfinite(policy).all():
                     what, node = culprit(self.model, inputs, hist_t)
                     raise NonFinite(what, state.steps, node)
-                dist = self.model.distribution(policy)
-                action = self._sample(dist, state)
-                logp = self._log_prob(dist, action)
+                action, logp = self.model.sample(policy, self._noise(policy, state))
                 value = self._critic(obs_t).squeeze(-1)
             a = action.numpy()
             env_action = a if task.action.discrete else task.action.to_env(a)
@@ -336,21 +330,24 @@ class PPOTrainer:
             state.steps += int(valid.sum())
         return buf
 
-    def _sample(self, dist, state: _EnvState) -> torch.Tensor:
+    def _noise(self, mean: torch.Tensor, state: _EnvState) -> torch.Tensor | None:
+        """This step's standard-normal exploration noise on continuous actions where it is
+        correlated (``noise_correlation``) or coloured (``noise_color``); None where each
+        step draws its own (the Gaussian's own sampling)."""
         rho, beta = self.cfg.noise_correlation, self.cfg.noise_color
         if self.task.action.discrete or (rho == 0 and beta == 0):
-            return dist.sample()
+            return None
         if rho == 0:
             state.noise, state.noise_position, step = colored_step(
-                state.noise, state.noise_position, state.first, beta, tuple(dist.mean.shape), state.episode_limit
+                state.noise, state.noise_position, state.first, beta, tuple(mean.shape), state.episode_limit
             )
-            return dist.mean + dist.stddev * step.to(dist.mean.dtype)
-        fresh = torch.randn(dist.mean.shape, dtype=dist.mean.dtype)
+            return step.to(mean.dtype)
+        fresh = torch.randn(mean.shape, dtype=mean.dtype)
         if state.noise is None:
             state.noise = fresh
         going = torch.as_tensor(~state.first).unsqueeze(-1)  # an episode's first step starts afresh
         state.noise = torch.where(going, rho * state.noise + (1 - rho**2) ** 0.5 * fresh, fresh)
-        return dist.mean + dist.stddev * state.noise
+        return state.noise
 
     def _look_for_signal(self, rewards: np.ndarray, terminated: np.ndarray) -> None:
         """Until some step terminates an episode or pays a reward unlike the first one, every

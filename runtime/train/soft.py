@@ -262,6 +262,21 @@ class SoftGraph(nn.Module):
             return torch.distributions.Categorical(logits=value, validate_args=False)
         return torch.distributions.Normal(value, self.log_std.exp().expand_as(value), validate_args=False)
 
+    def sample(self, value: torch.Tensor, noise: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """An action per row of ``value`` and its log-probability, as sampling
+        :meth:`distribution` and scoring the sample does it (the same random draws and
+        arithmetic, bit for bit), without the distribution object that cost more than
+        the operations at an acting step's batch of a few environments.  ``noise``
+        (continuous only): a standard-normal draw to use instead of a fresh one."""
+        if self.task.action.discrete:
+            logits = value - value.logsumexp(dim=-1, keepdim=True)
+            action = torch.multinomial(torch.softmax(logits, -1).reshape(-1, value.shape[-1]), 1, True).T.reshape(value.shape[:-1])
+            return action, logits.gather(-1, action.unsqueeze(-1)).squeeze(-1)
+        scale = self.log_std.exp().expand_as(value)
+        action = torch.normal(value, scale) if noise is None else value + scale * noise
+        logp = -((action - value) ** 2) / (2 * scale**2) - scale.log() - _LOG_SQRT_2PI
+        return action, logp.sum(-1)
+
     def log_prob_entropy(self, value: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The log-probability of ``action`` [B] and the entropy [B] of :meth:`distribution`
         at policy values ``value`` (summed over action dimensions when continuous), by the
