@@ -123,6 +123,15 @@ class Synthesis:
         return " ".join(parts)
 
 
+def _count(name: str, value: Any, low: int) -> None:
+    """A whole-number argument of the API (episodes, seeds, population sizes), checked as
+    the command line checks its option."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        raise ValueError(f"{name} must be a whole number >= {low}, not {value!r}")
+
+
 def check_output_dir(directory: str, force: bool, flag: str = "force=True") -> None:
     """Refuse, before anything is written, an output directory that holds other files
     (unless ``force``) or that cannot be made (a file on its path, no permission)."""
@@ -226,6 +235,8 @@ def sweep(
     if not seeds:
         raise CompileError(None, "a sweep needs at least one seed")
     grid = {k: list(v) for k, v in (grid or {}).items()}
+    if "seed" in grid or "seed" in settings:
+        raise CompileError(None, "a sweep's seeds are its own: give them as --seeds 0-9 (seeds=...), not as the setting 'seed'")
     for key, values in grid.items():
         if not values:
             raise CompileError(None, f"the sweep's values of '{key}' are empty: give at least one")
@@ -280,6 +291,8 @@ def evaluate(
     prints."""
     from btc.compiler._check import check_env_override
 
+    _count("episodes", episodes, 1)
+    _count("seed", seed, 0)
     program, t = resolve(obj, tree)
     assert program.task is not None  # a program with a tree has a task
     if env is not None:
@@ -537,15 +550,16 @@ def polish(
     from btc.runtime.train.polish import polish as run_polish
 
     program, t = resolve(obj, tree)
-    defaults = SynthConfig()
+    given = {"polish": steps, "seed": seed, "polish_population": population, "polish_episodes": episodes, "polish_sigma": sigma}
+    config = SynthConfig().replace(**{k: v for k, v in given.items() if v is not None})  # checked as the synth block checks them
     result = run_polish(
         program.task,
         t.root,
-        steps,
-        population=defaults.polish_population if population is None else population,
-        episodes=defaults.polish_episodes if episodes is None else episodes,
-        sigma=defaults.polish_sigma if sigma is None else sigma,
-        seed=seed,
+        config.polish,
+        population=config.polish_population,
+        episodes=config.polish_episodes,
+        sigma=config.polish_sigma,
+        seed=config.seed,
         progress=progress,
         batch=batch,
     )

@@ -213,8 +213,11 @@ class ExprChecker:
         if node.op == "/" and isinstance(rhs, ir.Const) and np.any(np.asarray(rhs.value) == 0):
             raise CompileError(node.rhs.span, "division by zero: this divisor is the constant 0" + _where_zero(rhs))
         if isinstance(lhs, ir.Const) and isinstance(rhs, ir.Const):
-            value = ir.evaluate(ir.BinOp(shape, node.op, lhs, rhs), {})
-            return ir.Const(shape, np.asarray(value, dtype=np.float64))
+            with np.errstate(all="ignore"):
+                value = np.asarray(ir.evaluate(ir.BinOp(shape, node.op, lhs, rhs), {}), dtype=np.float64)
+            if not np.all(np.isfinite(value)):
+                raise CompileError(node.span, "this constant expression is not finite (it overflows a 64-bit float)")
+            return ir.Const(shape, value)
         return ir.BinOp(shape, node.op, lhs, rhs)
 
     def _parameter_free(self, node, what: str, *operands) -> None:
@@ -349,9 +352,12 @@ class ExprChecker:
                 shape = _broadcast(shape, s)
                 if shape is None:
                     raise CompileError(src.span, f"shape mismatch in '{fn}': {describe(s)}")
-        if fn in ir.REDUCTIONS and all(isinstance(a, ir.Const) for a in args):
-            value = ir.evaluate(ir.Call(shape, fn, tuple(args)), {})
-            return ir.Const(shape, np.asarray(value, dtype=np.float64))
+        if all(isinstance(a, ir.Const) for a in args):  # folded: exp(1) is a constant
+            with np.errstate(all="ignore"):
+                value = np.asarray(ir.evaluate(ir.Call(shape, fn, tuple(args)), {}), dtype=np.float64)
+            if not np.all(np.isfinite(value)):
+                raise CompileError(node.span, "this constant expression is not finite (it overflows a 64-bit float)")
+            return ir.Const(shape, value)
         return ir.Call(shape, fn, tuple(args))
 
     def _inline(self, node: ast.Call, definition: ast.NodeDef) -> ir.Expr:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import json
+import math
 import os
 import shlex
 import signal
@@ -350,6 +351,17 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
         sys.exit(EXIT_SIGTERM if got else EXIT_SIGINT)
 
 
+def _finite_json(value):
+    """JSON has no NaN or infinity: a non-finite number (a report's, a return's) is null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_json(v) for v in value]
+    return value
+
+
 @main.command("skills")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option(
@@ -498,7 +510,7 @@ def sweep(file, seeds, out, force, sets, workers, ray_address, validation_episod
 @main.command("eval")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--episodes", "-n", default=100, show_default=True, type=click.IntRange(min=1), help="Episodes to run.")
-@click.option("--seed", default=0, show_default=True, type=int, help="Episode i starts from reset(seed = SEED + i).")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Episode i starts from reset(seed = SEED + i).")
 @click.option(
     "--env",
     "env_id",
@@ -533,7 +545,7 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
     tree = _tree(program, tree_name)
     score = btc.evaluate(program, episodes=episodes, seed=seed, env=env_id, tree=tree_name, video=video_dir)
     if as_json:
-        click.echo(json.dumps(score.as_dict()))
+        click.echo(json.dumps(_finite_json(score.as_dict()), allow_nan=False))
         return
     env = env_id or program.task.env_id
     line = f"{tree.name} on {env}: {score.mean:.2f} ± {score.std:.2f} over {episodes} episodes, mean length {score.mean_length:.1f}"

@@ -136,7 +136,8 @@ class Report:
             if value.shape != tuple(shape):
                 raise ValueError(f"report '{self.name}' reads info['{key}'] of shape {tuple(shape)}, but the last step's is {value.shape}")
             values["info." + key] = value
-        return float(evaluate(self.expr, values))
+        with np.errstate(all="ignore"):  # a 0/0 is the report's NaN, not a numpy warning
+            return float(evaluate(self.expr, values))
 
 
 @dataclass(eq=False)

@@ -2,6 +2,7 @@
 
 import json
 
+import pytest
 from click.testing import CliRunner
 from conftest import EXAMPLES
 
@@ -171,3 +172,15 @@ def test_help_has_examples():
     for cmd in ("check", "eval", "show"):
         result = invoke(cmd, "--help")
         assert result.exit_code == 0 and "Example" in result.output
+
+
+def test_eval_json_is_valid_json_where_a_report_is_not_finite(tmp_path):
+    """JSON has no NaN: a report of 0/0 is null in --json (it printed NaN, which strict
+    parsers refuse)."""
+    path = tmp_path / "nan.bt"
+    text = (EXAMPLES / "cartpole_hand.bt").read_text()
+    path.write_text(text.replace("    input x", "    report  ratio = (obs[0] - obs[0]) / (obs[0] - obs[0])\n    input x", 1))
+    result = invoke("eval", str(path), "-n", "2", "--json")
+    assert result.exit_code == 0, result.output
+    metric = json.loads(result.stdout, parse_constant=lambda c: pytest.fail(f"{c} in JSON"))["metrics"]["ratio"]
+    assert metric == {"mean": None, "std": None, "values": [None, None]}

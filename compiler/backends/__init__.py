@@ -31,8 +31,11 @@ def export(program, tree, target: str, name: str | None = None) -> dict[str, str
     if target not in TARGETS:
         raise CompileError(None, f"unknown export target '{target}'; the targets are " + ", ".join(TARGETS))
     backend = importlib.import_module(f"{__name__}.{target}")
+    name = name or tree.name
+    if not name or name in (".", "..") or "/" in name or "\\" in name:
+        raise CompileError(None, f"the name '{name}' names the exported files, so it cannot be a path: choose their folder with -o")
     try:
-        return backend.generate(program.task, tree, name or tree.name)
+        return backend.generate(program.task, tree, name)
     except ValueError as e:  # a non-finite parameter cannot be printed
         raise CompileError(None, f"cannot export tree '{tree.name}': {e}") from None
 

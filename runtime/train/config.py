@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -279,9 +281,11 @@ def check_setting(name: str, value: Any) -> Any:
         if not isinstance(value, Extract):
             raise SettingError(name, "extract takes fallback(threshold = 0.1) or greedy()")
         return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numpy's numbers too
         raise SettingError(name, f"synth setting '{name}' takes a number")
     v: int | float = float(value)
+    if not math.isfinite(v):
+        raise SettingError(name, f"synth setting '{name}' takes a finite number, not {v}")
     if s.type is int:
         if v != int(v):
             raise SettingError(name, f"synth setting '{name}' takes a whole number")
