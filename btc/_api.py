@@ -24,16 +24,23 @@ def load(path: str | os.PathLike) -> Program:
     return _load(os.fspath(path))
 
 
-def loads(text: str, name: str = "<string>") -> Program:
-    """Parse and check .bt source text; ``name`` is the file name its errors show."""
+def loads(text: str | bytes, name: str = "<string>") -> Program:
+    """Parse and check .bt source text (``bytes`` are read as a file's: UTF-8, a BOM
+    allowed); ``name`` is the file name its errors show."""
+    if isinstance(text, bytes):
+        return _load(name, text)
+    if not isinstance(text, str):
+        raise TypeError(f"loads takes the source text (str or bytes), not {type(text).__name__}; btc.load reads a file")
     return load_text(text, name)
 
 
-def configure(program: Program, *, seed: int | None = None, **settings: Any) -> SynthConfig:
-    """The program's synth block with ``settings`` (and ``seed``) replaced, checked as the
-    block is: an unknown name or a value out of range raises :class:`CompileError`."""
+def configure(program: Program | str | os.PathLike, *, seed: int | None = None, **settings: Any) -> SynthConfig:
+    """The program's (or the file's) synth block with ``settings`` (and ``seed``)
+    replaced, checked as the block is: an unknown name or a value out of range raises
+    :class:`CompileError`."""
     from btc.compiler._grammar_check import check_depth, check_graph_size
 
+    program = _program(program)
     if program.grammar is None:
         raise CompileError(None, "no grammar block: synthesis searches the trees a grammar derives", path=program.path)
     if program.task is None:
@@ -253,15 +260,28 @@ def sweep_table(result: Any) -> str:
     return table(result)
 
 
-Treelike = Union[Program, Synthesis, str, "os.PathLike[str]"]
+Treelike = Union[Program, "Synthesis", "Polished", str, "os.PathLike[str]"]
+
+
+def _program(obj: Any) -> Program:
+    """A program, or the one a path names; anything else is a TypeError that says so."""
+    if isinstance(obj, Program):
+        return obj
+    if isinstance(obj, (str, os.PathLike)):
+        return load(obj)
+    raise TypeError(f"expected a btc.Program or the path of a .bt file, not {type(obj).__name__}")
 
 
 def resolve(obj: Treelike, tree: str | None = None) -> tuple[Program, Tree]:
     """(program, tree) from a program (its first tree, or the one named ``tree``), a
-    synthesis (its final tree) or a path."""
+    synthesis (its final tree), a polishing's result or a path."""
     if isinstance(obj, Synthesis):
         return obj.program, obj.tree
-    program = obj if isinstance(obj, Program) else load(obj)
+    if isinstance(obj, Polished):
+        return obj.program, obj.tree
+    if not isinstance(obj, (Program, str, os.PathLike)):
+        raise TypeError(f"expected a btc.Program, a Synthesis, a Polished or the path of a .bt file, not {type(obj).__name__}")
+    program = _program(obj)
     if not program.trees:
         raise CompileError(None, f"{program.path} has no tree block: write one, or run `btc synth {program.path} -o DIR` to make one")
     if tree is None:
@@ -293,6 +313,8 @@ def evaluate(
 
     _count("episodes", episodes, 1)
     _count("seed", seed, 0)
+    if env is not None and not isinstance(env, str):
+        raise TypeError(f"env takes a gymnasium id or the language's env expression, as text, not {type(env).__name__}")
     program, t = resolve(obj, tree)
     assert program.task is not None  # a program with a tree has a task
     if env is not None:
@@ -390,8 +412,16 @@ def _flat_observation(task: Any, obs: Any) -> Any:
     if isinstance(obs, Mapping):
         if not task.obs_fields:
             raise ValueError(f"{task.name} reads a Box observation, not a dictionary")
+        missing = [f.key for f in task.obs_fields if f.key not in obs]
+        if missing:
+            raise ValueError(
+                f"{task.name}'s observation has the keys {', '.join(repr(f.key) for f in task.obs_fields)}; this one has no {missing[0]!r}"
+            )
         obs = flatten_obs(task.obs_fields, obs)
     elif task.obs_fields and not keyed(task.obs_fields) and np.shape(obs) != tuple(task.obs_shape):
+        entries = [f for f in task.obs_fields if f.key is not None]
+        if entries and (not isinstance(obs, (tuple, list)) or len(obs) != len(entries)):
+            raise ValueError(f"{task.name}'s observation is a tuple of {len(entries)} entries, not {obs!r}")
         obs = flatten_obs(task.obs_fields, obs)  # a Discrete's integer, or a tuple as gymnasium gives it
     flat = np.asarray(obs, dtype=np.float64)
     if flat.shape != tuple(task.obs_shape):

@@ -85,9 +85,10 @@ def read(path: str) -> bytes:
         raise CompileError(None, f"cannot read this file: {e.strerror}", path=path) from None
 
 
-def load(path: str, text: str | None = None) -> Program:
-    """Parse and check a .bt file (or ``text`` given as if it were that file)."""
-    data = read(path) if text is None else text.encode("utf-8")
+def load(path: str, text: str | bytes | None = None) -> Program:
+    """Parse and check a .bt file (or ``text`` given as if it were that file: its bytes,
+    or the decoded text)."""
+    data = read(path) if text is None else text if isinstance(text, bytes) else text.encode("utf-8")
     module = parse_bytes(path, data)
     return Checker(path, module).program()
 

@@ -313,12 +313,21 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
     from ._report import ProgressLine, summary_text
 
     if not resume:
+        if not force and os.path.exists(os.path.join(out, CHECKPOINT)):
+            raise CompileError(
+                None, f"{out} holds the checkpoint of a run that stopped: go on with --resume, or pass --force to start afresh without it"
+            )
         btc._api.check_output_dir(out, force, "--force")  # before any training: the checkpoint goes there
     program = btc.load(file)
     overrides = _setting_values(sets)
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
+    for key, given in {**named, "seed": seed}.items():
+        if given is not None and key in overrides and overrides[key] != given:
+            option, value = "--episodes" if key == "eval_episodes" else f"--{key}", overrides[key]
+            value = int(value) if isinstance(value, float) and value.is_integer() else value
+            raise CompileError(None, f"{option} {given} and --set {key}={value} disagree: give one of them")
     overrides.update({k: v for k, v in named.items() if v is not None})
-    set_seed = overrides.pop("seed", None)  # --set seed=N works like --seed N (--seed wins)
+    set_seed = overrides.pop("seed", None)  # --set seed=N works like --seed N
     seed = set_seed if seed is None else seed
     config = btc.configure(program, seed=seed, **overrides)
     from ._warnings import program_warnings

@@ -25,6 +25,8 @@ class Score:
 
     def metric(self, name: str) -> tuple:
         """A report's mean and std over the episodes."""
+        if name not in self.metrics:
+            raise KeyError(f"no report '{name}': the task reports " + (", ".join(self.metrics) or "nothing"))
         values = self.metrics[name]
         return float(np.mean(values)), float(np.std(values))
 

@@ -258,3 +258,34 @@ def test_input_vector_is_what_the_trees_conditions_read():
         btc.input_vector(program, np.zeros(3))
     with pytest.raises(ValueError, match="Box observation"):
         btc.input_vector(HAND, {"x": 1})
+
+
+def test_wrong_arguments_of_the_api_say_what_was_expected():
+    """Found by a probe: these raised AttributeError, KeyError, IndexError or
+    gymnasium's own errors from deep inside, or returned a NaN score."""
+    from test_obs_spaces import BLACKJACK
+
+    assert btc.loads((EXAMPLES / "cartpole_hand.bt").read_bytes(), "hand.bt").trees[0].name == "cartpole"
+    assert btc.configure(EXAMPLES / "cartpole.bt", seed=np.int64(3)).seed == 3  # a path, and numpy's integers
+    with pytest.raises(TypeError, match="expected a btc.Program or the path of a .bt file, not NoneType"):
+        btc.configure(None)
+    with pytest.raises(btc.CompileError, match="synth setting 'gamma' takes a finite number, not nan"):
+        btc.configure(EXAMPLES / "cartpole.bt", gamma=float("nan"))
+    with pytest.raises(ValueError, match="episodes must be a whole number >= 1, not 0"):
+        btc.evaluate(HAND, episodes=0)
+    with pytest.raises(ValueError, match="seed must be a whole number >= 0, not -1"):
+        btc.evaluate(HAND, seed=-1)
+    with pytest.raises(TypeError, match="env takes a gymnasium id or the language's env expression, as text"):
+        btc.evaluate(HAND, env=gym.make("CartPole-v1"))
+    with pytest.raises(KeyError, match="no report 'nope': the task reports nothing"):
+        btc.evaluate(HAND, episodes=1).metric("nope")
+    with pytest.raises(ValueError, match="synth setting 'polish_population' must be >= 2"):
+        btc.polish(HAND, 100, population=0)
+    polished = btc.polish(HAND, 100)
+    assert btc.show(polished) == btc.show(polished.program)
+    with pytest.raises(ValueError, match="blackjack's observation is a tuple of 3 entries, not \\(15, 10\\)"):
+        btc.Policy(btc.loads(BLACKJACK, "bj.bt")).act((15, 10))
+    with pytest.raises(ValueError, match="this one has no 'direction'"):
+        btc.Policy(EXAMPLES / "minigrid_hand.bt").act({"image": np.zeros((7, 7, 3))})
+    with pytest.raises(btc.CompileError, match="a sweep's seeds are its own"):
+        btc.sweep(EXAMPLES / "cartpole.bt", [0], "unused", grid={"seed": [1, 2]})

@@ -55,6 +55,12 @@ def test_user_mistakes_are_reported(tmp_path):
     r = runner.invoke(main, ["synth", str(deep), "-o", str(tmp_path / "o"), "--depth", "1"])
     assert r.exit_code == 1 and "needs depth 2" in r.output and "deep.bt:7:5" in r.output
     assert not (tmp_path / "o").exists()
+    r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / "o"), "--search", "0", "--set", "search=300"])
+    assert r.exit_code == 1 and r.output == "btc: error: --search 0 and --set search=300 disagree: give one of them\n"
+    (tmp_path / "stopped").mkdir()
+    (tmp_path / "stopped" / "checkpoint.pt").write_bytes(b"")
+    r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / "stopped")])
+    assert r.exit_code == 1 and "holds the checkpoint of a run that stopped: go on with --resume" in r.output
     (tmp_path / "afile").write_text("")
     r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / "afile" / "sub"), "--search", "100"])
     assert (
