@@ -22,10 +22,20 @@ def record(program, tree, directory: str, episodes: int, seed: int, env_id: str 
     # frames are rendered off screen: without this, pygame's SDL reports a missing
     # display (XDG_RUNTIME_DIR) on stderr where there is none
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    if not os.environ.get("DISPLAY"):  # MuJoCo renders through EGL without one (GLFW needs a display)
+        os.environ.setdefault("MUJOCO_GL", "egl")
     task = program.task
 
     def make_env(other: str | None = None):
         env = task.make_env(other, render_mode="rgb_array")
         return gym.wrappers.RecordVideo(env, directory, episode_trigger=lambda _: True, name_prefix=tree.name, disable_logger=True)
 
-    return run_episodes(TreePolicy(task, tree.root), task, episodes, seed, env_id, make_env=make_env)
+    try:
+        return run_episodes(TreePolicy(task, tree.root), task, episodes, seed, env_id, make_env=make_env)
+    except Exception as e:  # a renderer that cannot start raises its own kinds, deep in OpenGL or MuJoCo
+        text = f"{type(e).__module__} {type(e).__name__} {e}"
+        if not any(k in text for k in ("OpenGL", "GLFW", "EGL", "opengl", "glfw", "egl", "mujoco")):
+            raise
+        raise CompileError(
+            None, f"--video could not render: {e} (MuJoCo renders off screen with MUJOCO_GL=egl or MUJOCO_GL=osmesa)"
+        ) from None
