@@ -124,3 +124,14 @@ def test_cli_refuses_a_name_that_is_not_an_identifier():
     result = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "python", "--name", "class"])
     assert result.exit_code == 1
     assert re.search(r"'class' cannot name a Python module .* pass --name NAME", result.output)
+
+
+def test_the_exported_policy_refuses_an_observation_of_another_shape(tmp_path):
+    """It raised numpy's IndexError for a 3-vector and a broadcast error for a 5-vector."""
+    import btc
+
+    path = tmp_path / "cartpole.py"
+    path.write_text(btc.export(btc.load(EXAMPLES / "cartpole_hand.bt"), "python")["cartpole.py"])
+    policy = es.import_module(path).Policy()
+    with pytest.raises(ValueError, match=r"an observation of cartpole has shape \(4,\), not \(3,\)"):
+        policy.act(np.zeros(3))

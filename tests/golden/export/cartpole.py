@@ -49,6 +49,8 @@ class Policy:
     def value(self, obs):
         """One tick: the logits whose argmax is the action."""
         obs = np.asarray(obs, dtype=np.float64)
+        if obs.shape != OBS_SHAPE:
+            raise ValueError(f"an observation of cartpole has shape {OBS_SHAPE}, not {obs.shape}")
         # fallback
         # seq
         # affine(x, w = [0.1, 0.5, 10, 2], b = 0)

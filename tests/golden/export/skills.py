@@ -92,6 +92,8 @@ class Policy:
     def value(self, obs):
         """One tick: the action before clipping."""
         obs = np.asarray(obs, dtype=np.float64)
+        if obs.shape != OBS_SHAPE:
+            raise ValueError(f"an observation of pendulum has shape {OBS_SHAPE}, not {obs.shape}")
         # mix([swing(s), spin(s[2])], logits = [0.5, -0.25])
         t0 = np.exp(p0_logits - np.max(p0_logits, axis=-1, keepdims=True))
         t0 = t0 / np.sum(t0, axis=-1, keepdims=True)
