@@ -241,6 +241,13 @@ def sweep(
     seeds = list(seeds)
     if not seeds:
         raise CompileError(None, "a sweep needs at least one seed")
+    for seed in seeds:
+        _count("a seed", seed, 0)
+    if len(set(seeds)) < len(seeds):
+        raise CompileError(None, "a seed is given twice: each seed is a trial, the same one would run twice")
+    if workers is not None:
+        _count("workers", workers, 1)
+    _count("validation_episodes", validation_episodes, 1)
     grid = {k: list(v) for k, v in (grid or {}).items()}
     if "seed" in grid or "seed" in settings:
         raise CompileError(None, "a sweep's seeds are its own: give them as --seeds 0-9 (seeds=...), not as the setting 'seed'")

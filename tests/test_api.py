@@ -289,3 +289,7 @@ def test_wrong_arguments_of_the_api_say_what_was_expected():
         btc.Policy(EXAMPLES / "minigrid_hand.bt").act({"image": np.zeros((7, 7, 3))})
     with pytest.raises(btc.CompileError, match="a sweep's seeds are its own"):
         btc.sweep(EXAMPLES / "cartpole.bt", [0], "unused", grid={"seed": [1, 2]})
+    with pytest.raises(btc.CompileError, match="a seed is given twice"):
+        btc.sweep(EXAMPLES / "cartpole.bt", [0, 0], "unused")
+    with pytest.raises(ValueError, match="workers must be a whole number >= 1, not 0"):
+        btc.sweep(EXAMPLES / "cartpole.bt", [0], "unused", workers=0)
