@@ -137,7 +137,11 @@ def _check_depth(source: Source, tree: lark.Tree) -> None:
         if d > MAX_DEPTH:
             meta = node.meta
             span = Span(source, meta.line, meta.column, meta.line, meta.column + 1)
-            raise CompileError(span, f"expression nested more than {MAX_DEPTH} deep; split it with 'let'")
+            raise CompileError(
+                span,
+                f"expression more than {MAX_DEPTH} operations deep (a chain of {MAX_DEPTH} '+' is that deep too);"
+                " split it with 'let', or into constants or functions",
+            )
         stack.extend((c, d + 1) for c in node.children if isinstance(c, lark.Tree))
 
 
