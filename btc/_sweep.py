@@ -72,7 +72,7 @@ class Sweep:
 
 def parse_seeds(text: str) -> list:
     """``"0-9"``, ``"0,3,5"``, ``"0-2,7"`` → the seeds, in order, each once."""
-    seeds: list = []
+    seeds: dict = {}  # insertion-ordered, each seed once
     for part in text.split(","):
         part = part.strip()
         m = re.fullmatch(r"(\d+)(?:\s*-\s*(\d+))?", part)
@@ -81,8 +81,13 @@ def parse_seeds(text: str) -> list:
         lo, hi = int(m.group(1)), int(m.group(2) or m.group(1))
         if hi < lo:
             raise CompileError(None, f"the seed range {part} is empty: write it low-high")
-        seeds += [s for s in range(lo, hi + 1) if s not in seeds]
-    return seeds
+        if hi - lo + 1 + len(seeds) > MAX_SEEDS:
+            raise CompileError(None, f"--seeds {text} names more than {MAX_SEEDS:,} seeds, each a training run: split the sweep")
+        seeds.update(dict.fromkeys(range(lo, hi + 1)))
+    return list(seeds)
+
+
+MAX_SEEDS = 100_000  # a sweep's seeds at most (each is a whole synthesis)
 
 
 def trials_of(seeds: list, grid: dict) -> list:

@@ -25,6 +25,8 @@ def test_seeds_are_numbers_and_ranges():
         parse_seeds("0,a")
     with pytest.raises(CompileError, match="the seed range 5-2 is empty: write it low-high"):
         parse_seeds("5-2")
+    with pytest.raises(CompileError, match="names more than 100,000 seeds"):
+        parse_seeds("0-99999999")  # at once: it sat silent, deduplicating a list
 
 
 def test_a_trials_command_writes_whole_numbers_as_the_command_line_takes_them():

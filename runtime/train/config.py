@@ -283,13 +283,17 @@ def check_setting(name: str, value: Any) -> Any:
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numpy's numbers too
         raise SettingError(name, f"synth setting '{name}' takes a number")
-    v: int | float = float(value)
-    if not math.isfinite(v):
+    v: int | float = int(value) if isinstance(value, numbers.Integral) else float(value)  # an int stays exact
+    if isinstance(v, float) and not math.isfinite(v):
         raise SettingError(name, f"synth setting '{name}' takes a finite number, not {v}")
     if s.type is int:
         if v != int(v):
             raise SettingError(name, f"synth setting '{name}' takes a whole number")
         v = int(v)
+    elif isinstance(v, int):
+        if abs(v) > 2**1023:
+            raise SettingError(name, f"synth setting '{name}' takes a finite number; this one overflows a float")
+        v = float(v)
     if s.above is not None and not v > s.above:
         raise SettingError(name, f"synth setting '{name}' must be > {s.above:g}")
     too_low = s.low is not None and v < s.low
