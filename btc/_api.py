@@ -232,8 +232,7 @@ def sweep(
     from btc._sweep import parse_seeds
     from btc._sweep import sweep as run_sweep
 
-    if not isinstance(program, Program):
-        program = load(program)
+    program = _program(program)
     directory = os.fspath(out)
     check_output_dir(directory, force)
     if isinstance(seeds, str):
@@ -270,13 +269,14 @@ def sweep_table(result: Any) -> str:
 Treelike = Union[Program, "Synthesis", "Polished", str, "os.PathLike[str]"]
 
 
-def _program(obj: Any) -> Program:
-    """A program, or the one a path names; anything else is a TypeError that says so."""
+def _program(obj: Any, expected: str = "a btc.Program or the path of a .bt file") -> Program:
+    """A program, or the one a path names; anything else is a TypeError that says what
+    is ``expected``."""
     if isinstance(obj, Program):
         return obj
     if isinstance(obj, (str, os.PathLike)):
         return load(obj)
-    raise TypeError(f"expected a btc.Program or the path of a .bt file, not {type(obj).__name__}")
+    raise TypeError(f"expected {expected}, not {type(obj).__name__}")
 
 
 def resolve(obj: Treelike, tree: str | None = None) -> tuple[Program, Tree]:
@@ -286,9 +286,7 @@ def resolve(obj: Treelike, tree: str | None = None) -> tuple[Program, Tree]:
         return obj.program, obj.tree
     if isinstance(obj, Polished):
         return obj.program, obj.tree
-    if not isinstance(obj, (Program, str, os.PathLike)):
-        raise TypeError(f"expected a btc.Program, a Synthesis, a Polished or the path of a .bt file, not {type(obj).__name__}")
-    program = _program(obj)
+    program = _program(obj, "a btc.Program, a Synthesis, a Polished or the path of a .bt file")
     if not program.trees:
         raise CompileError(None, f"{program.path} has no tree block: write one, or run `btc synth {program.path} -o DIR` to make one")
     if tree is None:

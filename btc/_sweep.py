@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from btc.compiler import CompileError, Program
+from btc.runtime.train.config import Extract, check_setting
 
 VALIDATION_SEED = 10_000_000  # validation episode i starts from reset(seed = VALIDATION_SEED + i)
 
@@ -145,7 +146,8 @@ def run_trial(spec: dict) -> dict:
 def trial_command(program: Program, seed: int, settings: dict) -> str:
     """The ``btc synth`` command that reproduces a trial on its own."""
     name = os.path.basename(program.path)
-    sets = [f"--set {k}={int(v) if isinstance(v, float) and v.is_integer() else v}" for k, v in settings.items()]
+    checked = {k: check_setting(k, v) for k, v in settings.items()}  # each value as its setting's type takes it
+    sets = [f"--set {k}={v.option_text() if isinstance(v, Extract) else v}" for k, v in checked.items()]
     return " ".join(["btc synth", name, f"--seed {seed}", *sets, "-o OUT"])
 
 

@@ -110,6 +110,15 @@ class Scope:
         self.calling: tuple = ()  # the functions being inlined, innermost last
 
 
+def _folded(node, expr: ir.Expr) -> ir.Const:
+    """An operation on constants, computed now; one that overflows is an error at ``node``."""
+    with np.errstate(all="ignore"):
+        value = np.asarray(ir.evaluate(expr, {}), dtype=np.float64)
+    if not np.all(np.isfinite(value)):
+        raise CompileError(node.span, "this constant expression is not finite (it overflows a 64-bit float)")
+    return ir.Const(expr.shape, value)
+
+
 def check_function_names(definition: ast.NodeDef, library: Library) -> None:
     """A function nothing calls, its body checked with real arguments: only a
     :class:`NameMistake` is reported (a call's arguments may have any shapes)."""
@@ -212,13 +221,8 @@ class ExprChecker:
                 )
         if node.op == "/" and isinstance(rhs, ir.Const) and np.any(np.asarray(rhs.value) == 0):
             raise CompileError(node.rhs.span, "division by zero: this divisor is the constant 0" + _where_zero(rhs))
-        if isinstance(lhs, ir.Const) and isinstance(rhs, ir.Const):
-            with np.errstate(all="ignore"):
-                value = np.asarray(ir.evaluate(ir.BinOp(shape, node.op, lhs, rhs), {}), dtype=np.float64)
-            if not np.all(np.isfinite(value)):
-                raise CompileError(node.span, "this constant expression is not finite (it overflows a 64-bit float)")
-            return ir.Const(shape, value)
-        return ir.BinOp(shape, node.op, lhs, rhs)
+        expr = ir.BinOp(shape, node.op, lhs, rhs)
+        return _folded(node, expr) if isinstance(lhs, ir.Const) and isinstance(rhs, ir.Const) else expr
 
     def _parameter_free(self, node, what: str, *operands) -> None:
         """Comparisons, any and all give 0 or 1 (no gradient): like history, they are
@@ -352,13 +356,8 @@ class ExprChecker:
                 shape = _broadcast(shape, s)
                 if shape is None:
                     raise CompileError(src.span, f"shape mismatch in '{fn}': {describe(s)}")
-        if all(isinstance(a, ir.Const) for a in args):  # folded: exp(1) is a constant
-            with np.errstate(all="ignore"):
-                value = np.asarray(ir.evaluate(ir.Call(shape, fn, tuple(args)), {}), dtype=np.float64)
-            if not np.all(np.isfinite(value)):
-                raise CompileError(node.span, "this constant expression is not finite (it overflows a 64-bit float)")
-            return ir.Const(shape, value)
-        return ir.Call(shape, fn, tuple(args))
+        expr = ir.Call(shape, fn, tuple(args))
+        return _folded(node, expr) if all(isinstance(a, ir.Const) for a in args) else expr  # exp(1) is a constant
 
     def _inline(self, node: ast.Call, definition: ast.NodeDef) -> ir.Expr:
         """A call of a ``function``: its body checked with the formals bound to the

@@ -202,8 +202,9 @@ def _setting_values(texts: dict) -> dict:
         if s.type is Extract:
             values[key] = text
             continue
+        number = text.replace("_", "")
         try:
-            values[key] = float(text.replace("_", ""))
+            values[key] = int(number) if number.lstrip("+-").isdigit() else float(number)
         except ValueError:
             raise click.BadParameter(f"synth setting '{key}' takes a number, not '{text}'", param_hint="'--set'") from None
     return values
@@ -323,9 +324,8 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
     for key, given in {**named, "seed": seed}.items():
         if given is not None and key in overrides and overrides[key] != given:
-            option, value = "--episodes" if key == "eval_episodes" else f"--{key}", overrides[key]
-            value = int(value) if isinstance(value, float) and value.is_integer() else value
-            raise CompileError(None, f"{option} {given} and --set {key}={value} disagree: give one of them")
+            option = "--episodes" if key == "eval_episodes" else f"--{key}"
+            raise CompileError(None, f"{option} {given} and --set {key}={overrides[key]} disagree: give one of them")
     overrides.update({k: v for k, v in named.items() if v is not None})
     set_seed = overrides.pop("seed", None)  # --set seed=N works like --seed N
     seed = set_seed if seed is None else seed

@@ -269,13 +269,12 @@ class SoftGraph(nn.Module):
         the operations at an acting step's batch of a few environments.  ``noise``
         (continuous only): a standard-normal draw to use instead of a fresh one."""
         if self.task.action.discrete:
-            logits = value - value.logsumexp(dim=-1, keepdim=True)
+            logits = _normalized(value)
             action = torch.multinomial(torch.softmax(logits, -1).reshape(-1, value.shape[-1]), 1, True).T.reshape(value.shape[:-1])
             return action, logits.gather(-1, action.unsqueeze(-1)).squeeze(-1)
         scale = self.log_std.exp().expand_as(value)
         action = torch.normal(value, scale) if noise is None else value + scale * noise
-        logp = -((action - value) ** 2) / (2 * scale**2) - scale.log() - _LOG_SQRT_2PI
-        return action, logp.sum(-1)
+        return action, _gaussian_log_prob(action, value, scale).sum(-1)
 
     def log_prob_entropy(self, value: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The log-probability of ``action`` [B] and the entropy [B] of :meth:`distribution`
@@ -283,14 +282,13 @@ class SoftGraph(nn.Module):
         same tensor operations torch.distributions performs, without building the
         distribution object: PPO's loss needs only these two, every minibatch."""
         if self.task.action.discrete:
-            logits = value - value.logsumexp(dim=-1, keepdim=True)
+            logits = _normalized(value)
             logp = logits.gather(-1, action.long().unsqueeze(-1)).squeeze(-1)
             probs = torch.softmax(logits, dim=-1)
             entropy = -(torch.clamp(logits, min=torch.finfo(logits.dtype).min) * probs).sum(-1)
             return logp, entropy
         scale = self.log_std.exp().expand_as(value)
-        logp = -((action - value) ** 2) / (2 * scale**2) - scale.log() - _LOG_SQRT_2PI
-        return logp.sum(-1), (0.5 + 0.5 * _LOG_2PI + torch.log(scale)).sum(-1)
+        return _gaussian_log_prob(action, value, scale).sum(-1), (0.5 + 0.5 * _LOG_2PI + torch.log(scale)).sum(-1)
 
 
 # ---- the soft-outcome algebra -------------------------------------------------------------
@@ -317,6 +315,16 @@ KEEP = {"seq": (FA, F0), "fallback": (SA, S0)}  # the accumulator's status chann
 def _fold(kind: str, ran: torch.Tensor, keep: torch.Tensor, a: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
     g, h = GATE[kind]
     return torch.addcmul(torch.addcmul(a * keep, a[..., g : g + 1], c), a[..., h : h + 1], c @ ran)
+
+
+def _normalized(logits: torch.Tensor) -> torch.Tensor:
+    """Log-probabilities from logits, as torch.distributions.Categorical normalises them."""
+    return logits - logits.logsumexp(dim=-1, keepdim=True)
+
+
+def _gaussian_log_prob(action: torch.Tensor, mean: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
+    """Each component's log-density, as torch.distributions.Normal.log_prob computes it."""
+    return -((action - mean) ** 2) / (2 * scale**2) - scale.log() - _LOG_SQRT_2PI
 
 
 def _signature(body):
