@@ -61,6 +61,23 @@ class Score:
         return ", ".join(f"{name} {m:.2f} ± {s:.2f}" for name in self.metrics for m, s in [self.metric(name)] if self.metrics[name])
 
 
+def pooled(runs: list) -> Score:
+    """One Score of several Scores' episodes (their returns and lengths in order)."""
+    returns = [r for run in runs for r in run.returns]
+    lengths = [n for run in runs for n in run.lengths]
+    rated = [run for run in runs if run.success_rate is not None]
+    return Score(
+        mean=float(np.mean(returns)),
+        std=float(np.std(returns)),
+        episodes=len(returns),
+        mean_length=float(np.mean(lengths)),
+        success_rate=sum(run.success_rate * run.episodes for run in rated) / sum(run.episodes for run in rated) if rated else None,
+        returns=returns,
+        lengths=lengths,
+        metrics={name: [v for run in runs for v in run.metrics.get(name, [])] for name in runs[0].metrics},
+    )
+
+
 def run_episodes(
     policy,
     task,

@@ -1,6 +1,6 @@
 """Fine-tuning an extracted tree: starts from the tree's parameters, anneals the gate
 temperature, keeps the tree's structure, never returns a tree worse than its input on the
-selection episodes, and is deterministic."""
+episodes both were judged on, and is deterministic."""
 
 import dataclasses
 
@@ -10,8 +10,9 @@ from conftest import EXAMPLES
 from btc import compiler
 from btc.runtime.evaluate import run_episodes
 from btc.runtime.tick import TreePolicy
+from btc.runtime.train import finetune as finetune_module
 from btc.runtime.train.config import SynthConfig
-from btc.runtime.train.finetune import AUTO_EVALUATIONS, AUTO_SHARE, finetune, temperature_at
+from btc.runtime.train.finetune import AUTO_EVALUATIONS, AUTO_SHARE, FINALISTS, RESCORE_SHARE, finetune, temperature_at
 from btc.runtime.train.ppo import PPOConfig
 from btc.runtime.train.soft import SoftGraph, graph_from_tree
 from btc.runtime.tree import leaves, structure
@@ -52,16 +53,31 @@ def test_temperature_anneals_geometrically():
     assert abs(temperature_at(1.0, 1.0, 0.01) - 0.01) < 1e-12
 
 
+def never_worse(result) -> bool:
+    """The chosen tree beat the input on the selection episodes, or the input was a
+    finalist and the chosen one beat it over both sets of episodes."""
+    n = result.initial.episodes
+    if np.mean(result.score.returns[:n]) >= result.initial.mean:
+        return True
+    again = [f for f in result.finalists if f.returns[:n] == result.initial.returns]
+    return bool(again) and result.score.mean >= again[0].mean
+
+
+def rescored_steps(result) -> int:
+    """The steps of the finalists' fresh episodes (the second half of each one's score)."""
+    return sum(sum(f.lengths[result.initial.episodes :]) for f in result.finalists)
+
+
 def test_finetune_keeps_the_structure_never_worsens_and_is_deterministic():
     config = PPOConfig.of(SynthConfig(envs=4, rollout=64, seed=3), steps=3 * 4 * 64)
     runs = [finetune(HAND.task, mistuned(), config, evaluations=3, eval_episodes=1) for _ in range(2)]  # every update scored
     first, second = runs
     assert shape_of(first.root) == shape_of(HAND.trees[0].root)
-    assert first.score.mean >= first.initial.mean
+    assert never_worse(first)
     # the selection episodes count, and PPO stops where the next update and evaluation would
     # pass the budget; PPO counts valid transitions only (a NEXT_STEP autoreset step is not one)
     assert 0 < first.selection_steps < first.env_steps <= 3 * 4 * 64 and not first.interrupted
-    assert first.env_steps == first.history[-1]["step"] and first.env_steps - first.selection_steps <= len(first.history) * 4 * 64
+    assert first.env_steps == first.history[-1]["step"] + rescored_steps(first) and first.env_steps - first.selection_steps <= len(first.history) * 4 * 64
     assert 1 <= len(first.history) < 3
     temps = [row["temperature"] for row in first.history]
     assert temps[0] == 1.0 and all(a > b for a, b in zip(temps, temps[1:]))
@@ -83,10 +99,12 @@ def test_evaluations_set_how_often_the_hard_tree_is_scored():
     assert 2 <= scored[2] <= 3 and scored[8] >= 2 * scored[2]  # the budget, selection episodes included, cuts the last few
 
 
-def test_automatic_evaluations_adapt_to_what_an_evaluation_costs():
+def test_automatic_evaluations_adapt_to_what_an_evaluation_costs(monkeypatch):
     """``evaluations = 0`` scores the hard tree at each tenth of the run where the
     selection episodes stay within a fifth of the steps so far, and at the end: every
-    checkpoint where episodes are short, one or two where they take much of the budget."""
+    checkpoint where episodes are short, one or two where they take much of the budget.
+    (The final re-scoring, which holds steps back, is off here: that is the next test's.)"""
+    monkeypatch.setattr(finetune_module, "RESCORE_SHARE", 0.0)
     config = PPOConfig.of(SynthConfig(envs=2, rollout=16, seed=0, epochs=1), steps=40 * 2 * 16)
     cheap = mistuned()
     leaves(cheap)[0].params["b"] = np.array(-100.0)  # always pushes left: about 10 steps an episode
@@ -98,6 +116,34 @@ def test_automatic_evaluations_adapt_to_what_an_evaluation_costs():
     assert balanced.selection_steps <= AUTO_SHARE * balanced.env_steps
     fixed = finetune(HAND.task, HAND.trees[0].root, config, evaluations=4, eval_episodes=1)
     assert len(balanced.history) > len(fixed.history)  # PPO kept updates that fixed evaluations take
+
+
+def test_the_best_trees_within_their_noise_are_scored_again_on_fresh_episodes():
+    """Of candidates within their noise of each other the best on the selection episodes
+    is the likeliest lucky one: the finalists are scored again on as many fresh episodes
+    and the best over both sets is kept, within the budget, and the same way every run."""
+    config = PPOConfig.of(SynthConfig(envs=2, rollout=16, seed=0, epochs=1), steps=40 * 2 * 16)
+    root = mistuned()
+    leaves(root)[0].params["b"] = np.array(-100.0)  # always pushes left: about 10 steps an episode
+    runs = [finetune(HAND.task, root, config, eval_episodes=5) for _ in range(2)]
+    result = runs[0]
+    assert 2 <= len(result.finalists) <= FINALISTS and all(f.episodes == 10 for f in result.finalists)
+    assert result.score is max(result.finalists, key=lambda f: f.mean)
+    assert result.env_steps <= config.steps
+    assert result.env_steps - result.history[-1]["step"] == sum(
+        sum(f.lengths[5:]) for f in result.finalists
+    )  # counted after the last update
+    fresh = result.score.returns[5:]
+    assert fresh == run_episodes(TreePolicy(HAND.task, result.root), HAND.task, episodes=5, seed=1_000_000 + 100_000).returns
+    assert structure(result.root) == structure(runs[1].root) and result.score.returns == runs[1].score.returns
+
+
+def test_no_re_scoring_where_it_would_take_much_of_the_budget():
+    """The hand tree balances for 500 steps an episode: scoring finalists again would take
+    more than RESCORE_SHARE of this budget, so the selection episodes decide."""
+    config = PPOConfig.of(SynthConfig(envs=4, rollout=64, seed=3), steps=6_000)
+    result = finetune(HAND.task, HAND.trees[0].root, config, eval_episodes=2)
+    assert result.finalists == [] and result.score.episodes == 2 and 2 * 2 * 500 > RESCORE_SHARE * 6_000
 
 
 def test_a_step_limit_drops_the_episode_it_cuts_short():

@@ -10,9 +10,15 @@ temperature changes only between PPO updates, so each update's rollout and its l
 the same policy.
 
 At checkpoints over the run the hard tree with the current parameters is scored with the
-tick interpreter over ``eval_episodes`` episodes, and the best one is kept; the tree as it
-came in is scored first, so fine-tuning never returns a worse tree than it was given (on
-those episodes).  ``evaluations = N`` scores it N times (every n_updates // N updates, and
+tick interpreter over ``eval_episodes`` episodes; the tree as it came in is scored first.
+The best of them on those episodes is the likeliest to have been lucky there (of ten
+candidates within their noise of each other, the maximum is biased upwards), so at the
+end the best :data:`FINALISTS` are scored again on as many fresh episodes, and the best
+over both sets is kept — where that costs at most :data:`RESCORE_SHARE` of the budget, which PPO then leaves
+for it; elsewhere the best on the selection episodes is kept.  Either way fine-tuning
+never returns a tree that did worse than its input on the episodes both were judged on.
+
+``evaluations = N`` scores the hard tree N times (every n_updates // N updates, and
 after the last).  ``evaluations = 0`` (the default) adapts to what an evaluation costs: of
 :data:`AUTO_EVALUATIONS` evenly spaced checkpoints it scores those at which the selection
 episodes, this one included, stay within :data:`AUTO_SHARE` of the steps used so far, and
@@ -35,7 +41,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from ..evaluate import Score, run_episodes
+import torch
+
+from ..evaluate import Score, pooled, run_episodes
 from ..tick import TreePolicy
 from .checkpoint import Checkpoint, score_of, score_state
 from .finite import NonFinite
@@ -53,10 +61,14 @@ class FinetuneResult:
     interrupted: bool = False
     selection_steps: int = 0
     failure: NonFinite | None = None  # what stopped it, when a value went non-finite
+    finalists: list = field(default_factory=list)  # the re-scored finalists' scores over both sets (empty: none were)
 
 
 AUTO_EVALUATIONS = 10  # checkpoints of evaluations = 0 (one every tenth of the run)
 AUTO_SHARE = 0.2  # ... each skipped that would take the selection episodes past this share of the steps so far
+FINALISTS = 3  # at the end the three best trees (the input tree among the candidates) ...
+RESCORE_SEED = 100_000  # ... are scored again on eval_episodes fresh episodes from eval_seed + RESCORE_SEED ...
+RESCORE_SHARE = 0.2  # ... where that takes at most this share of the budget
 
 
 def temperature_at(frac: float, start: float, end: float) -> float:
@@ -110,6 +122,33 @@ def finetune(
         cost = initial.steps  # what an evaluation costs, for the budget checks below
     if saved is None:
         best, history, steps = initial, [], 0
+        judged = []  # (score, parameters) of every candidate judged, in order
+    else:
+        judged = [(score_of(score), params) for score, params in saved["judged"]]
+
+    start_state = {k: v.detach().clone() for k, v in model.state_dict().items()}  # the input tree's
+
+    def same(a: dict | None, b: dict | None) -> bool:
+        a, b = a or start_state, b or start_state
+        return all(torch.equal(a[k], b[k]) for k in a)
+
+    def finalists() -> list:
+        """The best trees by selection score (the input tree, parameters None, among the
+        candidates), each tree once."""
+        group: list = []
+        for c in sorted([(initial, None), *judged], key=lambda c: -c[0].mean):  # stable: ties keep the earlier
+            if len(group) < FINALISTS and not any(same(c[1], g[1]) for g in group):
+                group.append(c)
+        return group
+
+    def held(cost: int) -> int:
+        """The steps to hold back for scoring the finalists again should a candidate of
+        this cost join them (the costliest of the finalists so far and it); 0 where that
+        would pass RESCORE_SHARE of the budget."""
+        costs = sorted([*(c[0].steps for c in finalists()), cost], reverse=True)
+        need = sum(costs[:FINALISTS])
+        return need if need <= RESCORE_SHARE * config.steps else 0
+
     interrupted, failure = False, None
     batch = config.envs * config.rollout
 
@@ -123,7 +162,36 @@ def finetune(
             "cost": cost,
             "steps": steps,
             "history": history,
+            "judged": [(score_state(score), params) for score, params in judged],
         }
+
+    rescored: list = []
+
+    def rescore(group: list) -> tuple:
+        """Each finalist on fresh episodes too; the one best over both sets, whose score
+        is then its mean over both (the selection episodes alone favour the luckiest)."""
+        nonlocal selection
+        pooled_scores = []
+        for score, params in group:
+            if params is None:
+                tree = root
+            else:
+                model.load_state_dict(params)
+                tree = tree_of(graph, model)
+            fresh = run_episodes(
+                TreePolicy(task, tree),
+                task,
+                episodes=eval_episodes,
+                seed=eval_seed + RESCORE_SEED,
+                max_steps=config.steps - steps - selection,
+            )
+            selection += fresh.steps
+            if fresh.episodes < eval_episodes:
+                return group[0]  # the budget ended inside it: the selection episodes decide
+            pooled_scores.append(pooled([score, fresh]))
+        pick = max(range(len(group)), key=lambda i: (pooled_scores[i].mean, -i))  # ties keep the earlier
+        rescored.extend(pooled_scores)
+        return pooled_scores[pick], group[pick][1]
 
     try:
         # the budget must hold the input tree's evaluation, then an update and its evaluation
@@ -133,8 +201,9 @@ def finetune(
         if go:
             for update in trainer.run(resume=None if saved is None else saved["trainer"]):
                 steps = update.step
-                room = steps + selection + cost <= config.steps  # for an evaluation now, if it costs what the last did
-                more = room and steps + selection + batch + cost <= config.steps  # for another update and one
+                hold = held(cost)  # for the final re-scoring
+                room = steps + selection + cost + hold <= config.steps  # for an evaluation now, if it costs what the last did
+                more = room and steps + selection + batch + cost + hold <= config.steps  # for another update and one
                 row = {**update.as_dict(), "step": steps + selection, "temperature": model.temperature, "hard_mean": None}
                 last = update.update == n_updates or not more
                 affordable = evaluations > 0 or selection + cost <= AUTO_SHARE * (steps + selection + cost)
@@ -146,8 +215,7 @@ def finetune(
                         more = False
                     else:
                         row["hard_mean"] = score.mean
-                        if score.mean > best.mean:
-                            best, best_state = score, {k: v.detach().clone() for k, v in model.state_dict().items()}
+                        judged.append((score, {k: v.detach().clone() for k, v in model.state_dict().items()}))
                 model.temperature = temperature_at(update.update / n_updates, config.temperature, final_temperature)
                 history.append(row)
                 if progress is not None:
@@ -161,10 +229,18 @@ def finetune(
     except NonFinite as e:
         e.stage, e.step = "fine-tuning", e.step + selection
         interrupted, failure = True, e
+    finished = saved is not None and saved["trainer"] is None  # resumed after it had ended: its choice is saved
+    if judged and not finished:
+        group = finalists()
+        affordable = sum(c[0].steps for c in group) <= RESCORE_SHARE * config.steps
+        if interrupted or len(group) == 1 or not affordable:  # Ctrl-C: the selection episodes as they stand
+            best, best_state = group[0]
+        else:
+            best, best_state = rescore(group)
     if checkpoint is not None and not interrupted:
         checkpoint.save("finetune", state(None))
     best_root = root
     if best_state is not None:
         model.load_state_dict(best_state)
         best_root = tree_of(graph, model)
-    return FinetuneResult(best_root, best, initial, steps + selection, history, interrupted, selection, failure)
+    return FinetuneResult(best_root, best, initial, steps + selection, history, interrupted, selection, failure, rescored)

@@ -410,12 +410,17 @@ def run(
         out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint)
         out.tree = Tree(extracted.name, tuned.root)
         ended(StageReport("extract", hard=tuned.initial, note=selection_note(extraction, config)))
-        kept = ""
+        kept = again = ""
+        if tuned.finalists:
+            n, fresh = len(tuned.finalists), tuned.finalists[0].episodes // 2
+            again = f"the best of {n}, each scored again on {fresh} fresh episodes"
         if not tuned.history:
             kept = "kept the extracted tree: the budget held no update and its evaluation"
         elif tuned.root is extracted.root:
             kept = "kept the extracted tree: no evaluation beat it"
-        ended(StageReport("finetune", hard=tuned.score, note=kept or stop_note(tuned)))
+            if tuned.finalists:
+                kept = f"kept the extracted tree: it stayed best when the best {n} were scored again"
+        ended(StageReport("finetune", hard=tuned.score, note=kept or stop_note(tuned) or again))
     if not out.interrupted and config.polish > 0:
         if out.finetuned is None and extraction.candidates:
             ended(StageReport("extract", hard=extraction.score, note=selection_note(extraction, config)))

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..batch import run_population
-from ..evaluate import Score, run_episodes
+from ..evaluate import Score, pooled, run_episodes
 from ..expr import evaluate
 from ..tick import TreePolicy, batchable
 from ..tree import CONTROL, Leaf, leaves
@@ -183,22 +183,6 @@ def parameter_scales(task, root, slots, vector, samples) -> np.ndarray:
 
 
 # ---- the cross-entropy method ----------------------------------------------------------
-
-
-def pooled(runs: list) -> Score:
-    """One Score of several one-episode Scores."""
-    returns = [r for run in runs for r in run.returns]
-    lengths = [n for run in runs for n in run.lengths]
-    successes = [run.success_rate for run in runs if run.success_rate is not None]
-    return Score(
-        mean=float(np.mean(returns)),
-        std=float(np.std(returns)),
-        episodes=len(returns),
-        mean_length=float(np.mean(lengths)),
-        success_rate=float(np.mean(successes)) if successes else None,
-        returns=returns,
-        lengths=lengths,
-    )
 
 
 def polish(
