@@ -188,7 +188,8 @@ class SynthConfig:
     finetune_entropy: float = setting(0.0, "entropy bonus of the action distribution during fine-tuning", 0)
     finetune_evals: int = setting(
         0,
-        "times the hard tree is scored (10 episodes, counted in the budget) over fine-tuning; the best one is kept."
+        "times the hard tree is scored (10 episodes, counted in the budget) over fine-tuning; the best three are scored"
+        " again on 10 fresh episodes where that takes at most a fifth of the budget, and the best is kept."
         " 0: at each tenth of the run where the selection episodes stay within a fifth of the steps so far, and at the end",
         0,
     )
