@@ -354,7 +354,7 @@ def export(
         name = os.path.basename(os.fspath(out))[:-3]  # the module's own name, for its docstring's import
     files = Files(generate(program, t, target, name))
     if out is not None:
-        files.paths = write_files(files, os.fspath(out), force)
+        files.paths = write_files(files, os.fspath(out), force, flag="force=True", option="out")
     return files
 
 

@@ -158,8 +158,10 @@ def test_export_returns_the_files_and_writes_them_when_asked(tmp_path):
     assert sorted(written) == ["cartpole.c", "cartpole.h"]
     assert [p.split("/")[-1] for p in written.paths] == list(written)
     assert (tmp_path / "cartpole.c").read_text() == written["cartpole.c"]
-    with pytest.raises(btc.CompileError, match="exists: pass --force"):
-        btc.export(program, "c", tmp_path)
+    with pytest.raises(btc.CompileError, match=r"exists: pass force=True to overwrite it, or choose another out$"):
+        btc.export(program, "c", tmp_path)  # the API's own words, not the CLI's --force and -o
+    with pytest.raises(btc.CompileError, match=r"out x\.c: this target writes cartpole\.h and cartpole\.c, so out names a directory"):
+        btc.export(program, "c", "x.c")
     btc.export(program, "c", tmp_path, force=True)
     assert set(btc.TARGETS) == {"python", "c", "btcpp", "dot"}
 

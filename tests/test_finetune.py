@@ -77,7 +77,10 @@ def test_finetune_keeps_the_structure_never_worsens_and_is_deterministic():
     # the selection episodes count, and PPO stops where the next update and evaluation would
     # pass the budget; PPO counts valid transitions only (a NEXT_STEP autoreset step is not one)
     assert 0 < first.selection_steps < first.env_steps <= 3 * 4 * 64 and not first.interrupted
-    assert first.env_steps == first.history[-1]["step"] + rescored_steps(first) and first.env_steps - first.selection_steps <= len(first.history) * 4 * 64
+    assert (
+        first.env_steps == first.history[-1]["step"] + rescored_steps(first)
+        and first.env_steps - first.selection_steps <= len(first.history) * 4 * 64
+    )
     assert 1 <= len(first.history) < 3
     temps = [row["temperature"] for row in first.history]
     assert temps[0] == 1.0 and all(a > b for a, b in zip(temps, temps[1:]))

@@ -40,21 +40,24 @@ def export(program, tree, target: str, name: str | None = None) -> dict[str, str
         raise CompileError(None, f"cannot export tree '{tree.name}': {e}") from None
 
 
-def write_files(files: dict[str, str], out: str, force: bool = False) -> list[str]:
+def write_files(files: dict[str, str], out: str, force: bool = False, flag: str = "--force", option: str = "-o") -> list[str]:
     """Write generated files under ``out``: a directory, or for one file its path.
     Returns the paths.  Several files need a directory (``-o x.c`` for the C target's
-    two files is refused); an existing file is refused unless ``force``."""
+    two files is refused); an existing file is refused unless ``force``.  ``flag`` and
+    ``option`` are what the caller calls ``force`` and ``out``, for the messages."""
     one = len(files) == 1
     if not one and os.path.splitext(out)[1] and not os.path.isdir(out):
         names = " and ".join(files)
-        raise CompileError(None, f"-o {out}: this target writes {names}, so -o names a directory (e.g. -o {os.path.splitext(out)[0]}/)")
+        raise CompileError(
+            None, f"{option} {out}: this target writes {names}, so {option} names a directory (e.g. {option} {os.path.splitext(out)[0]}/)"
+        )
     if one and not out.endswith(os.sep) and not os.path.isdir(out):
         paths = {next(iter(files)): out}
     else:
         paths = {fname: os.path.join(out, fname) for fname in files}
     existing = [p for p in paths.values() if os.path.exists(p)]
     if existing and not force:
-        raise CompileError(None, f"{existing[0]} exists: pass --force to overwrite it, or choose another -o")
+        raise CompileError(None, f"{existing[0]} exists: pass {flag} to overwrite it, or choose another {option}")
     written = []
     try:
         for fname, path in paths.items():
