@@ -346,6 +346,14 @@ def export(
     """The generated files ``{file name: text}`` for ``target`` (one of
     :data:`btc.TARGETS`); with ``out`` they are also written there (a directory, or for
     a one-file target a file path).  An existing file is refused unless ``force``."""
+    return export_files(obj, target, out, name=name, tree=tree, force=force, words=("force=True", "out"))
+
+
+def export_files(
+    obj: Treelike, target: str, out: str | os.PathLike | None, *, name: str | None, tree: str | None, force: bool, words: tuple
+) -> Files:
+    """:func:`export`, its refusals naming ``force`` and ``out`` as ``words`` (the CLI's
+    ``--force`` and ``-o``)."""
     from btc.compiler.backends import export as generate
     from btc.compiler.backends import write_files
 
@@ -354,7 +362,7 @@ def export(
         name = os.path.basename(os.fspath(out))[:-3]  # the module's own name, for its docstring's import
     files = Files(generate(program, t, target, name))
     if out is not None:
-        files.paths = write_files(files, os.fspath(out), force, flag="force=True", option="out")
+        files.paths = write_files(files, os.fspath(out), force, flag=words[0], option=words[1])
     return files
 
 

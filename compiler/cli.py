@@ -629,6 +629,7 @@ def export_(file, target, out, force, tree_name, name):
       btc export examples/cartpole_hand.bt --target c -o build/
     """
     import btc
+    from btc._api import export_files
 
     program = _load(file)
     if out is None:
@@ -637,6 +638,6 @@ def export_(file, target, out, force, tree_name, name):
             click.echo(next(iter(files.values())), nl=False)
             return
         out = "."
-    files = btc.export(program, target, out, name=name, tree=tree_name, force=force)
+    files = export_files(program, target, out, name=name, tree=tree_name, force=force, words=("--force", "-o"))
     for path in files.paths:
         click.echo(f"wrote {path}")
