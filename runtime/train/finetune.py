@@ -129,8 +129,9 @@ def finetune(
     start_state = {k: v.detach().clone() for k, v in model.state_dict().items()}  # the input tree's
 
     def same(a: dict | None, b: dict | None) -> bool:
+        """The same tree: the same θ (the log-std and ω do not make the hard tree)."""
         a, b = a or start_state, b or start_state
-        return all(torch.equal(a[k], b[k]) for k in a)
+        return all(torch.equal(a[k], b[k]) for k in a if k.startswith("theta."))
 
     def finalists() -> list:
         """The best trees by selection score (the input tree, parameters None, among the

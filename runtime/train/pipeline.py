@@ -351,6 +351,22 @@ def prune_and_evaluate(task: Task, config: SynthConfig, tree: Tree) -> tuple[Tre
     return Tree(tree.name, root), report, score
 
 
+def finetune_note(tuned: FinetuneResult, extracted: Tree) -> str:
+    """What fine-tuning's report says: whether it kept the extracted tree and why, how it
+    stopped, or that its finalists were scored again."""
+    n = len(tuned.finalists)
+    if not tuned.history:
+        return "kept the extracted tree: the budget held no update and its evaluation"
+    if tuned.root is extracted.root:
+        return (
+            f"kept the extracted tree: it stayed best when the best {n} were scored again"
+            if n
+            else "kept the extracted tree: no evaluation beat it"
+        )
+    again = f"the best of {n}, each scored again on {tuned.finalists[0].episodes // 2} fresh episodes" if n else ""
+    return stop_note(tuned) or again
+
+
 def stop_note(stage) -> str:
     """What a stage's report says of how it stopped, when something stopped it."""
     failure = getattr(stage, "failure", None)
@@ -410,17 +426,7 @@ def run(
         out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint)
         out.tree = Tree(extracted.name, tuned.root)
         ended(StageReport("extract", hard=tuned.initial, note=selection_note(extraction, config)))
-        kept = again = ""
-        if tuned.finalists:
-            n, fresh = len(tuned.finalists), tuned.finalists[0].episodes // 2
-            again = f"the best of {n}, each scored again on {fresh} fresh episodes"
-        if not tuned.history:
-            kept = "kept the extracted tree: the budget held no update and its evaluation"
-        elif tuned.root is extracted.root:
-            kept = "kept the extracted tree: no evaluation beat it"
-            if tuned.finalists:
-                kept = f"kept the extracted tree: it stayed best when the best {n} were scored again"
-        ended(StageReport("finetune", hard=tuned.score, note=kept or stop_note(tuned) or again))
+        ended(StageReport("finetune", hard=tuned.score, note=finetune_note(tuned, extracted)))
     if not out.interrupted and config.polish > 0:
         if out.finetuned is None and extraction.candidates:
             ended(StageReport("extract", hard=extraction.score, note=selection_note(extraction, config)))
