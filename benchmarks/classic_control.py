@@ -378,6 +378,12 @@ def machine() -> str:
     return f"{cpu()}, {platform.system()}; " + ", ".join(versions)
 
 
+def distinct_machines(machines: set) -> list:
+    """The machines, each once: a run whose venv lacked stable-baselines3 records the same
+    machine without its version, a prefix of the line a baseline's run records."""
+    return sorted(m for m in machines if not any(o != m and o.startswith(m) for o in machines))
+
+
 def main_table(groups: dict, benches: list) -> list:
     lines = [
         "Mean return over the deterministic evaluation episodes of every seed, pooled (± std); the number of "
@@ -452,7 +458,7 @@ def render(rows: list) -> str:
     """Both markdown tables from result rows (of any number of files and runs)."""
     groups = grouped(rows)
     episodes = sorted({r["episodes"] for r in rows})
-    machines = sorted({r["machine"] for r in rows})
+    machines = distinct_machines({r["machine"] for r in rows})
     dates = sorted({r["date"][:10] for r in rows})
     out = ["# Classic control: btc beside stable-baselines3 (rl-zoo hyperparameters)", ""]
     out += [

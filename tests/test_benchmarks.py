@@ -26,6 +26,14 @@ def test_the_readmes_classic_control_rerun_on_another_cpu_is_its_result_file_ren
     )
 
 
+def test_the_classic_control_render_names_a_machine_once_when_one_run_lacked_the_baselines():
+    bench = load_script("classic_control")
+    ours = "AMD EPYC, 2 cores, Linux; Python 3.11.7, torch 2.13.0+cpu"
+    both = ours + ", stable-baselines3 2.9.2"
+    other = "Intel(R) Xeon(R) Processor, 2 cores, Linux; Python 3.11.7, torch 2.13.0+cpu"
+    assert bench.distinct_machines({ours, both, other}) == [both, other]
+
+
 def test_the_readmes_generalisation_table_is_the_result_file_rendered():
     import json
 
