@@ -189,7 +189,7 @@ def synthesize(
     if checkpoint is not None:
         checkpoint = os.fspath(checkpoint)
         digest = hashlib.sha256(program.source.text.encode()).hexdigest()
-        ident = identity(digest, config, btc_version())
+        ident = identity(digest, config, btc_version(), program.task.name)
         try:
             saver = (
                 Checkpoint.load(checkpoint, ident, config.checkpoint_every)

@@ -126,6 +126,8 @@ def test_a_checkpoint_of_another_file_or_other_settings_is_refused(tmp_path):
     edited.write_text((EXAMPLES / "cartpole.bt").read_text().replace("depth    = 3", "depth    = 3 # edited"))
     with pytest.raises(CompileError, match="another version of the input file"):
         btc.synthesize(btc.load(edited), checkpoint=path, resume=True, **SMALL)
+    with pytest.raises(CompileError, match=r"written by a run of task cartpole, not acrobot: resume that task's file"):
+        btc.synthesize(btc.load(EXAMPLES / "acrobot.bt"), checkpoint=path, resume=True, **SMALL)
     with pytest.raises(CompileError, match="there is no checkpoint to resume"):
         btc.synthesize(program, checkpoint=tmp_path / "none.pt", resume=True, **SMALL)
     path.write_bytes(b"not a checkpoint")

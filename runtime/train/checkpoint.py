@@ -72,6 +72,11 @@ class Checkpoint:
             raise CheckpointError(
                 f"{path} was written by btc {theirs.get('btc')}, this is btc {identity['btc']}: resume it with that version, or start again"
             )
+        if theirs.get("task") and identity.get("task") and theirs["task"] != identity["task"]:
+            raise CheckpointError(
+                f"{path} was written by a run of task {theirs['task']}, not {identity['task']}:"
+                " resume that task's file, or write this run to another folder"
+            )
         if theirs.get("source") != identity["source"]:
             raise CheckpointError(
                 f"{path} was written for another version of the input file: resume with the file as it was, or start again"
@@ -84,10 +89,11 @@ class Checkpoint:
         return cls(path, identity, every, data["saved"])
 
 
-def identity(source_sha256: str, config, version: str) -> dict:
-    """What a checkpoint must match to be resumed: every setting that can change the tree."""
+def identity(source_sha256: str, config, version: str, task: str = "") -> dict:
+    """What a checkpoint must match to be resumed: the source, every setting that can
+    change the tree; the task's name only says which run a refused checkpoint was."""
     settings = {k: str(v) for k, v in config.as_dict().items() if k != "checkpoint_every"}
-    return {"format": FORMAT, "btc": version, "source": source_sha256, "settings": settings}
+    return {"format": FORMAT, "btc": version, "source": source_sha256, "settings": settings, "task": task}
 
 
 def score_state(score: Score) -> dict:
