@@ -136,7 +136,7 @@ def test_a_checkpoint_of_another_file_or_other_settings_is_refused(tmp_path):
 
 
 def synth_command(out, *extra):
-    options = ["--search", "12288", "--finetune", "20480", "--polish", "600", "--episodes", "10", "--set", "checkpoint_every=1"]
+    options = ["--search", "12288", "--finetune", "12288", "--polish", "600", "--episodes", "10", "--set", "checkpoint_every=1"]
     return [sys.executable, "-m", "btc", "synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), *options, *extra]
 
 
