@@ -160,8 +160,7 @@ def run_ours(task: str, seed: int, episodes: int, settings: dict | None = None, 
 
 def run_greedy(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
     """Synthesis with greedy extraction (the likeliest production at every position)."""
-    greedy = {"extract": btc.Extract("greedy"), "select_extraction": 0}  # the ablation: greedy's tree alone
-    return run_ours(task, seed, episodes, {**(settings or {}), **greedy}, method="greedy")
+    return run_ours(task, seed, episodes, {**(settings or {}), "extract": btc.Extract("greedy")}, method="greedy")
 
 
 def run_paper(task: str, seed: int, episodes: int, settings: dict | None = None, method: str = "paper") -> dict:

@@ -96,10 +96,10 @@ class SynthConfig:
     )
     extract: Extract = setting(Extract(), "fallback(threshold = λ, order = ascending) or greedy()")
     select_extraction: int = setting(
-        1,
+        0,
         "1: the extract method (fallback also at λ = 0.2, 0.3, 0.5) and greedy extraction, on the search's best and final"
         " parameters, are each scored on 10 hard episodes (counted in fine-tuning's budget, or polishing's without"
-        " fine-tuning) and the best tree kept; 0: the extract method on the best parameters, unscored",
+        " fine-tuning) and the best tree kept; 0: the extract method on the best parameters",
         0,
         1,
     )
