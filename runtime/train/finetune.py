@@ -88,22 +88,14 @@ def finetune(
     progress=None,
     initial: Score | None = None,
     checkpoint: Checkpoint | None = None,
-    log_std: torch.Tensor | None = None,
 ) -> FinetuneResult:
     """Fine-tune ``root``'s parameters for ``config.steps`` environment steps.
     ``progress(row)`` is called after every update with that update's history row.
     ``initial``: the input tree's score on the selection episodes, where the caller has
-    it already (its steps are then not this stage's).  ``log_std``: the exploration noise
-    to start from (continuous actions; default ``config.log_std``) — the search's, where
-    the tree came from one: a search that ended nearly deterministic (InvertedDoublePendulum,
-    std 0.005) has a tree that falls under the initial std of 1, and PPO then learns from
-    a policy that no longer balances."""
+    it already (its steps are then not this stage's)."""
     graph = graph_from_tree(root)
     config = dataclasses.replace(config, alternate=0)
     model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
-    if log_std is not None:
-        with torch.no_grad():
-            model.log_std.copy_(log_std.reshape(model.log_std.shape))
     trainer = PPOTrainer(graph, task, config, model=model)
     n_updates = max(1, config.steps // (config.envs * config.rollout))
     eval_every = max(1, n_updates // (evaluations or AUTO_EVALUATIONS))

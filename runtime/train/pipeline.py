@@ -292,11 +292,9 @@ def finetune_tree(
     steps: int | None = None,
     initial: Score | None = None,
     checkpoint: Checkpoint | None = None,
-    log_std: torch.Tensor | None = None,
 ) -> FinetuneResult:
     """PPO on the tree's parameters for ``steps`` (default ``config.finetune``) steps, gates
-    annealed; ``initial`` is the tree's selection score where it is known, ``log_std`` the
-    exploration noise the search ended with (continuous actions)."""
+    annealed; ``initial`` is the tree's selection score where it is known."""
     ppo = PPOConfig.of(
         config,
         steps=config.finetune if steps is None else steps,
@@ -315,7 +313,6 @@ def finetune_tree(
         progress=progress,
         initial=initial,
         checkpoint=checkpoint,
-        log_std=log_std,
     )
 
 
@@ -426,8 +423,7 @@ def run(
     ended(StageReport("search", soft=finite[-1] if finite else None, note=search_note(result, config)))
     if not result.interrupted and config.finetune > 0:
         steps = config.finetune - extraction.env_steps
-        noise = result.model.log_std.detach().clone() if result.model.log_std.numel() else None  # the extracted state's
-        out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint, noise)
+        out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint)
         out.tree = Tree(extracted.name, tuned.root)
         ended(StageReport("extract", hard=tuned.initial, note=selection_note(extraction, config)))
         ended(StageReport("finetune", hard=tuned.score, note=finetune_note(tuned, extracted)))
