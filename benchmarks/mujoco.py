@@ -333,13 +333,22 @@ def groups(rows: list, task: str) -> list:
     return [(m, [r for r in rows if r["task"] == task and r["method"] == m]) for m in methods]
 
 
+def provenance(data: dict, task: str) -> str:
+    """Where and when a task's rows ran (rows from before rows recorded it: the file's)."""
+    rows = [r for r in data["rows"] if r["task"] == task]
+    machines = sorted({r.get("machine", data["machine"]) for r in rows})
+    dates = sorted({r.get("date", data["date"]) for r in rows})
+    return f"{'; '.join(machines)}; {', '.join(dates)}"
+
+
 def render(data: dict) -> str:
     rows = data["rows"]
-    lines = [f"MuJoCo tasks, {data['machine']}; {data['date']}; episode i from reset(seed=i), the seeds' episodes pooled."]
+    lines = ["MuJoCo tasks; episode i from reset(seed=i), the seeds' episodes pooled; each table's machine and date under its title."]
     if any(r["task"] == "pusher" for r in rows):
         lines += [
             "",
             "Pusher-v5, final object-to-goal distance (lower is better):",
+            f"Ran on {provenance(data, 'pusher')}.",
             "",
             "| method | seeds | episodes | env steps | skills' training steps | final distance | closer / farther than zero action | return | train s |",
             "|---|---:|---:|---:|---|---|---|---|---:|",
@@ -360,6 +369,7 @@ def render(data: dict) -> str:
         lines += [
             "",
             "btc/HalfCheetahHurdle-v0, success rate (the target reached) on the training course and Table 8's variants:",
+            f"Ran on {provenance(data, 'hurdle')}.",
             "",
             "| method | seeds | episodes | env steps | skills' training steps | " + " | ".join(labels) + " | train s |",
             "|---|---:|---:|---:|---|" + "---:|" * len(labels) + "---:|",
@@ -372,6 +382,7 @@ def render(data: dict) -> str:
         lines += [
             "",
             "btc/AntGoal-v0, final distance to the goal (lower is better) and success (within 0.25):",
+            f"Ran on {provenance(data, 'ant_goal')}.",
             "",
             "| method | seeds | episodes | env steps | skills' training steps | final distance | success | parameters | train s |",
             "|---|---:|---:|---:|---|---|---:|---:|---:|",
@@ -387,6 +398,7 @@ def render(data: dict) -> str:
             "",
             "btc/AntMaze-v0: the training maze's final distance, then normalised final distance (final / the goal's"
             " distance from the start) and success (within 1) on each of Table 7's mazes:",
+            f"Ran on {provenance(data, 'ant_maze')}.",
             "",
             "| method | seeds | episodes | env steps | skills' training steps | final distance | "
             + " | ".join(labels)
@@ -446,14 +458,17 @@ def main(argv=None) -> None:
         data = json.loads(args.out.read_text())
     if args.merge:
         for other in (json.loads(f.read_text()) for f in args.merge):
-            data["rows"] = with_rows(data["rows"], other["rows"], task_method_seed)
+            stamped = [{"machine": other["machine"], "date": other["date"], **r} for r in other["rows"]]
+            data["rows"] = with_rows(data["rows"], stamped, task_method_seed)
             data.setdefault("machine", other["machine"])
             data.setdefault("date", other["date"])
         if args.out:
             args.out.write_text(json.dumps(data, indent=1) + "\n")
         print(render(data), end="")
         return
-    data.update(machine=f"{cpu()}, Python {platform.python_version()}", date=datetime.date.today().isoformat())
+    machine, today = f"{cpu()}, Python {platform.python_version()}", datetime.date.today().isoformat()
+    data.setdefault("machine", machine)  # the rows' default, for rows from before rows recorded theirs
+    data.setdefault("date", today)
     command = "python benchmarks/mujoco.py " + " ".join(argv if argv is not None else sys.argv[1:])
     for task in args.tasks:
         for method in args.methods:
@@ -466,7 +481,7 @@ def main(argv=None) -> None:
             seeds = [0] if method in ("paper", "zero", "hand") else range(args.first_seed, args.first_seed + args.seeds)
             for seed in seeds:
                 row = RUNNERS[method](task, seed, args.episodes)
-                row["command"] = command
+                row.update(command=command, machine=machine, date=today)
                 data["rows"] = with_rows(data["rows"], [row], task_method_seed)
                 summary = ", ".join(
                     f"{c}: " + (f"distance {np.mean(v['final_distance']):.3f}" if "final_distance" in v else f"success {v['success']:.2f}")
