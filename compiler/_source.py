@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from functools import cached_property
 
 # A line ends with LF, CRLF or a bare CR (old Mac files): all three count as one line break.
 LINE_BREAK = re.compile(r"\r\n|\r|\n")
@@ -23,10 +24,14 @@ class Source:
     path: str
     text: str = field(repr=False)
 
+    @cached_property
+    def lines(self) -> list:
+        """The text's lines, split once: a file of 8,000 constants asked for them 8,000 times."""
+        return LINE_BREAK.split(self.text)
+
     def line(self, number: int) -> str:
-        lines = LINE_BREAK.split(self.text)
-        if 1 <= number <= len(lines):
-            return lines[number - 1]
+        if 1 <= number <= len(self.lines):
+            return self.lines[number - 1]
         return ""
 
     def position(self, offset: int) -> tuple:
@@ -106,7 +111,7 @@ def located_report(span: Span | None, kind: str, message: str, path: str | None 
 
 
 def slice_text(source: Source, span: Span) -> str:
-    lines = source.text.split("\n")
+    lines = source.lines
     if span.line == span.end_line:
         return lines[span.line - 1][span.col - 1 : span.end_col - 1]
     out = [lines[span.line - 1][span.col - 1 :]]
