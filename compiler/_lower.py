@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from btc.runtime.graph import DerivationGraph, GControl, GRef, GSite, Position, Production
 
+from ._format import exact_array
 from ._grammar_check import Grammar, PCall, PSymbol, min_heights, tree_height
 from ._print import expr_text
 
@@ -54,5 +55,6 @@ def label(p) -> str:
     if isinstance(p, PSymbol):
         return p.name
     if isinstance(p, PCall):
-        return p.node.name + "(" + ", ".join(expr_text(e) for e in p.args.values()) + ")"
+        inits = [f"{name} = {exact_array(value)}" for name, value in p.init.items()]  # as call_text writes them
+        return p.node.name + "(" + ", ".join([expr_text(e) for e in p.args.values()] + inits) + ")"
     return p.kind + "(" + ", ".join(label(c) for c in p.children) + ")"

@@ -25,6 +25,18 @@ def test_check_describes_task_inputs_grammar_and_graph():
     assert "derivation graph at depth 3: 17 nodes, 10 node calls, 38 parameters" in out
 
 
+def test_check_lists_a_grammars_initial_values_so_two_productions_read_apart(tmp_path):
+    """``constant(a = [0, 1]) | constant(a = [1, 0])`` are two productions: the listing
+    (and architectures.txt, which labels productions the same way) writes each one's
+    initial value, as the file does."""
+    source = (EXAMPLES / "cartpole.bt").read_text().replace("Act  := constant()", "Act  := constant(a = [0, 1]) | constant(a = [1, 0])")
+    path = tmp_path / "inits.bt"
+    path.write_text(source)
+    result = invoke("check", str(path))
+    assert result.exit_code == 0, result.output
+    assert "Act  := constant(a = [0, 1]) | constant(a = [1, 0])" in result.output
+
+
 def test_eval_hand_tree_scores_500_over_100_episodes():
     result = invoke("eval", HAND, "--episodes", "100", "--json")
     assert result.exit_code == 0
