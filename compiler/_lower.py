@@ -5,9 +5,8 @@ from __future__ import annotations
 
 from btc.runtime.graph import DerivationGraph, GControl, GRef, GSite, Position, Production
 
-from ._format import exact_array
 from ._grammar_check import Grammar, PCall, PSymbol, min_heights, tree_height
-from ._print import expr_text
+from ._print import call_string
 
 
 def lower(grammar: Grammar, depth: int) -> DerivationGraph:
@@ -55,6 +54,5 @@ def label(p) -> str:
     if isinstance(p, PSymbol):
         return p.name
     if isinstance(p, PCall):
-        inits = [f"{name} = {exact_array(value)}" for name, value in p.init.items()]  # as call_text writes them
-        return p.node.name + "(" + ", ".join([expr_text(e) for e in p.args.values()] + inits) + ")"
+        return call_string(p.node.name, p.args, p.init)
     return p.kind + "(" + ", ".join(label(c) for c in p.children) + ")"

@@ -31,9 +31,14 @@ def _node(node, level: int, lines: list) -> None:
 def call_text(leaf: Leaf, number=exact_array) -> str:
     """``pid(s, [1, 0, 0], kp = [[…]], …)``; ``number`` prints the parameter values
     (exactly, so that the text parses back to the same tree, unless told otherwise)."""
-    parts = [expr_text(e) for e in leaf.args.values()]
-    parts += [f"{p.name} = {number(leaf.params[p.name])}" for p in leaf.node.params if p.name in leaf.params]
-    return f"{leaf.node.name}({', '.join(parts)})"
+    values = {p.name: leaf.params[p.name] for p in leaf.node.params if p.name in leaf.params}
+    return call_string(leaf.node.name, leaf.args, values, number)
+
+
+def call_string(name: str, args: dict, values: dict, number=exact_array) -> str:
+    """A node call as the language writes it: the arguments, then ``param = value``."""
+    parts = [expr_text(e) for e in args.values()] + [f"{k} = {number(v)}" for k, v in values.items()]
+    return f"{name}({', '.join(parts)})"
 
 
 def expr_text(e: ir.Expr) -> str:

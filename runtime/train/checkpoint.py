@@ -72,7 +72,7 @@ class Checkpoint:
             raise CheckpointError(
                 f"{path} was written by btc {theirs.get('btc')}, this is btc {identity['btc']}: resume it with that version, or start again"
             )
-        if theirs.get("task") and identity.get("task") and theirs["task"] != identity["task"]:
+        if theirs.get("task", identity["task"]) != identity["task"]:  # checkpoints before 2026-12-23 name none
             raise CheckpointError(
                 f"{path} was written by a run of task {theirs['task']}, not {identity['task']}:"
                 " resume that task's file, or write this run to another folder"
@@ -89,7 +89,7 @@ class Checkpoint:
         return cls(path, identity, every, data["saved"])
 
 
-def identity(source_sha256: str, config, version: str, task: str = "") -> dict:
+def identity(source_sha256: str, config, version: str, task: str) -> dict:
     """What a checkpoint must match to be resumed: the source, every setting that can
     change the tree; the task's name only says which run a refused checkpoint was."""
     settings = {k: str(v) for k, v in config.as_dict().items() if k != "checkpoint_every"}
