@@ -141,7 +141,9 @@ def render(data: dict) -> str:
         "| task | kind | budget | btc settings | machine | seeds | ours: hard tree | ours: soft policy (training) | gap soft − hard | fine-tuning changed the tree | SB3 PPO (defaults) | ours train s | PPO train s |",
         "|---|---|---:|---|---|---:|---|---:|---:|---:|---|---:|---:|",
     ]
-    variants = sorted({(r["method"], machine_of(r)) for r in rows if r["method"].startswith("ours")}, key=lambda v: (len(v[0]), v[1]))
+    variants = sorted(
+        {(r["method"], machine_of(r)) for r in rows if r["method"].startswith("ours")}, key=lambda v: (len(v[0]), v[1], v[0])
+    )  # ties by name: a set has no order
     for task, (variant, machine) in [(t, v) for t in tasks for v in variants]:
         ours = [r for r in rows if r["task"] == task and r["method"] == variant and machine_of(r) == machine]
         ppo = [r for r in rows if r["task"] == task and r["method"] == "ppo"]
