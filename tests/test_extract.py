@@ -7,9 +7,9 @@ from conftest import EXAMPLES
 
 from btc import compiler
 from btc.runtime.simplify import simplify
-from btc.runtime.tick import TreePolicy
+from btc.runtime.tick import Tick, TreePolicy, tick
 from btc.runtime.train.config import Extract
-from btc.runtime.train.extract import catch_all, choices, extract, never_fails
+from btc.runtime.train.extract import catch_all, choices, extract, never_fails, search_catch_all_tree
 from btc.runtime.tree import Fallback, Leaf, Sequence, Tree, leaves, structure
 
 CARTPOLE = compiler.load(str(EXAMPLES / "cartpole.bt"))
@@ -145,6 +145,47 @@ def test_the_catch_all_changes_no_action():
         CARTPOLE.task.action.to_env(actions(CARTPOLE.task, greedy, obs)),
         CARTPOLE.task.action.to_env(actions(CARTPOLE.task, with_catch_all, obs)),
     )
+
+
+def seq_then_act_at_root(graph):
+    """At the root: seq(Cond, BT) likeliest, Act second (not kept at λ = 0.1); elsewhere Act."""
+    labels = [p.label for p in graph.root.productions]
+    omega = {
+        i: np.array([10.0 if p.label == "Act" else -10.0 for p in pos.productions])
+        for i, pos in enumerate(graph.positions)
+        if pos.n_choices > 1
+    }
+    probs = {"seq(Cond, BT)": 0.6, "Act": 0.3, "fallback(Cond, BT, BT)": 0.1}
+    omega[0] = np.log([probs[label] for label in labels])
+    return omega, labels
+
+
+def test_the_search_catch_all_is_the_roots_likeliest_unkept_action_with_its_trained_parameters():
+    graph, theta = graph_and_theta(CARTPOLE, 3)
+    omega, labels = seq_then_act_at_root(graph)
+    act = graph.root.productions[labels.index("Act")].body  # a reference to the Act position
+    site = graph.positions[act.position].productions[0].body
+    catch = search_catch_all_tree(graph, omega, theta, choices(graph, omega)[0].kept)
+    assert isinstance(catch, Leaf) and catch.node is site.node
+    np.testing.assert_array_equal(catch.params["a"], theta[site.index]["a"])
+    assert search_catch_all_tree(graph, omega, theta, tuple(range(len(labels)))) is None  # every production kept
+
+    root = extract(graph, omega, theta, CARTPOLE.task, search_catch_all=True)
+    assert isinstance(root, Fallback) and root.children[-1].params["a"].tolist() == theta[site.index]["a"].tolist()
+    default = extract(graph, omega, theta, CARTPOLE.task)
+    assert structure(Fallback(default.children[:-1])) == structure(Fallback(root.children[:-1]))
+    # the two trees differ only on the ticks in which the kept tree runs no action
+    obs = observations(300, 4)
+    kept_only = Fallback(default.children[:-1])
+    acted = []
+    for o in obs:
+        t = Tick(CARTPOLE.task.input_values(o), {}, {})
+        tick(kept_only, t)
+        acted.append(t.action is not None)
+    acted = np.array(acted)
+    assert acted.any() and not acted.all()
+    a, b = actions(CARTPOLE.task, default, obs), actions(CARTPOLE.task, root, obs)
+    np.testing.assert_array_equal(a[acted], b[acted])
 
 
 def random_tree(rng, graph, theta, depth):

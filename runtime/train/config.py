@@ -95,6 +95,14 @@ class SynthConfig:
         0, "environment steps of polishing: the cross-entropy method on the tree's parameters, scored by the hard tree (0 skips it)", 0
     )
     extract: Extract = setting(Extract(), "fallback(threshold = λ, order = ascending) or greedy()")
+    catch_all: int = setting(
+        0,
+        "the action behind the extracted tree, for the ticks in which it runs none: 1: the root's likeliest production"
+        " that extraction did not keep and that always acts (the paper's `| Act`), with the search's parameters;"
+        " 0 (or where there is none): constant() at the task's default action",
+        0,
+        1,
+    )
     select_extraction: int = setting(
         0,
         "1: the extract method (fallback also at λ = 0.2, 0.3, 0.5) and greedy extraction, on the search's best and final"

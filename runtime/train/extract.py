@@ -101,8 +101,9 @@ def refs(pattern) -> list:
     return []
 
 
-def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: Extract = Extract()):
-    """The extracted tree's root, by the ``extract`` synth setting."""
+def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: Extract = Extract(), search_catch_all: bool = False):
+    """The extracted tree's root, by the ``extract`` synth setting; ``search_catch_all``
+    takes the catch-all from the search (:func:`search_catch_all_tree`) where it has one."""
     chosen = choices(graph, omega, method)
 
     def position(index: int):
@@ -121,7 +122,8 @@ def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: Extr
 
     root = position(0)
     if method.method != "greedy":
-        root = Fallback([root, catch_all(graph, task)])
+        searched = search_catch_all_tree(graph, omega, theta, chosen[0].kept) if search_catch_all else None
+        root = Fallback([root, searched or catch_all(graph, task)])
     return simplify(root)
 
 
@@ -152,6 +154,36 @@ def catch_all(graph: DerivationGraph, task) -> Leaf:
     """``constant(a = default value)``: acts exactly as a tick that runs no action."""
     node = next((s.node for s in graph.sites if _is_stdlib_constant(s.node)), task.constant)
     return Leaf(node, {}, {"a": np.array(task.action.default_value(), dtype=np.float64)})
+
+
+def search_catch_all_tree(graph: DerivationGraph, omega: dict, theta: dict, kept: tuple):
+    """The root's likeliest production that extraction did not keep and that never fails,
+    extracted greedily with its trained θ (the paper's grammar: ``BT := … | Act``, the
+    search's own unconditioned action); None where the root has none.
+
+    In the soft policy that alternative acts on every state, weighted by its probability,
+    while the kept productions' ticks that run no action fall to the default; a hard tree
+    that takes the default there acts unlike the policy the search trained (measured on
+    InvertedDoublePendulum: zero force wherever no guard holds, the tree falls from a
+    third of the start states)."""
+    probs = probabilities(graph, omega, 0)
+    for k in sorted(range(len(probs)), key=lambda i: (-probs[i], i)):
+        if k in kept:
+            continue
+        tree = simplify(_greedy(graph, omega, theta, graph.positions[0].productions[k].body))
+        if never_fails(tree):
+            return tree
+    return None
+
+
+def _greedy(graph: DerivationGraph, omega: dict, theta: dict, body):
+    if isinstance(body, GRef):
+        probs = probabilities(graph, omega, body.position)
+        return _greedy(graph, omega, theta, graph.positions[body.position].productions[int(np.argmax(probs))].body)
+    if isinstance(body, GSite):
+        return Leaf(body.node, dict(body.args), site_params(body, theta))
+    children = [_greedy(graph, omega, theta, c) for c in body.children]
+    return Sequence(children) if body.kind == "seq" else Fallback(children)
 
 
 def _is_stdlib_constant(node) -> bool:

@@ -232,7 +232,7 @@ def greedy_tree(task: Task, result: SearchResult) -> Tree:
 def extract_tree(task: Task, config: SynthConfig, result: SearchResult) -> Tree:
     """The discrete tree the trained graph stands for, by the ``extract`` setting."""
     omega, theta = weights_of(result.model)
-    return Tree(task.name, extract(result.graph, omega, theta, task, config.extract))
+    return Tree(task.name, extract(result.graph, omega, theta, task, config.extract, bool(config.catch_all)))
 
 
 SELECTION_EPISODES, SELECTION_SEED = 10, 1_000_000  # fine-tuning's selection episodes
@@ -263,7 +263,7 @@ def select_extraction(task: Task, config: SynthConfig, result: SearchResult, bud
         result.model.load_state_dict(state, strict=False)
         omega, theta = weights_of(result.model)
         for method in methods:
-            tree = Tree(task.name, extract(result.graph, omega, theta, task, method))
+            tree = Tree(task.name, extract(result.graph, omega, theta, task, method, bool(config.catch_all)))
             key = structure(tree.root)
             if key not in seen:
                 seen.add(key)
