@@ -96,7 +96,7 @@ class SynthConfig:
     )
     extract: Extract = setting(Extract(), "fallback(threshold = λ, order = ascending) or greedy()")
     catch_all: int = setting(
-        0,
+        1,
         "the action behind the extracted tree, for the ticks in which it runs none: 1: the root's likeliest production"
         " that extraction did not keep and that always acts (the paper's `| Act`), with the search's parameters;"
         " 0 (or where there is none): constant() at the task's default action",
