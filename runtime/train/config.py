@@ -98,7 +98,7 @@ class SynthConfig:
     catch_all: int = setting(
         1,
         "the action behind the extracted tree, for the ticks in which it runs none: 1: the root's likeliest production"
-        " that extraction did not keep and that always acts (the paper's `| Act`), with the search's parameters;"
+        " that extraction did not keep and that always acts (the paper's grammar: its Act), with the search's parameters;"
         " 0 (or where there is none): constant() at the task's default action",
         0,
         1,
