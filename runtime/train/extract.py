@@ -15,13 +15,20 @@ of actions…) go behind those that can: a candidate that always succeeds ends e
 that reaches it, so any candidate behind it could never run.  The kept productions' child positions join the queue.  Finally
 a new Fallback root puts a catch-all action behind the tree.
 
-The catch-all is the standard library's ``constant()`` (the graph's own instance when the
-grammar uses it), with ``a`` set to the task's default value
-(:meth:`~btc.runtime.task.ActionSpace.default_value`).  A tick in which the tree runs no
-action yields the default action anyway, so the catch-all changes nothing in the hard
-semantics as extracted; it only gives fine-tuning a parameter for the ticks in which no
-other action runs (the paper's "action node to capture unexpected actions").  Pruning
-(:mod:`btc.runtime.prune`) removes it again where it never runs.
+The catch-all (``catch_all = 1``, the default) is the root's likeliest production that
+Algorithm 1 did not keep and that always acts — in the paper's grammar ``BT := … | Act``,
+the search's own unconditioned action — extracted greedily with its trained parameters
+(:func:`search_catch_all_tree`).  The soft policy runs that alternative on every state,
+weighted by its probability, so on the ticks in which the kept productions run no action
+the search's policy acted where a default would not.  Where the root has no such
+production (or ``catch_all = 0``) it is the standard library's ``constant()`` (the graph's
+own instance when the grammar uses it) with ``a`` set to the task's default value
+(:meth:`~btc.runtime.task.ActionSpace.default_value`): a tick that runs no action yields
+the default action anyway, so that catch-all changes nothing in the hard semantics as
+extracted and only gives fine-tuning a parameter for those ticks (the paper's "action
+node to capture unexpected actions").  Either way the catch-all never changes a tick in
+which the kept tree acts, and pruning (:mod:`btc.runtime.prune`) removes it where it
+never runs.
 
 ``greedy`` extraction (the paper's ablation) keeps the most likely production everywhere
 (the first on ties) and adds no catch-all.
@@ -157,15 +164,8 @@ def catch_all(graph: DerivationGraph, task) -> Leaf:
 
 
 def search_catch_all_tree(graph: DerivationGraph, omega: dict, theta: dict, kept: tuple):
-    """The root's likeliest production that extraction did not keep and that never fails,
-    extracted greedily with its trained θ (the paper's grammar: ``BT := … | Act``, the
-    search's own unconditioned action); None where the root has none.
-
-    In the soft policy that alternative acts on every state, weighted by its probability,
-    while the kept productions' ticks that run no action fall to the default; a hard tree
-    that takes the default there acts unlike the policy the search trained (measured on
-    InvertedDoublePendulum: zero force wherever no guard holds, the tree falls from a
-    third of the start states)."""
+    """The root's likeliest production outside ``kept`` that never fails, extracted
+    greedily with its trained θ (the module's docstring says why); None where there is none."""
     probs = probabilities(graph, omega, 0)
     for k in sorted(range(len(probs)), key=lambda i: (-probs[i], i)):
         if k in kept:
