@@ -188,6 +188,13 @@ def test_the_search_catch_all_is_the_roots_likeliest_unkept_action_with_its_trai
     np.testing.assert_array_equal(a[acted], b[acted])
 
 
+def test_a_tree_that_never_fails_keeps_the_default_catch_all():
+    graph, theta = graph_and_theta(CARTPOLE, 3)
+    omega, _ = tie_at_root(graph, gap=0.3)  # Act alone kept at the root
+    plain, searched = (extract(graph, omega, theta, CARTPOLE.task, search_catch_all=s) for s in (False, True))
+    assert structure(plain) == structure(searched)
+
+
 def random_tree(rng, graph, theta, depth):
     """A random tree over the graph's call sites, with nested and one-child controls."""
     conds = [s for s in graph.sites if s.node.kind == "condition"]

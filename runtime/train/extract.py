@@ -129,7 +129,8 @@ def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: Extr
 
     root = position(0)
     if method.method != "greedy":
-        searched = search_catch_all_tree(graph, omega, theta, chosen[0].kept) if search_catch_all else None
+        # behind a tree that never fails no catch-all runs: the default one stays, for pruning to drop
+        searched = search_catch_all_tree(graph, omega, theta, chosen[0].kept) if search_catch_all and not never_fails(root) else None
         root = Fallback([root, searched or catch_all(graph, task)])
     return simplify(root)
 
