@@ -147,22 +147,24 @@ def test_the_catch_all_changes_no_action():
     )
 
 
-def seq_then_act_at_root(graph):
-    """At the root: seq(Cond, BT) likeliest, Act second (not kept at λ = 0.1); elsewhere Act."""
+def seq_likeliest_at_root(graph, act: float):
+    """At the root: seq(Cond, BT) likeliest (0.6, kept alone at λ = 0.1), Act at ``act``,
+    fallback(Cond, BT, BT) at the rest; elsewhere Act."""
     labels = [p.label for p in graph.root.productions]
     omega = {
         i: np.array([10.0 if p.label == "Act" else -10.0 for p in pos.productions])
         for i, pos in enumerate(graph.positions)
         if pos.n_choices > 1
     }
-    probs = {"seq(Cond, BT)": 0.6, "Act": 0.3, "fallback(Cond, BT, BT)": 0.1}
+    probs = {"seq(Cond, BT)": 0.6, "Act": act, "fallback(Cond, BT, BT)": 0.4 - act}
     omega[0] = np.log([probs[label] for label in labels])
     return omega, labels
 
 
-def test_the_search_catch_all_is_the_roots_likeliest_unkept_action_with_its_trained_parameters():
+@pytest.mark.parametrize("act", [0.3, 0.1])  # Act second; Act behind a fallback(…) that acts greedily
+def test_the_search_catch_all_is_the_roots_likeliest_unkept_action_with_its_trained_parameters(act):
     graph, theta = graph_and_theta(CARTPOLE, 3)
-    omega, labels = seq_then_act_at_root(graph)
+    omega, labels = seq_likeliest_at_root(graph, act)
     act = graph.root.productions[labels.index("Act")].body  # a reference to the Act position
     site = graph.positions[act.position].productions[0].body
     catch = search_catch_all_tree(graph, omega, theta, choices(graph, omega)[0].kept)

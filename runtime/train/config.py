@@ -96,9 +96,9 @@ class SynthConfig:
     )
     extract: Extract = setting(Extract(), "fallback(threshold = λ, order = ascending) or greedy()")
     catch_all: int = setting(
-        1,
+        0,
         "the action behind the extracted tree, for the ticks in which it runs none: 1: the root's likeliest production"
-        " that extraction did not keep and that always acts (the paper's grammar: its Act), with the search's parameters;"
+        " that extraction did not keep and that is one action (the paper's grammar: its Act), with the search's parameters;"
         " 0 (or where there is none): constant() at the task's default action",
         0,
         1,

@@ -15,13 +15,14 @@ of actions…) go behind those that can: a candidate that always succeeds ends e
 that reaches it, so any candidate behind it could never run.  The kept productions' child positions join the queue.  Finally
 a new Fallback root puts a catch-all action behind the tree.
 
-The catch-all (``catch_all = 1``, the default) is the root's likeliest production that
-Algorithm 1 did not keep and that always acts — in the paper's grammar ``BT := … | Act``,
-the search's own unconditioned action — extracted greedily with its trained parameters
+With ``catch_all = 1`` (off by default: measured in docs/language.md) the catch-all is
+the root's likeliest production that Algorithm 1 did not keep and that is one action — in
+the paper's grammar ``BT := … | Act``, the search's own unconditioned action — extracted
+greedily with its trained parameters
 (:func:`search_catch_all_tree`).  The soft policy runs that alternative on every state,
 weighted by its probability, so on the ticks in which the kept productions run no action
-the search's policy acted where a default would not.  Where the root has no such
-production (or ``catch_all = 0``) it is the standard library's ``constant()`` (the graph's
+the search's policy acted where a default would not.  Otherwise, or where the root
+has no such production, it is the standard library's ``constant()`` (the graph's
 own instance when the grammar uses it) with ``a`` set to the task's default value
 (:meth:`~btc.runtime.task.ActionSpace.default_value`): a tick that runs no action yields
 the default action anyway, so that catch-all changes nothing in the hard semantics as
@@ -165,14 +166,17 @@ def catch_all(graph: DerivationGraph, task) -> Leaf:
 
 
 def search_catch_all_tree(graph: DerivationGraph, omega: dict, theta: dict, kept: tuple):
-    """The root's likeliest production outside ``kept`` that never fails, extracted
-    greedily with its trained θ (the module's docstring says why); None where there is none."""
+    """The root's likeliest production outside ``kept`` that is, extracted greedily with its
+    trained θ, one action: the search's own unconditioned action (the module's docstring
+    says why); None where there is none.  A production that is a structure is no candidate:
+    its conditions were trained as part of a blend (measured on Reacher: a greedy
+    ``fallback(Cond, BT, BT)`` behind the tree scored −13.94 where the default scored −7.91)."""
     probs = probabilities(graph, omega, 0)
     for k in sorted(range(len(probs)), key=lambda i: (-probs[i], i)):
         if k in kept:
             continue
         tree = simplify(_greedy(graph, omega, theta, graph.positions[0].productions[k].body))
-        if never_fails(tree):
+        if isinstance(tree, Leaf) and tree.kind == "action":
             return tree
     return None
 
