@@ -340,3 +340,37 @@ def test_selection_also_tries_wider_thresholds():
     labels = [label for label, _ in chosen.candidates]
     assert labels[0] == "fallback(threshold = 0.1, order = ascending) on the search's best parameters"
     assert "fallback(threshold = 0.2, order = ascending) on the search's best parameters" in labels
+
+
+def test_catch_all_one_keeps_whichever_catch_all_the_hard_tree_scores_better():
+    """catch_all = 1: where the search's catch-all applies, the extracted tree with the
+    default catch-all and with the search's are scored on the selection episodes, the
+    better kept; where the kept tree never fails there is one tree and nothing is scored."""
+    import math
+
+    import torch
+
+    import btc
+    from btc.runtime.train.pipeline import choose_catch_all, extract_tree, search
+
+    program = btc.load(EXAMPLES / "cartpole.bt")
+    config = btc.configure(program, search=2000, catch_all=1)
+    result = search(compiler.lower(program.grammar, config.depth), program.task, config)
+    root = result.model.omega_slice[0]
+    labels = [p.label for p in compiler.lower(program.grammar, config.depth).root.productions]
+    probs = {"seq(Cond, BT)": 0.6, "fallback(Cond, BT, BT)": 0.1, "Act": 0.3}  # seq kept alone
+    with torch.no_grad():
+        result.model.omega[root] = torch.tensor([math.log(probs[label]) for label in labels])
+    chosen = choose_catch_all(program.task, config, result, budget=1_000_000, extra=1_000_000)
+    assert [label for label, _ in chosen.candidates] == ["the default catch-all", "the search's catch-all"]
+    (_, plain), (_, searched) = chosen.candidates
+    assert chosen.score is (searched if searched.mean > plain.mean else plain)
+    assert chosen.env_steps == plain.steps + searched.steps
+    unscored = choose_catch_all(program.task, config, result, budget=5, extra=0)
+    assert unscored.score is None and structure(unscored.tree.root) == structure(extract_tree(program.task, config, result).root)
+
+    probs = {"seq(Cond, BT)": 0.2, "fallback(Cond, BT, BT)": 0.1, "Act": 0.7}  # Act kept: the tree never fails
+    with torch.no_grad():
+        result.model.omega[root] = torch.tensor([math.log(probs[label]) for label in labels])
+    alone = choose_catch_all(program.task, config, result, budget=1_000_000, extra=1_000_000)
+    assert alone.candidates == [] and alone.env_steps == 0

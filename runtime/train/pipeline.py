@@ -229,10 +229,43 @@ def greedy_tree(task: Task, result: SearchResult) -> Tree:
     return Tree(task.name, tree_of(result.graph, result.model))
 
 
-def extract_tree(task: Task, config: SynthConfig, result: SearchResult) -> Tree:
+def extract_tree(task: Task, config: SynthConfig, result: SearchResult, search_catch_all: bool = False) -> Tree:
     """The discrete tree the trained graph stands for, by the ``extract`` setting."""
     omega, theta = weights_of(result.model)
-    return Tree(task.name, extract(result.graph, omega, theta, task, config.extract, bool(config.catch_all)))
+    return Tree(task.name, extract(result.graph, omega, theta, task, config.extract, search_catch_all))
+
+
+def choose_catch_all(task: Task, config: SynthConfig, result: SearchResult, budget: int, extra: int) -> Extraction:
+    """``catch_all = 1``: the extracted tree with the default catch-all and with the
+    search's (:func:`~.extract.search_catch_all_tree`), each scored on the selection
+    episodes where the two differ, the better kept (a tie keeps the default: the two act
+    alike wherever the catch-all did not run).  Which one acts better depends on what the
+    search's unconditioned action learned (a well-trained controller, or a constant few
+    episodes weighted), and the hard tree can tell."""
+    plain = extract_tree(task, config, result)
+    searched = extract_tree(task, config, result, search_catch_all=True)
+    if structure(searched.root) == structure(plain.root):
+        return Extraction(plain)
+    return scored_extraction(task, [("the default catch-all", plain), ("the search's catch-all", searched)], budget, extra)
+
+
+def scored_extraction(task: Task, candidates: list, budget: int, extra: int) -> Extraction:
+    """Candidates ``(label, tree)`` scored in order on the selection episodes, the best
+    kept (ties keep the first).  The first candidate's score is fine-tuning's evaluation of
+    its input; the others may take ``extra`` steps more, and all of it no more than
+    ``budget``: a candidate the steps cannot pay for is not scored."""
+    out = Extraction(candidates[0][1])
+    limit, best = budget, None
+    for label, tree in candidates:
+        score = run_episodes(TreePolicy(task, tree.root), task, SELECTION_EPISODES, SELECTION_SEED, max_steps=limit - out.env_steps)
+        out.env_steps += score.steps
+        if score.episodes < SELECTION_EPISODES:  # the steps ended inside it: unjudged
+            break
+        limit = min(budget, score.steps + extra) if best is None else limit
+        out.candidates.append((label, score))
+        if best is None or score.mean > best.mean:
+            best, out.tree, out.score = score, tree, score
+    return out
 
 
 SELECTION_EPISODES, SELECTION_SEED = 10, 1_000_000  # fine-tuning's selection episodes
@@ -263,24 +296,14 @@ def select_extraction(task: Task, config: SynthConfig, result: SearchResult, bud
         result.model.load_state_dict(state, strict=False)
         omega, theta = weights_of(result.model)
         for method in methods:
-            tree = Tree(task.name, extract(result.graph, omega, theta, task, method, bool(config.catch_all)))
+            tree = Tree(task.name, extract(result.graph, omega, theta, task, method))
             key = structure(tree.root)
             if key not in seen:
                 seen.add(key)
                 candidates.append((f"{method} on the search's {label} parameters", tree, state))
-    result.model.load_state_dict(states[0][1], strict=False)
-    out = Extraction(candidates[0][1])
-    limit, best = budget, None
-    for label, tree, state in candidates:
-        score = run_episodes(TreePolicy(task, tree.root), task, SELECTION_EPISODES, SELECTION_SEED, max_steps=limit - out.env_steps)
-        out.env_steps += score.steps
-        if score.episodes < SELECTION_EPISODES:  # the steps ended inside it: unjudged
-            break
-        limit = min(budget, score.steps + extra) if best is None else limit
-        out.candidates.append((label, score))
-        if best is None or score.mean > best.mean:
-            best, out.tree, out.score = score, tree, score
-            result.model.load_state_dict(state, strict=False)
+    out = scored_extraction(task, [(label, tree) for label, tree, _ in candidates], budget, extra)
+    state = next(state for _, tree, state in candidates if tree is out.tree)
+    result.model.load_state_dict(state, strict=False)
     return out
 
 
@@ -409,6 +432,8 @@ def run(
     after = config.finetune or config.polish  # the stage that pays for the selection episodes
     if config.select_extraction and after > 0 and not result.interrupted:
         extraction = select_extraction(task, config, result, after, after // SELECTION_SHARE)
+    elif config.catch_all and after > 0 and not result.interrupted:
+        extraction = choose_catch_all(task, config, result, after, after // SELECTION_SHARE)
     else:
         extraction = Extraction(extract_tree(task, config, result))
     extracted = extraction.tree
