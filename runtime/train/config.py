@@ -96,7 +96,7 @@ class SynthConfig:
     )
     extract: Extract = setting(Extract(), "fallback(threshold = λ, order = ascending) or greedy()")
     catch_all: int = setting(
-        1,
+        0,
         "the action behind the extracted tree, for the ticks in which it runs none: constant() at the task's default action,"
         " or (1) the root's likeliest production that extraction did not keep and that is one action (the paper's grammar:"
         " its Act), with the search's parameters, where the tree with it scores better on 10 hard episodes (counted in"
