@@ -374,3 +374,26 @@ def test_catch_all_one_keeps_whichever_catch_all_the_hard_tree_scores_better():
         result.model.omega[root] = torch.tensor([math.log(probs[label]) for label in labels])
     alone = choose_catch_all(program.task, config, result, budget=1_000_000, extra=1_000_000)
     assert alone.candidates == [] and alone.env_steps == 0
+
+
+def test_selection_with_catch_all_also_scores_each_tree_with_the_searchs_catch_all():
+    """select_extraction and catch_all together: the search's catch-all is a candidate
+    beside each method's tree (catch_all is not dropped when selection is on)."""
+    import math
+
+    import torch
+
+    import btc
+    from btc.runtime.train.pipeline import search, select_extraction
+
+    program = btc.load(EXAMPLES / "cartpole.bt")
+    config = btc.configure(program, search=2000, catch_all=1, select_extraction=1)
+    result = search(compiler.lower(program.grammar, config.depth), program.task, config)
+    root = result.model.omega_slice[0]
+    labels = [p.label for p in compiler.lower(program.grammar, config.depth).root.productions]
+    probs = {"seq(Cond, BT)": 0.6, "fallback(Cond, BT, BT)": 0.1, "Act": 0.3}  # seq kept alone: the tree can idle
+    for state in result.states.values():
+        state["omega"][root] = torch.tensor([math.log(probs[label]) for label in labels])
+    chosen = select_extraction(program.task, config, result, budget=1_000_000, extra=1_000_000)
+    names = [label for label, _ in chosen.candidates]
+    assert "fallback(threshold = 0.1, order = ascending) on the search's best parameters, the search's catch-all" in names

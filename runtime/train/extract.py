@@ -113,27 +113,26 @@ def extract(graph: DerivationGraph, omega: dict, theta: dict, task, method: Extr
     """The extracted tree's root, by the ``extract`` synth setting; ``search_catch_all``
     takes the catch-all from the search (:func:`search_catch_all_tree`) where it has one."""
     chosen = choices(graph, omega, method)
-
-    def position(index: int):
-        prods = graph.positions[index].productions
-        trees = [pattern(prods[k].body) for k in chosen[index].kept]
-        trees.sort(key=never_fails)  # stable: the order chosen, within each group
-        return trees[0] if len(trees) == 1 else Fallback(trees)
-
-    def pattern(p):
-        if isinstance(p, GRef):
-            return position(p.position)
-        if isinstance(p, GSite):
-            return Leaf(p.node, dict(p.args), site_params(p, theta))
-        children = [pattern(c) for c in p.children]
-        return Sequence(children) if p.kind == "seq" else Fallback(children)
-
-    root = position(0)
+    root = build(graph, theta, lambda index: chosen[index].kept, GRef(0))
     if method.method != "greedy":
         # behind a tree that never fails no catch-all runs: the default one stays, for pruning to drop
         searched = search_catch_all_tree(graph, omega, theta, chosen[0].kept) if search_catch_all and not never_fails(root) else None
         root = Fallback([root, searched or catch_all(graph, task)])
     return simplify(root)
+
+
+def build(graph: DerivationGraph, theta: dict, kept, body):
+    """The tree a production body stands for, ``kept(index)`` giving the productions taken
+    at each position it reaches (several go under a Fallback, those that never fail last)."""
+    if isinstance(body, GRef):
+        prods = graph.positions[body.position].productions
+        trees = [build(graph, theta, kept, prods[k].body) for k in kept(body.position)]
+        trees.sort(key=never_fails)  # stable: the order chosen, within each group
+        return trees[0] if len(trees) == 1 else Fallback(trees)
+    if isinstance(body, GSite):
+        return Leaf(body.node, dict(body.args), site_params(body, theta))
+    children = [build(graph, theta, kept, c) for c in body.children]
+    return Sequence(children) if body.kind == "seq" else Fallback(children)
 
 
 def never_fails(node) -> bool:
@@ -172,23 +171,14 @@ def search_catch_all_tree(graph: DerivationGraph, omega: dict, theta: dict, kept
     its conditions were trained as part of a blend (measured on Reacher: a greedy
     ``fallback(Cond, BT, BT)`` behind the tree scored −13.94 where the default scored −7.91)."""
     probs = probabilities(graph, omega, 0)
+    greedy = lambda index: identify(probabilities(graph, omega, index), Extract("greedy"))  # noqa: E731
     for k in sorted(range(len(probs)), key=lambda i: (-probs[i], i)):
         if k in kept:
             continue
-        tree = simplify(_greedy(graph, omega, theta, graph.positions[0].productions[k].body))
+        tree = simplify(build(graph, theta, greedy, graph.positions[0].productions[k].body))
         if isinstance(tree, Leaf) and tree.kind == "action":
             return tree
     return None
-
-
-def _greedy(graph: DerivationGraph, omega: dict, theta: dict, body):
-    if isinstance(body, GRef):
-        probs = probabilities(graph, omega, body.position)
-        return _greedy(graph, omega, theta, graph.positions[body.position].productions[int(np.argmax(probs))].body)
-    if isinstance(body, GSite):
-        return Leaf(body.node, dict(body.args), site_params(body, theta))
-    children = [_greedy(graph, omega, theta, c) for c in body.children]
-    return Sequence(children) if body.kind == "seq" else Fallback(children)
 
 
 def _is_stdlib_constant(node) -> bool:

@@ -284,7 +284,9 @@ def select_extraction(task: Task, config: SynthConfig, result: SearchResult, bud
     function no single tree computes, and a production just outside λ may be the half of
     the blend that acts — so the hard tree decides.  The first candidate's score is
     fine-tuning's evaluation of its input; the others may take ``extra`` steps more, and
-    all of it no more than ``budget``: a candidate the steps cannot pay for is not scored."""
+    all of it no more than ``budget``: a candidate the steps cannot pay for is not scored.
+    With ``catch_all = 1`` each method's tree is also a candidate with the search's
+    catch-all (:func:`choose_catch_all`)."""
     methods = [config.extract]
     if config.extract.method == "fallback":
         methods += [Extract("fallback", t, config.extract.order) for t in THRESHOLDS if t > config.extract.threshold]
@@ -296,11 +298,13 @@ def select_extraction(task: Task, config: SynthConfig, result: SearchResult, bud
         result.model.load_state_dict(state, strict=False)
         omega, theta = weights_of(result.model)
         for method in methods:
-            tree = Tree(task.name, extract(result.graph, omega, theta, task, method))
-            key = structure(tree.root)
-            if key not in seen:
-                seen.add(key)
-                candidates.append((f"{method} on the search's {label} parameters", tree, state))
+            for searched in (False, True) if config.catch_all else (False,):
+                tree = Tree(task.name, extract(result.graph, omega, theta, task, method, searched))
+                key = structure(tree.root)
+                if key not in seen:
+                    seen.add(key)
+                    name = f"{method} on the search's {label} parameters" + (", the search's catch-all" if searched else "")
+                    candidates.append((name, tree, state))
     out = scored_extraction(task, [(label, tree) for label, tree, _ in candidates], budget, extra)
     state = next(state for _, tree, state in candidates if tree is out.tree)
     result.model.load_state_dict(state, strict=False)
