@@ -104,6 +104,14 @@ class SynthConfig:
         0,
         1,
     )
+    distill: int = setting(
+        0,
+        "1: the extracted tree's node parameters are fitted by gradient (no environment steps) to act as the search's soft"
+        " policy on the states of its last rollouts (8,192 or more), the gates annealed as fine-tuning anneals them; kept"
+        " where that brings the tree nearer the soft policy; 0: the search's parameters as they are",
+        0,
+        1,
+    )
     select_extraction: int = setting(
         0,
         "1: the extract method (fallback also at λ = 0.2, 0.3, 0.5) and greedy extraction, on the search's best and final"

@@ -64,6 +64,7 @@ class FinetuneResult:
     finalists: list = field(default_factory=list)  # the re-scored finalists' scores over both sets (empty: none were)
 
 
+FINAL_TEMPERATURE = 0.01  # the gate temperature fine-tuning anneals to
 AUTO_EVALUATIONS = 10  # checkpoints of evaluations = 0 (one every tenth of the run)
 AUTO_SHARE = 0.2  # ... each skipped that would take the selection episodes past this share of the steps so far
 FINALISTS = 3  # at the end the three best trees (the input tree among the candidates) ...
@@ -80,7 +81,7 @@ def finetune(
     task,
     root,
     config: PPOConfig,
-    final_temperature: float = 0.01,
+    final_temperature: float = FINAL_TEMPERATURE,
     evaluations: int = 0,
     eval_episodes: int = 10,
     eval_seed: int = 1_000_000,

@@ -31,11 +31,12 @@ from ..tick import TreePolicy
 from ..tree import Tree, structure
 from .checkpoint import Checkpoint
 from .config import Extract, SynthConfig
+from .distill import Distilled, distill
 from .extract import extract, weights_of
-from .finetune import FinetuneResult, finetune
+from .finetune import FINAL_TEMPERATURE, FinetuneResult, finetune
 from .finite import NonFinite
 from .polish import PolishResult, polish
-from .ppo import PPOConfig, PPOTrainer
+from .ppo import PPOConfig, PPOTrainer, Rollouts
 from .prune import PruneReport, prune
 from .soft import SoftGraph, tree_of
 
@@ -80,6 +81,7 @@ class SearchResult:
     states: dict = field(default_factory=dict)
     failure: NonFinite | None = None  # what stopped it, when a value went non-finite
     informed: bool = True  # did some step tell the actions apart (a termination, or a reward unlike the first)?
+    rollouts: Rollouts | None = None  # the states of the last rollouts (kept for distill = 1)
 
 
 @dataclass
@@ -91,6 +93,7 @@ class Extraction:
     score: Score | None = None
     env_steps: int = 0
     candidates: list = field(default_factory=list)  # (label, Score) in the order tried
+    distilled: Distilled | None = None  # the fit to the search's policy, where distill = 1 ran
 
 
 @dataclass
@@ -139,7 +142,7 @@ def search(
     ``progress(row)`` is called after every update.  Ctrl-C stops the search; the result
     then holds the best parameters so far (by recent mean return).  ``checkpoint``: saved
     every ``checkpoint.every`` updates, and resumed from where it holds a search."""
-    ppo = PPOConfig.of(config)
+    ppo = PPOConfig.of(config, keep_states=DISTILL_STATES if config.distill else 0)
     model = search_model(graph, task, config)
     perturb_nodes(model, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
     trainer = PPOTrainer(graph, task, ppo, model=model)
@@ -167,6 +170,7 @@ def search(
         e.stage = "the search"
         result.interrupted, result.failure = True, e
     result.informed = trainer.informed
+    result.rollouts = trainer.rollouts()
     result.states["final"] = {k: v.detach().clone() for k, v in trainer.model.state_dict().items()}
     if trainer.best is not None:
         result.states["best"] = trainer.best
@@ -179,6 +183,7 @@ def search(
             "env_steps": result.env_steps,
             "temperature": model.temperature,
             "informed": result.informed,
+            "rollouts": None if result.rollouts is None else result.rollouts.state_dict(),
         }
         checkpoint.save("searched", state, drop=("search",))
     return result
@@ -193,9 +198,31 @@ def searched(graph: DerivationGraph, task: Task, config: SynthConfig, saved: dic
     model = search_model(graph, task, config)
     model.load_state_dict(saved["states"].get("best", saved["states"]["final"]), strict=False)
     model.temperature = saved["temperature"]
+    rollouts = Rollouts.of(saved["rollouts"]) if saved.get("rollouts") is not None else None
     return SearchResult(
-        graph, model, list(saved["history"]), saved["env_steps"], states=dict(saved["states"]), informed=saved.get("informed", True)
+        graph,
+        model,
+        list(saved["history"]),
+        saved["env_steps"],
+        states=dict(saved["states"]),
+        informed=saved.get("informed", True),
+        rollouts=rollouts,
     )
+
+
+DISTILL_STATES = 8192  # distill = 1 fits the tree on at least this many of the search's last states
+
+
+def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction: Extraction) -> Extraction:
+    """``distill = 1``: the extracted tree fitted to the search's soft policy
+    (:mod:`.distill`); its selection score, if extraction had one, is then fine-tuning's to
+    take again."""
+    if not config.distill or result.rollouts is None or result.interrupted:
+        return extraction
+    temperatures = (config.finetune_temperature, FINAL_TEMPERATURE)
+    fit = distill(task, extraction.tree, result.model, result.rollouts, *temperatures, config.seed, config.default_scale)
+    score = extraction.score if fit.tree is extraction.tree else None
+    return Extraction(fit.tree, score, extraction.env_steps, extraction.candidates, fit)
 
 
 ANNEAL_FROM = 0.5  # the search's first half learns at the starting temperatures
@@ -344,9 +371,12 @@ def finetune_tree(
 
 
 def selection_note(extraction: Extraction, config: SynthConfig) -> str:
-    """Which extraction the tree came from, and of how many scored."""
-    label = next((c for c, s in extraction.candidates if s is extraction.score), str(config.extract))
-    return f"{label}, the best of {len(extraction.candidates)} scored" if len(extraction.candidates) > 1 else label
+    """Which extraction the tree came from, of how many scored, and how it was distilled."""
+    scores = [s for _, s in extraction.candidates]
+    best = max(range(len(scores)), key=lambda i: (scores[i].mean, -i)) if scores else None
+    label = extraction.candidates[best][0] if best is not None else str(config.extract)
+    label = f"{label}, the best of {len(scores)} scored" if len(scores) > 1 else label
+    return label if extraction.distilled is None else label + "; " + extraction.distilled.note()
 
 
 def polish_tree(task: Task, config: SynthConfig, tree: Tree, progress=None, steps: int | None = None) -> PolishResult:
@@ -440,6 +470,7 @@ def run(
         extraction = choose_catch_all(task, config, result, after, after // SELECTION_SHARE)
     else:
         extraction = Extraction(extract_tree(task, config, result))
+    extraction = distilled(task, config, result, extraction)
     extracted = extraction.tree
     out = Run(task, config, result, extracted, extracted, extraction)
 

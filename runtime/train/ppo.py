@@ -90,12 +90,13 @@ class PPOConfig:
     noise_color: float
     precondition: int
     normalize: int
+    keep_states: int = 0  # the recent rollouts kept (trainer.recent) hold at least this many states; 0: none
 
     @classmethod
     def of(cls, config: SynthConfig, steps: int | None = None, **overrides) -> PPOConfig:
         """The search's PPO run (``steps`` defaults to ``config.search``); ``overrides``
         replace settings by name (fine-tuning's learning rate, temperature, …)."""
-        values = {f.name: getattr(config, f.name) for f in fields(cls) if f.name != "steps"}
+        values = {f.name: getattr(config, f.name) for f in fields(cls) if f.name not in ("steps", "keep_states")}
         values.update(overrides)
         return cls(steps=config.search if steps is None else steps, **values)
 
@@ -182,6 +183,7 @@ class PPOTrainer:
         self.informed = False  # has any step told actions apart: a termination, or a reward unlike the first?
         self.first_reward: float | None = None
         self._at: tuple | None = None  # (update, envs' state, seconds) between two updates of run()
+        self.recent: list[Rollouts] = []  # the last rollouts, oldest first, holding ≥ config.keep_states states
 
     # ---- the policy on a batch ------------------------------------------------------
     def _value(self, obs: torch.Tensor, hist: dict) -> torch.Tensor:
@@ -218,6 +220,7 @@ class PPOTrainer:
                     next_value = self._critic(torch.as_tensor(state.obs, dtype=dtype)).squeeze(-1).numpy()
                 adv, ret = gae(buf.rewards, buf.values, next_value, buf.terminated, buf.dones, buf.valid, cfg.gamma, cfg.gae_lambda)
                 stats = self._learn(buf, adv, ret, update, state.steps)
+                self._keep(buf)
                 finished = tuple(self.returns[reported:])
                 reported = len(self.returns)
                 recent = self.returns[-max(10, 2 * cfg.envs) :]
@@ -239,6 +242,17 @@ class PPOTrainer:
                 self._at = None
         finally:
             envs.close()
+
+    def _keep(self, buf: _Buffer) -> None:
+        if self.cfg.keep_states <= 0:
+            return
+        self.recent.append(Rollouts(buf.obs, buf.first, buf.valid, buf.hist))
+        while len(self.recent) > 1 and sum(r.states for r in self.recent[1:]) >= self.cfg.keep_states:
+            self.recent.pop(0)
+
+    def rollouts(self) -> Rollouts | None:
+        """The kept rollouts as one, in order (None: none kept)."""
+        return Rollouts.joined(self.recent) if self.recent else None
 
     def state_dict(self) -> dict:
         """Where training stands after the update just yielded by :meth:`run` — every
@@ -268,6 +282,7 @@ class PPOTrainer:
             "return_stats": self.return_stats.state_dict(),
             "features": [None if v is None else torch.from_numpy(np.array(v)) for v in self.features.state],
             "envs": state.snapshot(),
+            "recent": [r.state_dict() for r in self.recent],
         }
 
     def _restore(self, envs, saved: dict) -> _EnvState:
@@ -283,6 +298,7 @@ class PPOTrainer:
         for stats in ("effect", "obs_stats", "return_stats"):
             getattr(self, stats).load_state_dict(saved[stats])
         self.features.state = [None if v is None else v.numpy().copy() for v in saved["features"]]
+        self.recent = [Rollouts.of(r) for r in saved.get("recent", [])]
         return _EnvState.restore(envs, saved["envs"], self.cfg.seed, self.task)
 
     def start(self, envs) -> _EnvState:
@@ -320,6 +336,7 @@ class PPOTrainer:
             if not self.informed:
                 self._look_for_signal(reward[valid], term & valid)
             buf.put(t, state.obs, hist, a, logp.numpy(), value.numpy(), reward * valid, term & valid, done, valid)
+            buf.first[t] = state.first
             buf.raw_rewards[t] = reward * valid
             state.ep_return += reward * valid
             for i in np.flatnonzero(done):
@@ -658,6 +675,40 @@ class _EnvState:
         return state
 
 
+@dataclass
+class Rollouts:
+    """The states of consecutive rollouts, in order: ``obs`` [T, N, *obs_shape], ``first``
+    and ``valid`` [T, N] (an episode's first step; a real step, not a reset), and the
+    graph's history features ``hist`` {(site, slot): [T, N, ...]}."""
+
+    obs: np.ndarray
+    first: np.ndarray
+    valid: np.ndarray
+    hist: dict
+
+    @property
+    def states(self) -> int:
+        return int(self.valid.sum())
+
+    @classmethod
+    def joined(cls, parts: list) -> Rollouts:
+        return cls(
+            np.concatenate([r.obs for r in parts]),
+            np.concatenate([r.first for r in parts]),
+            np.concatenate([r.valid for r in parts]),
+            {k: np.concatenate([r.hist[k] for r in parts]) for k in parts[0].hist},
+        )
+
+    def state_dict(self) -> dict:
+        """As tensors (a checkpoint holds it); history keys (site, slot) as a list."""
+        t = torch.from_numpy
+        return {"obs": t(self.obs), "first": t(self.first), "valid": t(self.valid), "hist": [(k, t(v)) for k, v in self.hist.items()]}
+
+    @classmethod
+    def of(cls, saved: dict) -> Rollouts:
+        return cls(saved["obs"].numpy(), saved["first"].numpy(), saved["valid"].numpy(), {tuple(k): v.numpy() for k, v in saved["hist"]})
+
+
 class _Buffer:
     """One rollout [T, N]: observations, history features, actions and what PPO needs."""
 
@@ -668,6 +719,7 @@ class _Buffer:
         self.logp, self.values, self.rewards = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
         self.raw_rewards = np.zeros((T, n))  # the environment's rewards (``rewards`` may be rescaled)
         self.terminated, self.dones, self.valid = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
+        self.first = np.zeros((T, n), dtype=bool)  # an episode's first step (history features restart there)
         self.hist: dict = {}
         self.T, self.n = T, n
 
