@@ -105,7 +105,7 @@ class SynthConfig:
         1,
     )
     distill: int = setting(
-        0,
+        1,
         "1: the extracted tree's node parameters are fitted by gradient (no environment steps) to act as the search's soft"
         " policy on the states of its last rollouts (8,192 or more), the gates annealed as fine-tuning anneals them; kept"
         " where that brings the tree nearer the soft policy; 0: the search's parameters as they are",
