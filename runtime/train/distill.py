@@ -1,4 +1,5 @@
-"""Distillation: the extracted tree's parameters fitted to the search's soft policy.
+"""Distillation: the extracted tree's parameters fitted to the search's soft policy
+(continuous actions).
 
 Extraction keeps a structure, and the θ its nodes had inside the soft derivation graph —
 where each was trained as one term of a blend (ω weighs the productions of every position,
@@ -6,15 +7,15 @@ sigmoid gates weigh their branches).  Alone, the same θ computes something else
 InvertedDoublePendulum a root that blended 0.91 `linear(x)` with two structured
 alternatives scored 9359 as the search's policy (its mean action, deterministic, too),
 and its extracted `linear(x)` alone 1252; a least-squares line through the blend's
-actions on the states it visited scored 9359 again.  So the tree is fitted, by gradient,
-to act as the soft policy acts: on the states the search's last rollouts visited
-(:attr:`~.ppo.PPOTrainer.recent`, no new environment steps), its policy value against the
-search model's — the squared distance of the actions within the action box (continuous),
-or the KL divergence from the search's action distribution (discrete).  The gates anneal
-geometrically from the fine-tuning's starting temperature to its last as the fit goes, so
-what is fitted last is nearly the hard tree; the parameters with the lowest loss at that
-last temperature are kept, the extracted ones among them, so a fit never leaves the tree
-further from the soft policy than it was.
+actions on the states it visited scored 9359 again.  So the tree is fitted to act as the
+soft policy acts, on the states the search's last rollouts visited
+(:attr:`~.ppo.PPOTrainer.recent`: no new environment steps), by the squared distance of
+its actions from the search model's within the action box.  Two fits, each from the
+extracted θ: the actions alone with the hard tree's routing (the gates at the last
+temperature, L-BFGS), and every parameter, conditions too, the gates annealing from
+fine-tuning's starting temperature to its last (Adam); the lowest loss at the last
+temperature is kept, the extracted θ among the candidates, so distillation never leaves
+the tree further from the soft policy than it was.
 """
 
 from __future__ import annotations
@@ -29,11 +30,14 @@ from ..task import Task
 from ..tree import Tree
 from .optim import adam_step, zero_grad
 from .ppo import Rollouts
-from .soft import SoftGraph, graph_from_tree, tree_of
+from .soft import SoftGraph, _batch_size, graph_from_tree, tree_of
 from .torch_ops import torch_ops
 
-STEPS = 500  # full-batch Adam steps
-LR = 0.01
+STEPS = 500  # Adam steps of the fit of every parameter ...
+MINIBATCH = 512  # ... on this many states each
+LR = (0.05, 0.0005)  # ... at a learning rate annealed geometrically from the first to the second
+LBFGS_ITERATIONS = 200  # of the actions' fit
+ANNEAL = 0.5  # the gates reach the last temperature half-way, and the second half fits the hard tree
 CHUNK = 4096  # states per forward pass of the teacher
 
 
@@ -41,12 +45,19 @@ CHUNK = 4096  # states per forward pass of the teacher
 class Distilled:
     tree: Tree
     loss_before: float  # the extracted tree's loss, at the last temperature
-    loss_after: float  # the kept parameters' (= loss_before where the fit did not beat them)
+    loss_after: float  # the kept parameters' (= loss_before where no fit beat them)
     states: int
+    fit: str = ""  # which fit was kept ("" where none was)
 
     def note(self) -> str:
-        kept = "" if self.loss_after < self.loss_before else ", kept as extracted"
+        kept = f" ({self.fit})" if self.fit else ", kept as extracted"
         return f"distilled to the search's policy on {self.states:,} states: loss {self.loss_before:.3g} → {self.loss_after:.3g}{kept}"
+
+
+FITS = {  # what each fit trains, and whether its gates anneal from the starting temperature
+    "its actions": ("action", False),
+    "every parameter": (None, True),
+}
 
 
 def distill(
@@ -59,10 +70,16 @@ def distill(
     seed: int,
     default_scale: float = 1.0,
 ) -> Distilled:
-    """``tree`` with its node parameters fitted to ``teacher`` on ``rollouts``' states."""
+    """``tree`` (of a task with continuous actions) with its node parameters fitted to
+    ``teacher`` on ``rollouts``' states:
+    each fit of :data:`FITS` starts from the tree's parameters — its actions alone, with
+    the routing the hard tree has (gates at ``final_temperature`` throughout: a convex
+    fit for linear actions), and every parameter, conditions too, with the gates annealed
+    from ``temperature`` over the first half — and the lowest loss at
+    ``final_temperature`` is kept, the tree's own among them."""
     dtype = torch.get_default_dtype()
     graph = graph_from_tree(tree.root)
-    student = SoftGraph(graph, task, temperature, seed=seed, default_scale=default_scale)
+    student = SoftGraph(graph, task, final_temperature, seed=seed, default_scale=default_scale)
     valid = rollouts.valid.reshape(-1) > 0
     obs = torch.as_tensor(rollouts.obs.reshape(-1, *rollouts.obs.shape[2:])[valid], dtype=dtype)
     inputs = task.input_values(obs, torch_ops())
@@ -76,8 +93,7 @@ def distill(
             ]
         )
     loss_of = _loss(task, target)
-    theta = [p for name, p in student.named_parameters() if name.startswith("theta.")]
-    opt = torch.optim.Adam(theta, lr=LR, eps=1e-5, foreach=True)
+    start = {k: v.detach().clone() for k, v in student.state_dict().items()}
 
     def last_loss() -> float:
         student.temperature = final_temperature
@@ -85,43 +101,83 @@ def distill(
             return float(loss_of(student(inputs, hist)))
 
     best = before = last_loss()
-    best_state = None
+    if before == 0.0:  # nothing to gain
+        return Distilled(tree, before, before, len(obs))
+    kept: tuple | None = None  # (fit, parameters) of the lowest loss so far; None: the tree's own
+    for name, (kind, anneal) in FITS.items():
+        student.load_state_dict(start)
+        theta = [
+            p for g, sites in enumerate(student.site_groups) if kind in (None, sites[0].node.kind) for p in student.theta_group(g).values()
+        ]
+        if not theta:
+            continue
+        if anneal:
+            _adam_fit(student, theta, loss_of, inputs, hist, temperature, final_temperature, seed)
+        else:
+            _lbfgs_fit(student, theta, loss_of, inputs, hist)
+        after = last_loss()
+        if after < best:
+            best, kept = after, (name, {k: v.detach().clone() for k, v in student.state_dict().items()})
+    if kept is None:
+        return Distilled(tree, before, before, len(obs))
+    student.load_state_dict(kept[1])
+    return Distilled(Tree(tree.name, tree_of(graph, student)), before, best, len(obs), kept[0])
+
+
+def _adam_fit(
+    student: SoftGraph, theta: list, loss_of, inputs: dict, hist: dict, temperature: float, final_temperature: float, seed: int
+) -> None:
+    """:data:`STEPS` Adam steps on minibatches of :data:`MINIBATCH` states (seeded), the
+    gates annealed from ``temperature`` to ``final_temperature`` over the first
+    :data:`ANNEAL` of them, the learning rate geometrically over all."""
+    opt = torch.optim.Adam(theta, lr=LR[0], eps=1e-5, foreach=True)
+    size = _batch_size(inputs)
+    gen = torch.Generator().manual_seed(seed)
     for step in range(STEPS):
-        student.temperature = temperature * (final_temperature / temperature) ** (step / max(STEPS - 1, 1))
-        loss = loss_of(student(inputs, hist))
+        frac = step / max(STEPS - 1, 1)
+        student.temperature = temperature * (final_temperature / temperature) ** min(frac / ANNEAL, 1.0)
+        opt.param_groups[0]["lr"] = LR[0] * (LR[1] / LR[0]) ** frac
+        b = torch.randint(size, (min(MINIBATCH, size),), generator=gen)
+        loss = loss_of(student({k: v[b] for k, v in inputs.items()}, {k: v[b] for k, v in hist.items()}), b)
         if not torch.isfinite(loss):
-            break
+            return
         zero_grad(theta)
         loss.backward()
         adam_step(opt)
-    if theta:
-        after = last_loss()
-        if after < best:
-            best, best_state = after, {k: v.detach().clone() for k, v in student.state_dict().items()}
-    if best_state is None:
-        return Distilled(tree, before, before, len(obs))
-    student.load_state_dict(best_state)
-    return Distilled(Tree(tree.name, tree_of(graph, student)), before, best, len(obs))
+
+
+def _lbfgs_fit(student: SoftGraph, theta: list, loss_of, inputs: dict, hist: dict) -> None:
+    """L-BFGS with a strong-Wolfe line search, the gates as they are: the actions' fit
+    with the routing fixed is smooth (convex for linear actions), and a quasi-Newton step
+    copes with inputs of very different scales (an integral beside an angle) where a
+    first-order one crawls."""
+    opt = torch.optim.LBFGS(theta, lr=1.0, max_iter=LBFGS_ITERATIONS, history_size=20, line_search_fn="strong_wolfe")
+
+    def closure():
+        zero_grad(theta)
+        loss = loss_of(student(inputs, hist))
+        if torch.isfinite(loss):
+            loss.backward()
+        return loss
+
+    opt.step(closure)
 
 
 def _loss(task: Task, target: torch.Tensor):
-    """The distance of a batch of policy values from ``target``'s, as the hard tree acts:
-    discrete, KL(target's distribution ‖ the student's); continuous, the squared distance
-    of the actions clipped to the box (a value beyond a bound where the target is at it
-    costs nothing), each dimension in units of half its range (1 where unbounded)."""
-    if task.action.discrete:
-        p = torch.softmax(target, -1)
-        log_p = torch.log_softmax(target, -1)
-        return lambda value: (p * (log_p - torch.log_softmax(value, -1))).sum(-1).mean()
+    """The squared distance of a batch of actions from ``target``'s as the environment
+    gets them, clipped to the box (a value beyond a bound where the target is at it costs
+    nothing), each dimension in units of half its range (1 where unbounded)."""
     low = torch.as_tensor(np.asarray(task.action.low, dtype=float), dtype=target.dtype)
     high = torch.as_tensor(np.asarray(task.action.high, dtype=float), dtype=target.dtype)
     half = torch.where(torch.isfinite(high - low), (high - low) / 2, torch.ones_like(low))
     goal = torch.maximum(torch.minimum(target, high), low)
     at_high, at_low = goal >= high, goal <= low
 
-    def loss(value: torch.Tensor) -> torch.Tensor:
-        err = value - goal
-        err = torch.where((at_high & (err > 0)) | (at_low & (err < 0)), torch.zeros_like(err), err)
+    def loss(value: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
+        """``value``: the actions of every state, or of ``rows`` only."""
+        g, hi, lo = (goal, at_high, at_low) if rows is None else (goal[rows], at_high[rows], at_low[rows])
+        err = value - g
+        err = torch.where((hi & (err > 0)) | (lo & (err < 0)), torch.zeros_like(err), err)
         return ((err / half) ** 2).sum(-1).mean()
 
     return loss

@@ -216,8 +216,12 @@ DISTILL_STATES = 8192  # distill = 1 fits the tree on at least this many of the 
 def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction: Extraction) -> Extraction:
     """``distill = 1``: the extracted tree fitted to the search's soft policy
     (:mod:`.distill`); its selection score, if extraction had one, is then fine-tuning's to
-    take again."""
-    if not config.distill or result.rollouts is None or result.interrupted:
+    take again.  Only for continuous actions, and only after a search that learned
+    something: a soft policy's discrete actions are a distribution that a hard tree (an
+    argmax) cannot match — fitting it pulled CartPole's conditions towards calibrated
+    probabilities, not towards the actions (a seed's tree 500 → 258) — and a search that
+    no step informed (the sparse MountainCar's) has nothing to imitate."""
+    if not config.distill or task.action.discrete or not result.informed or result.rollouts is None or result.interrupted:
         return extraction
     temperatures = (config.finetune_temperature, FINAL_TEMPERATURE)
     fit = distill(task, extraction.tree, result.model, result.rollouts, *temperatures, config.seed, config.default_scale)
