@@ -102,7 +102,7 @@ def test_a_tree_that_already_acts_as_the_policy_is_kept_as_it_is(program):
     assert data.hist  # the nodes read history
     fit = distill(task, prog.trees[0], teacher, data, 1.0, 0.01, seed=0)
     assert fit.loss_before == 0.0 and fit.tree is prog.trees[0]
-    assert "kept as extracted" in fit.note()
+    assert "came no nearer" in fit.note()
 
 
 def test_the_trainer_keeps_its_last_rollouts_and_a_resumed_one_the_same():
@@ -132,10 +132,15 @@ def test_the_trainer_keeps_its_last_rollouts_and_a_resumed_one_the_same():
 
 
 def test_synthesis_says_what_distillation_did():
-    result = btc.synthesize(EXAMPLES / "pendulum.bt", depth=2, search=8192, finetune=2048, polish=0, eval_episodes=5, distill=1)
+    result = btc.synthesize(EXAMPLES / "pendulum.bt", depth=2, search=8192, finetune=10_000, polish=0, eval_episodes=5, distill=1)
     extract = next(s for s in result.run.stages if s.stage == "extract")
-    assert "distilled to the search's policy on" in extract.line()
-    assert result.run.extraction.distilled.states >= 8192 - 256
+    fit = result.run.extraction.distilled
+    assert "distilled to the search's policy on" in extract.line() and fit.states >= 8192 - 256
+    # both trees scored on the same selection episodes, the better kept (a tie: as extracted)
+    assert len(fit.scores) == 2 and fit.scores[0].episodes == fit.scores[1].episodes == 10
+    kept = result.run.extracted.root
+    assert (kept is fit.tree.root) == (fit.scores[1].mean > fit.scores[0].mean)
+    assert f"kept {'distilled' if fit.kept else 'as extracted'}" in extract.line()
 
 
 def test_a_discrete_task_is_not_distilled():

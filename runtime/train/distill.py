@@ -20,7 +20,7 @@ the tree further from the soft policy than it was.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -48,10 +48,25 @@ class Distilled:
     loss_after: float  # the kept parameters' (= loss_before where no fit beat them)
     states: int
     fit: str = ""  # which fit was kept ("" where none was)
+    scores: list = field(default_factory=list)  # the hard tree's selection scores as extracted and distilled, where scored
 
     def note(self) -> str:
-        kept = f" ({self.fit})" if self.fit else ", kept as extracted"
-        return f"distilled to the search's policy on {self.states:,} states: loss {self.loss_before:.3g} → {self.loss_after:.3g}{kept}"
+        if not self.fit:
+            return f"distillation on {self.states:,} states came no nearer the search's policy (loss {self.loss_before:.3g})"
+        line = (
+            f"distilled to the search's policy on {self.states:,} states ({self.fit}): loss {self.loss_before:.3g} → {self.loss_after:.3g}"
+        )
+        if len(self.scores) == 2:
+            kept = "distilled" if self.kept else "as extracted"
+            line += f"; kept {kept} ({self.scores[1].mean:.2f} distilled, {self.scores[0].mean:.2f} as extracted)"
+        else:
+            line += "; kept as extracted: the budget could not score the distilled tree"
+        return line
+
+    @property
+    def kept(self) -> bool:
+        """Did the distilled tree score better than the tree as extracted (a tie keeps that)?"""
+        return len(self.scores) == 2 and self.scores[1].mean > self.scores[0].mean
 
 
 FITS = {  # what each fit trains, and whether its gates anneal from the starting temperature

@@ -17,6 +17,7 @@ and a run given a loaded one goes on from there (:mod:`.checkpoint`).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -213,20 +214,30 @@ def searched(graph: DerivationGraph, task: Task, config: SynthConfig, saved: dic
 DISTILL_STATES = 8192  # distill = 1 fits the tree on at least this many of the search's last states
 
 
-def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction: Extraction) -> Extraction:
+def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction: Extraction, budget: int, extra: int) -> Extraction:
     """``distill = 1``: the extracted tree fitted to the search's soft policy
-    (:mod:`.distill`); its selection score, if extraction had one, is then fine-tuning's to
-    take again.  Only for continuous actions, and only after a search that learned
-    something: a soft policy's discrete actions are a distribution that a hard tree (an
-    argmax) cannot match — fitting it pulled CartPole's conditions towards calibrated
-    probabilities, not towards the actions (a seed's tree 500 → 258) — and a search that
-    no step informed (the sparse MountainCar's) has nothing to imitate."""
-    if not config.distill or task.action.discrete or not result.informed or result.rollouts is None or result.interrupted:
+    (:mod:`.distill`), and where that changed it, both trees scored on the selection
+    episodes and the better kept (a tie keeps the tree as extracted): a soft policy is not
+    always the better teacher (InvertedDoublePendulum's seed 0 searched to a training
+    return of 5955, and its extracted tree scored 8606).  The extracted tree's score is
+    fine-tuning's evaluation of its input, where extraction had none; the distilled
+    tree's may take ``extra`` steps more, all within ``budget``.  Only for continuous
+    actions, and only after a search that some step informed: a soft policy's discrete
+    actions are a distribution that a hard tree (an argmax) cannot match — fitting it
+    pulled CartPole's conditions towards calibrated probabilities, not towards the
+    actions (a seed's tree 500 → 258) — and a search that nothing informed (the sparse
+    MountainCar's) has nothing to teach."""
+    if not config.distill or task.action.discrete or not result.informed or result.rollouts is None or result.interrupted or budget <= 0:
         return extraction
     temperatures = (config.finetune_temperature, FINAL_TEMPERATURE)
     fit = distill(task, extraction.tree, result.model, result.rollouts, *temperatures, config.seed, config.default_scale)
-    score = extraction.score if fit.tree is extraction.tree else None
-    return Extraction(fit.tree, score, extraction.env_steps, extraction.candidates, fit)
+    if fit.tree is extraction.tree:
+        return dataclasses.replace(extraction, distilled=fit)
+    left = budget - extraction.env_steps
+    chosen = scored_extraction(task, [("as extracted", extraction.tree), ("distilled", fit.tree)], left, extra, extraction.score)
+    fit.scores = [score for _, score in chosen.candidates]
+    score = chosen.score if chosen.candidates else extraction.score
+    return Extraction(chosen.tree, score, extraction.env_steps + chosen.env_steps, extraction.candidates, fit)
 
 
 ANNEAL_FROM = 0.5  # the search's first half learns at the starting temperatures
@@ -280,16 +291,20 @@ def choose_catch_all(task: Task, config: SynthConfig, result: SearchResult, budg
     return scored_extraction(task, [("the default catch-all", plain), ("the search's catch-all", searched)], budget, extra)
 
 
-def scored_extraction(task: Task, candidates: list, budget: int, extra: int) -> Extraction:
+def scored_extraction(task: Task, candidates: list, budget: int, extra: int, first: Score | None = None) -> Extraction:
     """Candidates ``(label, tree)`` scored in order on the selection episodes, the best
     kept (ties keep the first).  The first candidate's score is fine-tuning's evaluation of
-    its input; the others may take ``extra`` steps more, and all of it no more than
-    ``budget``: a candidate the steps cannot pay for is not scored."""
+    its input (``first``, where it has one already); the others may take ``extra`` steps
+    more, and all of it no more than ``budget``: a candidate the steps cannot pay for is
+    not scored."""
     out = Extraction(candidates[0][1])
     limit, best = budget, None
-    for label, tree in candidates:
-        score = run_episodes(TreePolicy(task, tree.root), task, SELECTION_EPISODES, SELECTION_SEED, max_steps=limit - out.env_steps)
-        out.env_steps += score.steps
+    for i, (label, tree) in enumerate(candidates):
+        if i == 0 and first is not None:
+            score = first
+        else:
+            score = run_episodes(TreePolicy(task, tree.root), task, SELECTION_EPISODES, SELECTION_SEED, max_steps=limit - out.env_steps)
+            out.env_steps += score.steps
         if score.episodes < SELECTION_EPISODES:  # the steps ended inside it: unjudged
             break
         limit = min(budget, score.steps + extra) if best is None else limit
@@ -474,7 +489,7 @@ def run(
         extraction = choose_catch_all(task, config, result, after, after // SELECTION_SHARE)
     else:
         extraction = Extraction(extract_tree(task, config, result))
-    extraction = distilled(task, config, result, extraction)
+    extraction = distilled(task, config, result, extraction, after, after // SELECTION_SHARE)
     extracted = extraction.tree
     out = Run(task, config, result, extracted, extracted, extraction)
 
