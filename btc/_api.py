@@ -73,7 +73,7 @@ class Synthesis:
 
     @property
     def extracted(self) -> Tree:
-        """The tree extraction gave, before fine-tuning."""
+        """The tree extraction gave (distilled, where `distill` kept the fit), before fine-tuning."""
         return self.run.extracted
 
     @property

@@ -50,7 +50,11 @@ def write_outputs(out_dir: str, synthesis, command: str | None = None) -> list:
     put("learning_curve.png", learning_curve_png(synthesis, rows))
     put("architectures.txt", architectures_text(run.search).encode())
     header = run_header(synthesis, command)
-    extracted = header + [f"# The tree extracted by {run.config.extract} after {run.search.env_steps} steps of search, before fine-tuning."]
+    how = f"# The tree extracted by {run.config.extract} after {run.search.env_steps} steps of search"
+    fit = run.extraction.distilled if run.extraction is not None else None
+    if fit is not None and fit.kept:
+        how += f", its parameters distilled to the search's policy ({fit.fit})"
+    extracted = header + [how + ", before fine-tuning."]
     put("extracted.bt", program_text(program.task_text, program.user_node_texts(), run.extracted, header="\n".join(extracted)).encode())
     name = f"{program.task.name}.bt"
     final = program_text(program.task_text, program.user_node_texts(), run.tree, header="\n".join(header + summary_lines(run, name)))

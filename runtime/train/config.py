@@ -106,10 +106,12 @@ class SynthConfig:
     )
     distill: int = setting(
         1,
-        "1 (continuous actions, after a search that some step informed): the extracted tree's node parameters are fitted"
-        " (no environment steps) to act as the search's soft policy on the states of its last rollouts (8,192 or more):"
-        " its actions with the hard tree's routing, and every parameter with the gates annealed; the fit nearest the soft"
-        " policy is kept, where it is nearer than the tree as extracted; 0: the search's parameters as they are",
+        "1 (continuous actions, after a search that some step informed): the extracted tree's node parameters are also"
+        " fitted (no environment steps) to act as the search's soft policy on the states of its last rollouts (8,192 or"
+        " more), its actions with the hard tree's routing and every parameter with the gates annealed, the nearer fit"
+        " taken; where that changes the tree, both are scored on 10 hard episodes (counted in fine-tuning's budget, or"
+        " polishing's without fine-tuning) and the better kept, a tie keeping the tree as extracted; 0: the search's"
+        " parameters as they are",
         0,
         1,
     )

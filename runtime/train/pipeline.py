@@ -507,7 +507,7 @@ def run(
         ended(StageReport("extract", hard=tuned.initial, note=selection_note(extraction, config)))
         ended(StageReport("finetune", hard=tuned.score, note=finetune_note(tuned, extracted)))
     if not out.interrupted and config.polish > 0:
-        if out.finetuned is None and extraction.candidates:
+        if out.finetuned is None and (extraction.candidates or extraction.distilled):
             ended(StageReport("extract", hard=extraction.score, note=selection_note(extraction, config)))
         before = out.tree.root
         steps = config.polish - (extraction.env_steps if out.finetuned is None else 0)
