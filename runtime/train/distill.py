@@ -118,7 +118,7 @@ def distill(
     best = before = last_loss()
     if before == 0.0:  # nothing to gain
         return Distilled(tree, before, before, len(obs))
-    kept: tuple | None = None  # (fit, parameters) of the lowest loss so far; None: the tree's own
+    nearest: tuple | None = None  # (fit, parameters) of the lowest loss so far; None: the tree's own
     for name, (kind, anneal) in FITS.items():
         student.load_state_dict(start)
         theta = [
@@ -132,11 +132,11 @@ def distill(
             _lbfgs_fit(student, theta, loss_of, inputs, hist)
         after = last_loss()
         if after < best:
-            best, kept = after, (name, {k: v.detach().clone() for k, v in student.state_dict().items()})
-    if kept is None:
+            best, nearest = after, (name, {k: v.detach().clone() for k, v in student.state_dict().items()})
+    if nearest is None:
         return Distilled(tree, before, before, len(obs))
-    student.load_state_dict(kept[1])
-    return Distilled(Tree(tree.name, tree_of(graph, student)), before, best, len(obs), kept[0])
+    student.load_state_dict(nearest[1])
+    return Distilled(Tree(tree.name, tree_of(graph, student)), before, best, len(obs), nearest[0])
 
 
 def _adam_fit(

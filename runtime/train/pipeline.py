@@ -2,11 +2,14 @@
 discrete tree out.
 
     search (PPO over ω and θ) → extract (Algorithm 1, or greedy)
+    → distill (the tree fitted to the soft policy; continuous actions)
     → fine-tune (PPO on the tree, T → 0) → polish (CEM on the tree's parameters, scored
     by the hard tree) → prune (drop nodes that never run) → evaluate (hard tree)
 
 Search trains the soft derivation graph (:mod:`.soft`) with PPO (:mod:`.ppo`);
-extraction (:mod:`.extract`) turns ω and θ into one tree; fine-tuning (:mod:`.finetune`)
+extraction (:mod:`.extract`) turns ω and θ into one tree; distillation (:mod:`.distill`)
+fits its parameters to act as the soft policy, the hard tree choosing between the two;
+fine-tuning (:mod:`.finetune`)
 trains its parameters while the gate temperature anneals; polishing (:mod:`.polish`)
 searches them without gradients; pruning (:mod:`.prune`) drops what never ran.  The final
 score is the hard tree's, ticked by the interpreter.  Ctrl-C during a training stage ends
