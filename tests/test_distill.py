@@ -147,3 +147,4 @@ def test_a_discrete_task_is_not_distilled():
     """Its soft policy is a distribution over actions, which no argmax matches."""
     result = btc.synthesize(EXAMPLES / "cartpole.bt", search=2048, finetune=1024, eval_episodes=5, distill=1)
     assert result.run.extraction.distilled is None
+    assert result.run.search.rollouts is None  # nor does its search keep the states for it

@@ -49,6 +49,7 @@ class Distilled:
     states: int
     fit: str = ""  # which fit was kept ("" where none was)
     scores: list = field(default_factory=list)  # the hard tree's selection scores as extracted and distilled, where scored
+    kept: bool = False  # did the pipeline keep the distilled tree (it scored better; a tie keeps the extracted one)?
 
     def note(self) -> str:
         if not self.fit:
@@ -63,17 +64,6 @@ class Distilled:
             line += "; kept as extracted: the budget could not score the distilled tree"
         return line
 
-    @property
-    def kept(self) -> bool:
-        """Did the distilled tree score better than the tree as extracted (a tie keeps that)?"""
-        return len(self.scores) == 2 and self.scores[1].mean > self.scores[0].mean
-
-
-FITS = {  # what each fit trains, and whether its gates anneal from the starting temperature
-    "its actions": ("action", False),
-    "every parameter": (None, True),
-}
-
 
 def distill(
     task: Task,
@@ -87,7 +77,7 @@ def distill(
 ) -> Distilled:
     """``tree`` (of a task with continuous actions) with its node parameters fitted to
     ``teacher`` on ``rollouts``' states:
-    each fit of :data:`FITS` starts from the tree's parameters — its actions alone, with
+    each of two fits starts from the tree's parameters — its actions alone, with
     the routing the hard tree has (gates at ``final_temperature`` throughout: a convex
     fit for linear actions), and every parameter, conditions too, with the gates annealed
     from ``temperature`` over the first half — and the lowest loss at
@@ -119,17 +109,13 @@ def distill(
     if before == 0.0:  # nothing to gain
         return Distilled(tree, before, before, len(obs))
     nearest: tuple | None = None  # (fit, parameters) of the lowest loss so far; None: the tree's own
-    for name, (kind, anneal) in FITS.items():
+    fits = (("its actions", ("action",), _lbfgs_fit), ("every parameter", ("action", "condition"), _adam_fit))
+    for name, kinds, fit in fits:
         student.load_state_dict(start)
-        theta = [
-            p for g, sites in enumerate(student.site_groups) if kind in (None, sites[0].node.kind) for p in student.theta_group(g).values()
-        ]
+        theta = [p for g, sites in enumerate(student.site_groups) if sites[0].node.kind in kinds for p in student.theta_group(g).values()]
         if not theta:
             continue
-        if anneal:
-            _adam_fit(student, theta, loss_of, inputs, hist, temperature, final_temperature, seed)
-        else:
-            _lbfgs_fit(student, theta, loss_of, inputs, hist)
+        fit(student, theta, loss_of, inputs, hist, temperature, final_temperature, seed)
         after = last_loss()
         if after < best:
             best, nearest = after, (name, {k: v.detach().clone() for k, v in student.state_dict().items()})
@@ -161,8 +147,9 @@ def _adam_fit(
         adam_step(opt)
 
 
-def _lbfgs_fit(student: SoftGraph, theta: list, loss_of, inputs: dict, hist: dict) -> None:
-    """L-BFGS with a strong-Wolfe line search, the gates as they are: the actions' fit
+def _lbfgs_fit(student: SoftGraph, theta: list, loss_of, inputs: dict, hist: dict, *_) -> None:
+    """L-BFGS with a strong-Wolfe line search, the gates as they are (the last
+    temperature's: the temperatures and the seed are the Adam fit's): the actions' fit
     with the routing fixed is smooth (convex for linear actions), and a quasi-Newton step
     copes with inputs of very different scales (an integral beside an angle) where a
     first-order one crawls."""

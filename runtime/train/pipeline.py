@@ -146,7 +146,7 @@ def search(
     ``progress(row)`` is called after every update.  Ctrl-C stops the search; the result
     then holds the best parameters so far (by recent mean return).  ``checkpoint``: saved
     every ``checkpoint.every`` updates, and resumed from where it holds a search."""
-    ppo = PPOConfig.of(config, keep_states=DISTILL_STATES if config.distill else 0)
+    ppo = PPOConfig.of(config, keep_states=DISTILL_STATES if may_distill(task, config) else 0)
     model = search_model(graph, task, config)
     perturb_nodes(model, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
     trainer = PPOTrainer(graph, task, ppo, model=model)
@@ -217,6 +217,13 @@ def searched(graph: DerivationGraph, task: Task, config: SynthConfig, saved: dic
 DISTILL_STATES = 8192  # distill = 1 fits the tree on at least this many of the search's last states
 
 
+def may_distill(task: Task, config: SynthConfig) -> bool:
+    """Whether distillation can run after the search (so the search keeps its last
+    rollouts): ``distill = 1``, continuous actions, and a later stage whose budget pays
+    for the selection episodes."""
+    return bool(config.distill) and not task.action.discrete and (config.finetune or config.polish) > 0
+
+
 def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction: Extraction, budget: int, extra: int) -> Extraction:
     """``distill = 1``: the extracted tree fitted to the search's soft policy
     (:mod:`.distill`), and where that changed it, both trees scored on the selection
@@ -228,9 +235,9 @@ def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction:
     actions, and only after a search that some step informed: a soft policy's discrete
     actions are a distribution that a hard tree (an argmax) cannot match — fitting it
     pulled CartPole's conditions towards calibrated probabilities, not towards the
-    actions (a seed's tree 500 → 258) — and a search that nothing informed (the sparse
+    actions (a seed's tree 475 → 258) — and a search that nothing informed (the sparse
     MountainCar's) has nothing to teach."""
-    if not config.distill or task.action.discrete or not result.informed or result.rollouts is None or result.interrupted or budget <= 0:
+    if not may_distill(task, config) or not result.informed or result.rollouts is None or result.interrupted:
         return extraction
     temperatures = (config.finetune_temperature, FINAL_TEMPERATURE)
     fit = distill(task, extraction.tree, result.model, result.rollouts, *temperatures, config.seed, config.default_scale)
@@ -239,6 +246,7 @@ def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction:
     left = budget - extraction.env_steps
     chosen = scored_extraction(task, [("as extracted", extraction.tree), ("distilled", fit.tree)], left, extra, extraction.score)
     fit.scores = [score for _, score in chosen.candidates]
+    fit.kept = chosen.tree is fit.tree
     score = chosen.score if chosen.candidates else extraction.score
     return Extraction(chosen.tree, score, extraction.env_steps + chosen.env_steps, extraction.candidates, fit)
 
