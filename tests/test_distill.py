@@ -17,7 +17,7 @@ from test_ppo import PENDULUM, trainer
 
 import btc
 from btc.runtime.tick import TreePolicy
-from btc.runtime.train.distill import distill
+from btc.runtime.train.distill import ROUND_STEPS, ROUNDS, distill
 from btc.runtime.train.ppo import PPOTrainer, Rollouts, make_envs
 from btc.runtime.train.soft import SoftGraph, graph_from_tree
 from btc.runtime.tree import leaves
@@ -79,6 +79,43 @@ def test_a_continuous_action_is_fitted_within_the_action_box():
     assert np.abs(ours - theirs).max() < 0.05
 
 
+def test_the_tree_is_fitted_again_on_the_states_it_reaches_itself():
+    """Rounds of its own acting, as many as the steps pay for (none where they pay for
+    less than one), each counted; the states it reached are labelled by the teacher and
+    the tree fitted on them too, so it acts as the teacher there."""
+    teacher_program = btc.loads(PENDULUM_LINEAR)
+    task = teacher_program.task
+    teacher = SoftGraph(graph_from_tree(teacher_program.trees[0].root), task, 0.01)
+    data = rollouts_of(task, teacher, acting(4, 200))
+    program = btc.loads(PENDULUM_LINEAR.replace("W = [[-2, -12, -1.5]], b = [0.5]", "W = [[0, 0, 0]], b = [0]").replace("[1.5]", "[0]"))
+    none = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=ROUND_STEPS - 1)
+    assert none.rounds == none.env_steps == 0
+    fit = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=10 * ROUND_STEPS)
+    assert 1 <= fit.rounds <= ROUNDS and fit.env_steps == fit.rounds * ROUND_STEPS
+    assert f"{fit.env_steps:,} of its own in {fit.rounds} round" in fit.note()
+    again = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=10 * ROUND_STEPS)
+    same = [np.array_equal(a.params[k], b.params[k]) for a, b in zip(leaves(again.tree.root), leaves(fit.tree.root)) for k in a.params]
+    assert all(same)  # the same tree: its episodes are seeded
+    own = np.stack([o for o in _visited(task, fit.tree.root, 400)])
+    ours = np.clip(hard_actions(task, fit.tree.root, own), -2, 2)
+    theirs = np.clip(hard_actions(task, teacher_program.trees[0].root, own), -2, 2)
+    assert np.abs(ours - theirs).max() < 0.05
+
+
+def _visited(task, root, steps: int) -> list:
+    policy, env = TreePolicy(task, root), task.make_env()
+    obs, _ = env.reset(seed=5)
+    seen = []
+    for _ in range(steps):
+        seen.append(obs)
+        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+        if terminated or truncated:
+            obs, _ = env.reset(seed=6 + len(seen))
+            policy.reset()
+    env.close()
+    return seen
+
+
 def test_a_pid_is_fitted_with_its_integral_and_previous_value():
     program = btc.loads(HAND_TREES["pendulum_pid"].replace("kp = [[-2, -12, -1.5]]", "kp = [[0, 0, 0]]"))
     teacher_program = btc.loads(HAND_TREES["pendulum_pid"])
@@ -132,10 +169,13 @@ def test_the_trainer_keeps_its_last_rollouts_and_a_resumed_one_the_same():
 
 
 def test_synthesis_says_what_distillation_did():
-    result = btc.synthesize(EXAMPLES / "pendulum.bt", depth=2, search=8192, finetune=10_000, polish=0, eval_episodes=5, distill=1)
+    result = btc.synthesize(EXAMPLES / "pendulum.bt", depth=2, search=8192, finetune=12_000, polish=0, eval_episodes=5, distill=1)
     extract = next(s for s in result.run.stages if s.stage == "extract")
     fit = result.run.extraction.distilled
     assert "distilled to the search's policy on" in extract.line() and fit.states >= 8192 - 256
+    # a fifth of fine-tuning's budget pays for one round of the tree's own states, counted
+    assert fit.rounds == 1 and fit.env_steps == ROUND_STEPS and f"{ROUND_STEPS:,} of its own in 1 round" in extract.line()
+    assert result.run.extraction.env_steps == ROUND_STEPS + sum(score.steps for score in fit.scores)  # both trees scored
     # both trees scored on the same selection episodes, the better kept (a tie: as extracted)
     assert len(fit.scores) == 2 and fit.scores[0].episodes == fit.scores[1].episodes == 10
     kept = result.run.extracted.root

@@ -8,14 +8,12 @@ InvertedDoublePendulum a root that blended 0.91 `linear(x)` with two structured
 alternatives scored 9359 as the search's policy (its mean action, deterministic, too),
 and its extracted `linear(x)` alone 1252; a least-squares line through the blend's
 actions on the states it visited scored 9359 again.  So the tree is fitted to act as the
-soft policy acts, on the states the search's last rollouts visited
-(:attr:`~.ppo.PPOTrainer.recent`: no new environment steps), by the squared distance of
-its actions from the search model's within the action box.  Two fits, each from the
-extracted θ: the actions alone with the hard tree's routing (the gates at the last
-temperature, L-BFGS), and every parameter, conditions too, the gates annealing from
-fine-tuning's starting temperature to its last (Adam); the lowest loss at the last
-temperature is kept, the extracted θ among the candidates, so distillation never leaves
-the tree further from the soft policy than it was.
+soft policy acts, by the squared distance of its actions from the search model's within
+the action box: first on the states the search's last rollouts visited
+(:attr:`~.ppo.PPOTrainer.recent`: no new environment steps), then, in a few rounds paid
+for by the next stage's budget, also on the states the fitted tree reaches when it acts
+itself, which the teacher labels (DAgger: a tree that imitates well where the teacher
+went can still drift where it never did).
 """
 
 from __future__ import annotations
@@ -27,6 +25,7 @@ import torch
 
 from ..features import HistoryFeatures
 from ..task import Task
+from ..tick import TreePolicy
 from ..tree import Tree
 from .optim import adam_step, zero_grad
 from .ppo import Rollouts
@@ -39,23 +38,30 @@ LR = (0.05, 0.0005)  # ... at a learning rate annealed geometrically from the fi
 LBFGS_ITERATIONS = 200  # of the actions' fit
 ANNEAL = 0.5  # the gates reach the last temperature half-way, and the second half fits the hard tree
 CHUNK = 4096  # states per forward pass of the teacher
+ROUND_STEPS = 2048  # each round the tree acts this many environment steps ...
+ROUNDS = 4  # ... in at most this many rounds
+STUDENT_SEED = 2_000_000  # its episodes: reset(seed = STUDENT_SEED + i), apart from selection's and the final evaluation's
 
 
 @dataclass
 class Distilled:
     tree: Tree
-    loss_before: float  # the extracted tree's loss, at the last temperature
+    loss_before: float  # the extracted tree's loss on the search's states, at the last temperature
     loss_after: float  # the kept parameters' (= loss_before where no fit beat them)
-    states: int
-    fit: str = ""  # which fit was kept ("" where none was)
+    states: int  # the search's states
+    fit: str = ""  # which fit was kept last ("" where none was)
+    rounds: int = 0  # rounds in which the tree acted and its own states were labelled by the teacher
+    env_steps: int = 0  # the steps it took in them
     scores: list = field(default_factory=list)  # the hard tree's selection scores as extracted and distilled, where scored
     kept: bool = False  # did the pipeline keep the distilled tree (it scored better; a tie keeps the extracted one)?
 
     def note(self) -> str:
+        own = f" and {self.env_steps:,} of its own in {self.rounds} round{'s' * (self.rounds != 1)}" if self.rounds else ""
         if not self.fit:
-            return f"distillation on {self.states:,} states came no nearer the search's policy (loss {self.loss_before:.3g})"
+            return f"distillation on {self.states:,} states{own} came no nearer the search's policy (loss {self.loss_before:.3g})"
         line = (
-            f"distilled to the search's policy on {self.states:,} states ({self.fit}): loss {self.loss_before:.3g} → {self.loss_after:.3g}"
+            f"distilled to the search's policy on {self.states:,} states{own} ({self.fit}): "
+            f"loss {self.loss_before:.3g} → {self.loss_after:.3g}"
         )
         if len(self.scores) == 2:
             kept = "distilled" if self.kept else "as extracted"
@@ -63,6 +69,46 @@ class Distilled:
         else:
             line += "; kept as extracted: the budget could not score the distilled tree"
         return line
+
+
+@dataclass
+class _States:
+    """States to fit on: the tree's inputs and history features there, and the teacher's
+    actions."""
+
+    inputs: dict
+    hist: dict
+    target: torch.Tensor
+
+    def __len__(self) -> int:
+        return len(self.target)
+
+    def __add__(self, other: _States) -> _States:
+        def cat(a: dict, b: dict) -> dict:
+            return {k: torch.cat([a[k], b[k]]) for k in a}
+
+        return _States(cat(self.inputs, other.inputs), cat(self.hist, other.hist), torch.cat([self.target, other.target]))
+
+    @classmethod
+    def of(cls, task: Task, student: SoftGraph, teacher: SoftGraph, rollouts: Rollouts, recorded: bool) -> _States:
+        """``rollouts``' valid states; the teacher's history features as acting recorded
+        them (``recorded``: the search's own rollouts) or replayed along them."""
+        dtype = torch.get_default_dtype()
+        valid = rollouts.valid.reshape(-1) > 0
+        obs = torch.as_tensor(rollouts.obs.reshape(-1, *rollouts.obs.shape[2:])[valid], dtype=dtype)
+        inputs = task.input_values(obs, torch_ops())
+        if recorded:
+            theirs = {k: torch.as_tensor(v.reshape(-1, *v.shape[2:])[valid], dtype=dtype) for k, v in rollouts.hist.items()}
+        else:
+            theirs = _replayed_history(task, teacher, rollouts, valid)
+        with torch.no_grad():
+            target = torch.cat(
+                [
+                    teacher({k: v[i : i + CHUNK] for k, v in inputs.items()}, {k: v[i : i + CHUNK] for k, v in theirs.items()})
+                    for i in range(0, len(obs), CHUNK)
+                ]
+            )
+        return cls(inputs, _replayed_history(task, student, rollouts, valid), target)
 
 
 def distill(
@@ -74,55 +120,96 @@ def distill(
     final_temperature: float,
     seed: int,
     default_scale: float = 1.0,
+    student_steps: int = 0,
 ) -> Distilled:
     """``tree`` (of a task with continuous actions) with its node parameters fitted to
-    ``teacher`` on ``rollouts``' states:
-    each of two fits starts from the tree's parameters — its actions alone, with
-    the routing the hard tree has (gates at ``final_temperature`` throughout: a convex
-    fit for linear actions), and every parameter, conditions too, with the gates annealed
-    from ``temperature`` over the first half — and the lowest loss at
-    ``final_temperature`` is kept, the tree's own among them."""
-    dtype = torch.get_default_dtype()
+    ``teacher`` on ``rollouts``' states, then on the states the fitted tree itself visits:
+    each round (as many as ``student_steps`` pays for, :data:`ROUNDS` at most) the tree
+    acts for :data:`ROUND_STEPS` steps, the teacher labels the states it reached, and the
+    tree is fitted again on all states so far (DAgger) — a tree fitted closely on the
+    teacher's states may still drift where the teacher never went, and fall (an
+    InvertedDoublePendulum tree within 0.003 of its teacher on the search's states fell
+    within 13 steps).  The rounds end where the tree's own states fit as well as those it
+    was fitted on.  Each fit tries two ways from the current parameters — the actions
+    alone, with the routing the hard tree has (gates at ``final_temperature``
+    throughout: a convex fit for linear actions), and every parameter, conditions too,
+    the gates annealed from ``temperature`` over the first half — and keeps the lowest
+    loss at ``final_temperature``, the current parameters among the candidates."""
     graph = graph_from_tree(tree.root)
     student = SoftGraph(graph, task, final_temperature, seed=seed, default_scale=default_scale)
-    valid = rollouts.valid.reshape(-1) > 0
-    obs = torch.as_tensor(rollouts.obs.reshape(-1, *rollouts.obs.shape[2:])[valid], dtype=dtype)
-    inputs = task.input_values(obs, torch_ops())
-    teacher_hist = {k: torch.as_tensor(v.reshape(-1, *v.shape[2:])[valid], dtype=dtype) for k, v in rollouts.hist.items()}
-    hist = _replayed_history(task, student, rollouts, valid)
-    with torch.no_grad():
-        target = torch.cat(
-            [
-                teacher({k: v[i : i + CHUNK] for k, v in inputs.items()}, {k: v[i : i + CHUNK] for k, v in teacher_hist.items()})
-                for i in range(0, len(obs), CHUNK)
-            ]
-        )
-    loss_of = _loss(task, target)
-    start = {k: v.detach().clone() for k, v in student.state_dict().items()}
-
-    def last_loss() -> float:
-        student.temperature = final_temperature
-        with torch.no_grad():
-            return float(loss_of(student(inputs, hist)))
-
-    best = before = last_loss()
+    data = _States.of(task, student, teacher, rollouts, recorded=True)
+    searched = data
+    before = _last_loss(student, data, final_temperature)
     if before == 0.0:  # nothing to gain
-        return Distilled(tree, before, before, len(obs))
-    nearest: tuple | None = None  # (fit, parameters) of the lowest loss so far; None: the tree's own
+        return Distilled(tree, before, before, len(data))
+    fit = _fit(student, data, temperature, final_temperature, seed)
+    rounds = steps = episodes = 0
+    while rounds < ROUNDS and steps + ROUND_STEPS <= student_steps:
+        visited, n = _acting(task, Tree(tree.name, tree_of(graph, student)), ROUND_STEPS, STUDENT_SEED + episodes)
+        rounds, steps, episodes = rounds + 1, steps + ROUND_STEPS, episodes + n
+        own = _States.of(task, student, teacher, visited, recorded=False)
+        drifted = _last_loss(student, own, final_temperature) > _last_loss(student, data, final_temperature)
+        data = data + own
+        if not drifted:
+            break
+        fit = _fit(student, data, temperature, final_temperature, seed) or fit
+    after = _last_loss(student, searched, final_temperature)
+    if not fit:
+        return Distilled(tree, before, before, len(searched), rounds=rounds, env_steps=steps)
+    return Distilled(Tree(tree.name, tree_of(graph, student)), before, after, len(searched), fit, rounds, steps)
+
+
+def _last_loss(student: SoftGraph, data: _States, final_temperature: float) -> float:
+    student.temperature = final_temperature
+    with torch.no_grad():
+        return float(_loss(student.task, data.target)(student(data.inputs, data.hist)))
+
+
+def _fit(student: SoftGraph, data: _States, temperature: float, final_temperature: float, seed: int) -> str:
+    """Both fits from the student's parameters on ``data``; the student is left with the
+    lowest loss at ``final_temperature`` (its own parameters where neither beat them).
+    Returns the fit kept, "" for none."""
+    loss_of = _loss(student.task, data.target)
+    start = {k: v.detach().clone() for k, v in student.state_dict().items()}
+    best, nearest = _last_loss(student, data, final_temperature), ("", start)
     fits = (("its actions", ("action",), _lbfgs_fit), ("every parameter", ("action", "condition"), _adam_fit))
     for name, kinds, fit in fits:
         student.load_state_dict(start)
         theta = [p for g, sites in enumerate(student.site_groups) if sites[0].node.kind in kinds for p in student.theta_group(g).values()]
         if not theta:
             continue
-        fit(student, theta, loss_of, inputs, hist, temperature, final_temperature, seed)
-        after = last_loss()
+        fit(student, theta, loss_of, data.inputs, data.hist, temperature, final_temperature, seed)
+        after = _last_loss(student, data, final_temperature)
         if after < best:
             best, nearest = after, (name, {k: v.detach().clone() for k, v in student.state_dict().items()})
-    if nearest is None:
-        return Distilled(tree, before, before, len(obs))
     student.load_state_dict(nearest[1])
-    return Distilled(Tree(tree.name, tree_of(graph, student)), before, best, len(obs), nearest[0])
+    return nearest[0]
+
+
+def _acting(task: Task, tree: Tree, steps: int, seed: int) -> tuple[Rollouts, int]:
+    """The states ``tree`` visits in ``steps`` environment steps, episode i from
+    ``reset(seed = seed + i)`` (the last one cut where the steps end), as one env's
+    rollouts; and how many episodes began."""
+    policy = TreePolicy(task, tree.root)
+    env = task.make_env()
+    obs_seen, first = [], []
+    episodes = 0
+    try:
+        while len(obs_seen) < steps:
+            obs, _ = env.reset(seed=seed + episodes)
+            policy.reset()
+            episodes += 1
+            first.append(True)
+            while True:
+                obs_seen.append(np.asarray(obs, dtype=np.float64))
+                obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+                if terminated or truncated or len(obs_seen) == steps:
+                    break
+                first.append(False)
+    finally:
+        env.close()
+    n = len(obs_seen)
+    return Rollouts(np.stack(obs_seen)[:, None], np.array(first[:n])[:, None], np.ones((n, 1)), {}), episodes
 
 
 def _adam_fit(
@@ -185,11 +272,11 @@ def _loss(task: Task, target: torch.Tensor):
     return loss
 
 
-def _replayed_history(task: Task, student: SoftGraph, rollouts: Rollouts, valid: np.ndarray) -> dict:
-    """The student's history features (its own node calls') along the rollouts, replayed
+def _replayed_history(task: Task, model: SoftGraph, rollouts: Rollouts, valid: np.ndarray) -> dict:
+    """``model``'s history features (its own node calls') along the rollouts, replayed
     step by step as acting computes them; they restart at every episode's first step and
     at the first rollout's start."""
-    features = HistoryFeatures([(s.node, s.args) for s in student.graph.sites])
+    features = HistoryFeatures([(s.node, s.args) for s in model.graph.sites])
     if not len(features):
         return {}
     dtype = torch.get_default_dtype()

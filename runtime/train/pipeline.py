@@ -231,7 +231,8 @@ def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction:
     always the better teacher (InvertedDoublePendulum's seed 0 searched to a training
     return of 5955, and its extracted tree scored 8606).  The extracted tree's score is
     fine-tuning's evaluation of its input, where extraction had none; the distilled
-    tree's may take ``extra`` steps more, all within ``budget``.  Only for continuous
+    tree's may take ``extra`` steps more, and the rounds in which the tree acts to be
+    fitted where it goes a fifth of what is left of ``budget``.  Only for continuous
     actions, and only after a search that some step informed: a soft policy's discrete
     actions are a distribution that a hard tree (an argmax) cannot match — fitting it
     pulled CartPole's conditions towards calibrated probabilities, not towards the
@@ -240,15 +241,16 @@ def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction:
     if not may_distill(task, config) or not result.informed or result.rollouts is None or result.interrupted:
         return extraction
     temperatures = (config.finetune_temperature, FINAL_TEMPERATURE)
-    fit = distill(task, extraction.tree, result.model, result.rollouts, *temperatures, config.seed, config.default_scale)
+    own = (budget - extraction.env_steps) // SELECTION_SHARE  # the steps the tree may act in to be fitted where it goes
+    fit = distill(task, extraction.tree, result.model, result.rollouts, *temperatures, config.seed, config.default_scale, own)
+    spent = extraction.env_steps + fit.env_steps
     if fit.tree is extraction.tree:
-        return dataclasses.replace(extraction, distilled=fit)
-    left = budget - extraction.env_steps
-    chosen = scored_extraction(task, [("as extracted", extraction.tree), ("distilled", fit.tree)], left, extra, extraction.score)
+        return dataclasses.replace(extraction, distilled=fit, env_steps=spent)
+    chosen = scored_extraction(task, [("as extracted", extraction.tree), ("distilled", fit.tree)], budget - spent, extra, extraction.score)
     fit.scores = [score for _, score in chosen.candidates]
     fit.kept = chosen.tree is fit.tree
     score = chosen.score if chosen.candidates else extraction.score
-    return Extraction(chosen.tree, score, extraction.env_steps + chosen.env_steps, extraction.candidates, fit)
+    return Extraction(chosen.tree, score, spent + chosen.env_steps, extraction.candidates, fit)
 
 
 ANNEAL_FROM = 0.5  # the search's first half learns at the starting temperatures
