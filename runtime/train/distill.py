@@ -192,7 +192,8 @@ def _acting(task: Task, tree: Tree, steps: int, seed: int) -> tuple[Rollouts, in
     rollouts; and how many episodes began."""
     policy = TreePolicy(task, tree.root)
     env = task.make_env()
-    obs_seen, first = [], []
+    obs_seen: list[np.ndarray] = []
+    first: list[bool] = []
     episodes = 0
     try:
         while len(obs_seen) < steps:
