@@ -17,7 +17,7 @@ from test_ppo import PENDULUM, trainer
 
 import btc
 from btc.runtime.tick import TreePolicy
-from btc.runtime.train.distill import ROUND_STEPS, ROUNDS, distill
+from btc.runtime.train.distill import ROUND_STEPS, distill
 from btc.runtime.train.ppo import PPOTrainer, Rollouts, make_envs
 from btc.runtime.train.soft import SoftGraph, graph_from_tree
 from btc.runtime.tree import leaves
@@ -88,12 +88,14 @@ def test_the_tree_is_fitted_again_on_the_states_it_reaches_itself():
     teacher = SoftGraph(graph_from_tree(teacher_program.trees[0].root), task, 0.01)
     data = rollouts_of(task, teacher, acting(4, 200))
     program = btc.loads(PENDULUM_LINEAR.replace("W = [[-2, -12, -1.5]], b = [0.5]", "W = [[0, 0, 0]], b = [0]").replace("[1.5]", "[0]"))
-    none = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=ROUND_STEPS - 1)
+    none = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=ROUND_STEPS - 1, max_rounds=4)
     assert none.rounds == none.env_steps == 0
-    fit = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=10 * ROUND_STEPS)
-    assert 1 <= fit.rounds <= ROUNDS and fit.env_steps == fit.rounds * ROUND_STEPS
+    off = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=10 * ROUND_STEPS, max_rounds=0)
+    assert off.rounds == off.env_steps == 0
+    fit = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=10 * ROUND_STEPS, max_rounds=4)
+    assert 1 <= fit.rounds <= 4 and fit.env_steps == fit.rounds * ROUND_STEPS
     assert f"{fit.env_steps:,} of its own in {fit.rounds} round" in fit.note()
-    again = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=10 * ROUND_STEPS)
+    again = distill(task, program.trees[0], teacher, data, 1.0, 0.01, seed=0, student_steps=10 * ROUND_STEPS, max_rounds=4)
     same = [np.array_equal(a.params[k], b.params[k]) for a, b in zip(leaves(again.tree.root), leaves(fit.tree.root)) for k in a.params]
     assert all(same)  # the same tree: its episodes are seeded
     own = np.stack([o for o in _visited(task, fit.tree.root, 400)])

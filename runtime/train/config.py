@@ -107,13 +107,22 @@ class SynthConfig:
     distill: int = setting(
         1,
         "1 (continuous actions, after a search that some step informed): the extracted tree's node parameters are also"
-        " fitted (no environment steps) to act as the search's soft policy on the states of its last rollouts (8,192 or"
-        " more), its actions with the hard tree's routing and every parameter with the gates annealed, the nearer fit"
-        " taken; where that changes the tree, both are scored on 10 hard episodes (counted in fine-tuning's budget, or"
-        " polishing's without fine-tuning) and the better kept, a tie keeping the tree as extracted; 0: the search's"
-        " parameters as they are",
+        " fitted to act as the search's soft policy, on the states of its last rollouts (8,192 or more) and then on the"
+        " states the fitted tree reaches acting itself, labelled by the soft policy (distill_rounds rounds of 2,048 steps"
+        " at most, within a fifth of fine-tuning's budget, or polishing's without fine-tuning; they end where its own"
+        " states fit as well as those it was fitted on); its actions with the hard tree's routing and every parameter with the gates"
+        " annealed, the nearer fit taken; where that changes the tree, both are scored on 10 hard episodes (counted"
+        " likewise) and the better kept, a tie keeping the tree as extracted; 0: the search's parameters as they are",
         0,
         1,
+    )
+    distill_rounds: int = setting(
+        4,
+        "with distill = 1, the most rounds in which the fitted tree acts (2,048 steps each, within a fifth of the next"
+        " stage's budget) and is fitted again on the states it reached, labelled by the search's policy (DAgger); 0: the"
+        " search's states only",
+        0,
+        None,
     )
     select_extraction: int = setting(
         0,

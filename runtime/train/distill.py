@@ -38,8 +38,7 @@ LR = (0.05, 0.0005)  # ... at a learning rate annealed geometrically from the fi
 LBFGS_ITERATIONS = 200  # of the actions' fit
 ANNEAL = 0.5  # the gates reach the last temperature half-way, and the second half fits the hard tree
 CHUNK = 4096  # states per forward pass of the teacher
-ROUND_STEPS = 2048  # each round the tree acts this many environment steps ...
-ROUNDS = 4  # ... in at most this many rounds
+ROUND_STEPS = 2048  # each round the tree acts this many environment steps
 STUDENT_SEED = 2_000_000  # its episodes: reset(seed = STUDENT_SEED + i), apart from selection's and the final evaluation's
 
 
@@ -121,10 +120,11 @@ def distill(
     seed: int,
     default_scale: float = 1.0,
     student_steps: int = 0,
+    max_rounds: int = 0,
 ) -> Distilled:
     """``tree`` (of a task with continuous actions) with its node parameters fitted to
     ``teacher`` on ``rollouts``' states, then on the states the fitted tree itself visits:
-    each round (as many as ``student_steps`` pays for, :data:`ROUNDS` at most) the tree
+    each round (as many as ``student_steps`` pays for, ``max_rounds`` at most) the tree
     acts for :data:`ROUND_STEPS` steps, the teacher labels the states it reached, and the
     tree is fitted again on all states so far (DAgger) — a tree fitted closely on the
     teacher's states may still drift where the teacher never went, and fall (an
@@ -144,7 +144,7 @@ def distill(
         return Distilled(tree, before, before, len(data))
     fit = _fit(student, data, temperature, final_temperature, seed)
     rounds = steps = episodes = 0
-    while rounds < ROUNDS and steps + ROUND_STEPS <= student_steps:
+    while rounds < max_rounds and steps + ROUND_STEPS <= student_steps:
         visited, n = _acting(task, Tree(tree.name, tree_of(graph, student)), ROUND_STEPS, STUDENT_SEED + episodes)
         rounds, steps, episodes = rounds + 1, steps + ROUND_STEPS, episodes + n
         own = _States.of(task, student, teacher, visited, recorded=False)

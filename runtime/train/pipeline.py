@@ -242,7 +242,9 @@ def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction:
         return extraction
     temperatures = (config.finetune_temperature, FINAL_TEMPERATURE)
     own = (budget - extraction.env_steps) // SELECTION_SHARE  # the steps the tree may act in to be fitted where it goes
-    fit = distill(task, extraction.tree, result.model, result.rollouts, *temperatures, config.seed, config.default_scale, own)
+    fit = distill(
+        task, extraction.tree, result.model, result.rollouts, *temperatures, config.seed, config.default_scale, own, config.distill_rounds
+    )
     spent = extraction.env_steps + fit.env_steps
     if fit.tree is extraction.tree:
         return dataclasses.replace(extraction, distilled=fit, env_steps=spent)
