@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .cycles import CycleWatch, watchable
 from .evaluate import Score, episodes_score
 from .tick import BatchPolicy
 
@@ -28,16 +29,21 @@ class _Episode:
     length: int = 0
     success: bool | None = None
     metrics: dict = field(default_factory=dict)
+    skipped: int = 0  # steps played out without the simulator (a cycle's; runtime/cycles.py)
 
 
-def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: bool = False, trees: list | None = None):
+def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: bool = False, trees: list | None = None, cycles: bool = True):
     """Run every job ``(tree index, seed)`` — one episode from ``reset(seed)`` of
     ``trees[index]`` (or of ``root``) — ``width`` at a time; their results in job order,
-    and the policy."""
+    and the policy.  A memoryless tree's episode that enters a cycle is played out
+    without the simulator (runtime/cycles.py; ``cycles`` false plays every step); with ``count``, its played-out ticks count
+    in ``policy.ticks`` but not in the nodes' counts, since they repeat ticks already
+    counted (pruning asks only which nodes never ran)."""
     width = max(1, min(width, len(jobs)))
     policy = BatchPolicy(task, root, width, count=count, population=trees is not None)
     reports = getattr(task, "reports", ())
     envs = [task.make_env(env_id) for _ in range(width)]
+    watches = [CycleWatch(env) for env in envs] if cycles and len(policy.history) == 0 and watchable(envs[0]) else None
     results = [_Episode() for _ in jobs]
     job = np.full(width, -1)  # which job each slot runs; -1: none
     obs: list = [None] * width
@@ -50,6 +56,8 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
         if trees is not None:
             policy.load(slot, trees[tree])
         obs[slot], _ = envs[slot].reset(seed=seed)
+        if watches is not None:
+            watches[slot].reset()
         started += 1
 
     try:
@@ -65,6 +73,15 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
                 obs[slot], reward, terminated, truncated, info = envs[slot].step(int(action) if task.action.discrete else action)
                 r.total += float(reward)
                 r.length += 1
+                if watches is not None and not (terminated or truncated):
+                    ending = watches[slot].step(reward, obs[slot], info)
+                    if ending is not None:  # a cycle until the time limit: its rewards, in order
+                        for reward in ending.rewards:
+                            r.total += float(reward)
+                        r.length += len(ending.rewards)
+                        r.skipped += len(ending.rewards)
+                        policy.ticks += len(ending.rewards)
+                        obs[slot], info, truncated = ending.obs, ending.info, True
                 if terminated or truncated:
                     if task.success is not None:
                         r.success = task.success(r.total, terminated)
@@ -85,14 +102,18 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
 def _score(task, runs: list, seed: int, env_id: str | None) -> Score:
     successes = [r.success for r in runs] if task.success is not None else []
     metrics = {rep.name: [r.metrics[rep.name] for r in runs] for rep in getattr(task, "reports", ())}
-    return episodes_score(task, [r.total for r in runs], [r.length for r in runs], successes, metrics, env_id, seed)
+    return episodes_score(
+        task, [r.total for r in runs], [r.length for r in runs], successes, metrics, env_id, seed, skipped=[r.skipped for r in runs]
+    )
 
 
-def run_batch(task, root, episodes: int, seed: int = 0, env_id: str | None = None, width: int = WIDTH, count: bool = False):
+def run_batch(
+    task, root, episodes: int, seed: int = 0, env_id: str | None = None, width: int = WIDTH, count: bool = False, cycles: bool = True
+):
     """Episodes ``0 … episodes - 1`` of ``root`` (as ``run_episodes(TreePolicy(task,
     root), task, episodes, seed, env_id)`` runs them, ``episodes`` ≥ 1).  Returns (Score,
     the policy: its ``counts`` and ``ticks`` when ``count``)."""
-    runs, policy = _run_jobs(task, root, [(0, seed + i) for i in range(episodes)], env_id, width, count)
+    runs, policy = _run_jobs(task, root, [(0, seed + i) for i in range(episodes)], env_id, width, count, cycles=cycles)
     return _score(task, runs, seed, env_id), policy
 
 

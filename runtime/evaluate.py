@@ -22,6 +22,8 @@ class Score:
     seed: int | None = None  # episode i started from reset(seed = seed + i)
     # the task's reports: name -> one value per counted episode, in the task's order
     metrics: dict = field(default_factory=dict)
+    # per episode, the steps played out without the simulator (runtime/cycles.py); empty: none
+    skipped: list = field(default_factory=list)
 
     def metric(self, name: str) -> tuple:
         """A report's mean and std over the episodes."""
@@ -32,8 +34,14 @@ class Score:
 
     @property
     def steps(self) -> int:
-        """Every environment step taken, the cut-short episode's included."""
-        return sum(self.lengths) + self.cut_steps
+        """Every environment step simulated, the cut-short episode's included."""
+        return sum(self.lengths) + self.cut_steps - sum(self.skipped)
+
+    @property
+    def simulated_lengths(self) -> list:
+        """Each episode's steps that the simulator took (its length, less what a cycle's
+        play-out skipped)."""
+        return [n - s for n, s in zip(self.lengths, self.skipped)] if self.skipped else list(self.lengths)
 
     def as_dict(self) -> dict:
         """``btc eval --json``; ``metrics`` (each report's mean, std and values) only where
@@ -75,6 +83,7 @@ def pooled(runs: list) -> Score:
         returns=returns,
         lengths=lengths,
         metrics={name: [v for run in runs for v in run.metrics.get(name, [])] for name in runs[0].metrics},
+        skipped=[n for run in runs for n in (run.skipped or [0] * len(run.lengths))] if any(run.skipped for run in runs) else [],
     )
 
 
@@ -87,6 +96,7 @@ def run_episodes(
     max_steps: int | None = None,
     make_env=None,
     batch: bool = True,
+    cycles: bool = True,
 ) -> Score:
     """Episode ``i`` starts from ``env.reset(seed=seed + i)``, so a score is reproducible.
     With ``max_steps``, no more than that many steps are taken in all: the episode the
@@ -94,15 +104,22 @@ def run_episodes(
     its steps) and no further one starts.  ``make_env(env_id)`` replaces the task's own
     (a wrapped environment, e.g. one that records video).  A plain tree's episodes run
     side by side (:mod:`.batch`, the same score exactly) unless ``batch`` is false or
-    ``max_steps`` or ``make_env`` is given."""
+    ``max_steps`` or ``make_env`` is given.  A tree without history features whose episode
+    comes back to an earlier state of a MiniGrid environment has entered a cycle: the rest
+    is played out without the simulator, to the same return, length and reports
+    (runtime/cycles.py; ``cycles`` false plays every step), and ``max_steps`` and
+    ``Score.steps`` count the steps simulated."""
+    from .cycles import CycleWatch, watchable
     from .tick import TreePolicy, batchable
 
     if batch and episodes > 1 and max_steps is None and make_env is None and type(policy) is TreePolicy and batchable(task, policy.root):
         from .batch import run_batch
 
-        return run_batch(task, policy.root, episodes, seed, env_id)[0]
+        return run_batch(task, policy.root, episodes, seed, env_id, cycles=cycles)[0]
     env = (make_env or task.make_env)(env_id)
-    returns, lengths, successes = [], [], []
+    memoryless = isinstance(policy, TreePolicy) and len(policy.history) == 0
+    watch = CycleWatch(env) if cycles and make_env is None and memoryless and watchable(env) else None
+    returns, lengths, successes, skipped = [], [], [], []
     reports = getattr(task, "reports", ())
     metrics: dict = {r.name: [] for r in reports}
     taken = cut = 0
@@ -112,7 +129,9 @@ def run_episodes(
                 break
             obs, info = env.reset(seed=seed + i)
             policy.reset()
-            total, length, terminated, truncated = 0.0, 0, False, False
+            if watch is not None:
+                watch.reset()
+            total, length, terminated, truncated, skip = 0.0, 0, False, False, 0
             while not (terminated or truncated):
                 if max_steps is not None and taken >= max_steps:
                     cut = length
@@ -121,21 +140,35 @@ def run_episodes(
                 total += float(reward)
                 length += 1
                 taken += 1
+                if watch is not None and not (terminated or truncated):
+                    ending = watch.step(reward, obs, info)
+                    if ending is not None:  # a cycle until the time limit: its rewards, in order
+                        for reward in ending.rewards:
+                            total += float(reward)
+                        skip = len(ending.rewards)
+                        length += skip
+                        obs, info, truncated = ending.obs, ending.info, True
+                        if hasattr(policy, "ticks"):  # a CountingPolicy: the played-out ticks count
+                            policy.ticks += skip
             if cut:
                 break
             returns.append(total)
             lengths.append(length)
+            skipped.append(skip)
             if task.success is not None:
                 successes.append(task.success(total, terminated))
             for r in reports:
                 metrics[r.name].append(r.value(obs, info, total, length))
     finally:
         env.close()
-    return episodes_score(task, returns, lengths, successes, metrics, env_id, seed, cut)
+    return episodes_score(task, returns, lengths, successes, metrics, env_id, seed, cut, skipped)
 
 
-def episodes_score(task, returns: list, lengths: list, successes: list, metrics: dict, env_id, seed: int, cut: int = 0) -> Score:
-    """The Score of counted episodes (their returns, lengths and successes in order)."""
+def episodes_score(
+    task, returns: list, lengths: list, successes: list, metrics: dict, env_id, seed: int, cut: int = 0, skipped: list | None = None
+) -> Score:
+    """The Score of counted episodes (their returns, lengths and successes in order;
+    ``skipped``, the steps of each that a cycle's play-out took without the simulator)."""
     if not returns:
         return Score(float("nan"), float("nan"), 0, float("nan"), None, [], [], cut, env_id or task.env_id, seed, metrics)
     return Score(
@@ -150,4 +183,5 @@ def episodes_score(task, returns: list, lengths: list, successes: list, metrics:
         env_id=env_id or task.env_id,
         seed=seed,
         metrics=metrics,
+        skipped=list(skipped) if skipped and any(skipped) else [],
     )

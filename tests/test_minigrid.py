@@ -576,3 +576,111 @@ def test_the_hand_written_tree_solves_empty_16x16_and_the_crossings():
     for env in ('gym("MiniGrid-SimpleCrossingS11N5-v0")', 'gym("MiniGrid-LavaCrossingS9N3-v0")'):
         score = btc.evaluate(str(HAND_FILE), episodes=20, env=env)
         assert min(score.returns) > 0, env  # every episode reached the goal (lava ends one with 0)
+
+
+# ---- cycles: an episode that comes back to a state is played out without the simulator
+
+
+CYCLE_TREES = {
+    "spin": "constant(a = [0, 1, 0])",
+    "wall_follow": "fallback { seq { affine(x, w = [1, 0, 0, 0, 0, 0], b = -0.5)  constant(a = [0, 0, 1]) }  constant(a = [0, 1, 0]) }",
+}
+
+
+def cycle_program(env: str, tree: str, actions: str = "subset(left = 0, right = 1, forward = 2)"):
+    text = task_text(env).replace("    actions = subset(left = 0, right = 1, forward = 2)\n", f"    actions = {actions}\n")
+    text = text.replace("    success = terminated\n", '    success = terminated\n    report  heading = obs["direction"]\n')
+    return load_text(text + f"\ntree t {{\n    {tree}\n}}\n", "cycles.bt")
+
+
+@pytest.mark.parametrize("tree", sorted(CYCLE_TREES))
+@pytest.mark.parametrize("env", ['"MiniGrid-SimpleCrossingS9N1-v0"', '"MiniGrid-Empty-5x5-v0", size = 30'])
+def test_a_cycle_is_played_out_to_the_episodes_own_score(tree, env):
+    """Returns, lengths, successes and reports as played step by step, batched or not; the
+    steps simulated are fewer where an episode loops (a tree turning in place stops after
+    two turns around; the wall follower walks the 30×30 room's edge to its goal)."""
+    from btc.runtime.batch import run_batch
+    from btc.runtime.evaluate import run_episodes
+
+    p = cycle_program(env, CYCLE_TREES[tree])
+    root = p.trees[0].root
+    played = run_episodes(TreePolicy(p.task, root), p.task, 12, seed=0, batch=False, cycles=False)
+    for short in (run_episodes(TreePolicy(p.task, root), p.task, 12, seed=0, batch=False), run_batch(p.task, root, 12, seed=0, width=5)[0]):
+        assert (short.returns, short.lengths, short.success_rate, short.metrics) == (
+            played.returns,
+            played.lengths,
+            played.success_rate,
+            played.metrics,
+        )
+        assert played.steps == sum(played.lengths) and sum(short.skipped) == played.steps - short.steps
+        assert short.steps < played.steps or played.success_rate == 1.0  # every failing episode here loops
+    if tree == "spin":
+        assert short.steps == 12 * 8 and played.steps == 12 * played.lengths[0]
+
+
+def random_tree(rng, rules: int) -> str:
+    """A decision list over the predicates and the heading with random conditions and actions."""
+    seqs = []
+    for _ in range(rules):
+        w = ", ".join(f"{v:.2f}" for v in rng.normal(0, 1, 6))
+        a = ", ".join(str(int(i == rng.integers(7))) for i in range(7))
+        seqs.append(f"seq {{ affine(x, w = [{w}], b = {rng.normal(0, 0.5):.2f})  constant(a = [{a}]) }}")
+    last = ", ".join(str(int(i == rng.integers(7))) for i in range(7))
+    return "fallback { " + "  ".join(seqs) + f"  constant(a = [{last}]) }}"
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_cycles_with_doors_and_keys_are_only_ended_when_the_whole_state_repeats(seed):
+    """DoorKey with all seven actions: picking up, dropping and toggling change the grid
+    and what the agent carries, so a cell and heading seen again is not yet a cycle."""
+    from btc.runtime.batch import run_batch
+    from btc.runtime.evaluate import run_episodes
+
+    rng = np.random.default_rng(seed)
+    env = '"MiniGrid-DoorKey-5x5-v0"'
+    p = cycle_program(env, random_tree(rng, 4), actions="[left, right, forward, pickup, drop, toggle, done]")
+    root = p.trees[0].root
+    played = run_episodes(TreePolicy(p.task, root), p.task, 10, seed=seed, batch=False, cycles=False)
+    short = run_batch(p.task, root, 10, seed=seed, width=4)[0]
+    assert (short.returns, short.lengths, short.metrics) == (played.returns, played.lengths, played.metrics)
+
+
+def test_a_door_opened_and_closed_on_every_tick_is_a_cycle_of_two_states(monkeypatch):
+    """Facing the door with its key, the tree toggles it open and shut: the same cell and
+    heading on every tick, two whole states in turn; ended when the first comes back."""
+    from btc.runtime.batch import run_batch
+    from btc.runtime.evaluate import run_episodes
+
+    text = """import "std/minigrid.bt"
+
+task doorkey {
+    env     = gym("MiniGrid-DoorKey-5x5-v0")
+    input x = [front_is(obs, door), front_is(obs, key), front_is_clear(obs)] as [door_ahead, key_ahead, clear]
+    actions = [left, right, forward, pickup, drop, toggle, done]
+    default = right
+    success = terminated
+    report  heading = obs["direction"]
+}
+
+tree t {
+    fallback {
+        seq { affine(x, w = [1, 0, 0], b = -0.5)  constant(a = [0, 0, 0, 0, 0, 1, 0]) }
+        seq { affine(x, w = [0, 1, 0], b = -0.5)  constant(a = [0, 0, 0, 1, 0, 0, 0]) }
+        seq { affine(x, w = [0, 0, 1], b = -0.5)  constant(a = [0, 0, 1, 0, 0, 0, 0]) }
+        constant(a = [0, 1, 0, 0, 0, 0, 0])
+    }
+}
+"""
+    from btc.runtime import cycles
+
+    ended = []  # per cycle ended: (whole states seen at the probe's key, the cycle's period)
+    real = cycles.CycleWatch._ending
+    monkeypatch.setattr(
+        cycles.CycleWatch, "_ending", lambda self, cycle: ended.append((len(self.probe.states), len(cycle))) or real(self, cycle)
+    )
+    p = load_text(text, "doorkey.bt")
+    root = p.trees[0].root
+    played = run_episodes(TreePolicy(p.task, root), p.task, 20, seed=0, batch=False, cycles=False)
+    short = run_batch(p.task, root, 20, seed=0, width=6)[0]
+    assert (short.returns, short.lengths, short.metrics) == (played.returns, played.lengths, played.metrics)
+    assert (2, 2) in ended and sum(short.skipped) > 0

@@ -243,13 +243,13 @@ def polish(
                     if used + episodes * longest + reserve > steps:
                         break  # the budget ends inside this generation: it is dropped unfinished
                     results.append(result)
-                    used += sum(result.lengths)
-                    longest = max(longest, *result.lengths)
+                    used += result.steps
+                    longest = max(longest, *result.simulated_lengths)
                     reserve = FINALISTS * validation_episodes * longest
             if len(results) < population:
                 break
             means = np.array([r.mean for r in results])
-            episode_len = max(1, int(np.mean([r.mean_length for r in results])))
+            episode_len = max(1, int(np.mean([n for r in results for n in r.simulated_lengths])))
             top = int(np.argmax(means))
             if means[top] > best_mean:
                 best_z, best_mean = zs[top].copy(), float(means[top])
@@ -292,7 +292,7 @@ def polish(
                 break
             for i, result in enumerate(score_all(trees, 1, VALIDATION_SEED + e)):
                 episodes_of[i].append(result)
-                used += sum(result.lengths)
+                used += result.steps
     except KeyboardInterrupt:
         return PolishResult(root, None, None, used, history, True)
     rounds = min(len(runs) for runs in episodes_of)
