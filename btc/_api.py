@@ -306,14 +306,17 @@ def evaluate(
     tree: str | None = None,
     video: str | os.PathLike | None = None,
     batch: bool = True,
+    cycles: bool = True,
 ) -> Score:
     """Score the hard tree: episode ``i`` starts from ``reset(seed=seed + i)``.  ``env``
     runs it in another gymnasium environment of the same spaces (an id,
     ``"module:EnvId"``, or the language's env expression ``'gym("ID", size = 16)'``); ``video`` records every episode as an MP4 in that directory
     (needs the ``video`` extra).  The episodes run side by side, the tree ticked for all
     of them at once; ``batch=False`` runs them one after another (the same score exactly,
-    slower; trees that call skills always do).  The result is what ``btc eval --json``
-    prints."""
+    slower; trees that call skills always do).  A MiniGrid episode of a tree without
+    history features that comes back to a state it was in is played out without the
+    simulator (the same score; ``cycles=False`` simulates every step).  The result is
+    what ``btc eval --json`` prints."""
     from btc.compiler._check import check_env_override
 
     _count("episodes", episodes, 1)
@@ -331,7 +334,7 @@ def evaluate(
         from btc.compiler._video import record
 
         return record(program, t, os.fspath(video), episodes, seed, None)
-    return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, batch=batch)
+    return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, batch=batch, cycles=cycles)
 
 
 def export(
