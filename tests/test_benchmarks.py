@@ -125,7 +125,8 @@ def test_the_readmes_evaluation_table_is_the_result_file_rendered():
     bench = load_script("evaluation")
     data = json.loads((RESULTS / "evaluation.json").read_text())
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert bench.render(data) in readme, "re-render the table: python benchmarks/evaluation.py --render benchmarks/results/evaluation.json"
+    for table in (bench.render_batching(data), bench.render_cycles(data["cycles"])):
+        assert table in readme, "re-render the tables: python benchmarks/evaluation.py --render benchmarks/results/evaluation.json"
 
 
 def test_mujoco_benchmark_runs_ours_and_ppo_on_pusher_and_renders_them():
