@@ -1,10 +1,12 @@
 """Ending an episode where it has entered a cycle, with what playing it out would give.
 
 A hard tree with no history features is a function of the observation, and a MiniGrid
-environment's step is a function of its state (the grid, the agent's cell, heading and
-what it carries, and the random generator, which these grids' steps never draw from).
-So once an episode comes back to a state it was in, it repeats the same steps, rewards
-and observations until the time limit: a tree that turns in place in a 100×100 room would
+environment's step is a function of its state: the grid, the agent's cell, heading and
+what it carries, and the random generator (most grids' steps never draw from it; where
+one does, as Dynamic-Obstacles' moving obstacles, its state never repeats, and neither
+does the whole state).  The reward is a function of the state too, but at the goal, which
+ends the episode.  So once an episode comes back to a state it was in, it repeats the
+same steps, rewards and observations until the time limit: a tree that turns in place in a 100×100 room would
 walk its 40,000 steps for a return of 0.  :class:`CycleWatch` spots the repetition and
 plays out the rest without the simulator — the rewards of the cycle summed in order, step
 by step, up to the limit, and the last step's observation and info those of the cycle's
@@ -15,7 +17,8 @@ The watch is cheap while nothing repeats: it keeps the set of (cell, heading, ca
 object) an episode has stood in.  Only where one repeats does it take the full state (the
 grid's encoding and the generator's state) and follow the episode until that key comes
 back; if the full state is the same, it is a cycle.  An environment whose state it cannot
-take (anything but MiniGrid) is never watched.
+take (anything but MiniGrid, and BabyAI's levels, whose instructions keep their progress
+outside the grid) is never watched.
 """
 
 from __future__ import annotations
@@ -26,16 +29,18 @@ import gymnasium as gym
 
 
 def _minigrid(env):
+    """``env``'s MiniGrid environment, where the watch's state is all of its state: not a
+    BabyAI level, whose instruction keeps its progress outside the grid."""
     try:
         from minigrid.minigrid_env import MiniGridEnv
     except ImportError:
         return None
     u = env.unwrapped
-    return u if isinstance(u, MiniGridEnv) else None
+    return u if isinstance(u, MiniGridEnv) and not hasattr(u, "instrs") else None
 
 
 def watchable(env) -> bool:
-    """Whether :class:`CycleWatch` can take ``env``'s state (a MiniGrid environment)."""
+    """Whether :class:`CycleWatch` can take ``env``'s state (a MiniGrid environment, not BabyAI)."""
     return _minigrid(env) is not None
 
 

@@ -618,27 +618,38 @@ def test_a_cycle_is_played_out_to_the_episodes_own_score(tree, env):
         assert short.steps == 12 * 8 and played.steps == 12 * played.lengths[0]
 
 
-def random_tree(rng, rules: int) -> str:
-    """A decision list over the predicates and the heading with random conditions and actions."""
+def random_tree(rng, rules: int, actions: int) -> str:
+    """A decision list over the predicates with random conditions and actions."""
+
+    def one_hot() -> str:
+        k = rng.integers(actions)
+        return ", ".join(str(int(i == k)) for i in range(actions))
+
     seqs = []
     for _ in range(rules):
         w = ", ".join(f"{v:.2f}" for v in rng.normal(0, 1, 6))
-        a = ", ".join(str(int(i == rng.integers(7))) for i in range(7))
-        seqs.append(f"seq {{ affine(x, w = [{w}], b = {rng.normal(0, 0.5):.2f})  constant(a = [{a}]) }}")
-    last = ", ".join(str(int(i == rng.integers(7))) for i in range(7))
+        seqs.append(f"seq {{ affine(x, w = [{w}], b = {rng.normal(0, 0.5):.2f})  constant(a = [{one_hot()}]) }}")
+    last = one_hot()
     return "fallback { " + "  ".join(seqs) + f"  constant(a = [{last}]) }}"
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_cycles_with_doors_and_keys_are_only_ended_when_the_whole_state_repeats(seed):
-    """DoorKey with all seven actions: picking up, dropping and toggling change the grid
-    and what the agent carries, so a cell and heading seen again is not yet a cycle."""
+@pytest.mark.parametrize(
+    "env, actions",
+    [
+        ('"MiniGrid-DoorKey-5x5-v0"', "left, right, forward, pickup, drop, toggle, done"),
+        ('"MiniGrid-Dynamic-Obstacles-5x5-v0"', "left, right, forward"),
+    ],
+)
+def test_cycles_with_doors_keys_and_moving_obstacles_are_only_ended_when_the_whole_state_repeats(seed, env, actions):
+    """All seven actions: picking up, dropping and toggling change the grid and what the
+    agent carries, and Dynamic-Obstacles moves its obstacles at random every step, so a
+    cell and heading seen again is not yet a cycle."""
     from btc.runtime.batch import run_batch
     from btc.runtime.evaluate import run_episodes
 
     rng = np.random.default_rng(seed)
-    env = '"MiniGrid-DoorKey-5x5-v0"'
-    p = cycle_program(env, random_tree(rng, 4), actions="[left, right, forward, pickup, drop, toggle, done]")
+    p = cycle_program(env, random_tree(rng, 4, actions.count(",") + 1), actions=f"[{actions}]")
     root = p.trees[0].root
     played = run_episodes(TreePolicy(p.task, root), p.task, 10, seed=seed, batch=False, cycles=False)
     short = run_batch(p.task, root, 10, seed=seed, width=4)[0]
@@ -684,3 +695,14 @@ tree t {
     short = run_batch(p.task, root, 20, seed=0, width=6)[0]
     assert (short.returns, short.lengths, short.metrics) == (played.returns, played.lengths, played.metrics)
     assert (2, 2) in ended and sum(short.skipped) > 0
+
+
+def test_only_environments_whose_whole_state_the_watch_takes_are_watched():
+    """BabyAI's instructions keep their progress outside the grid; CartPole has no grid."""
+    from btc.runtime.cycles import watchable
+
+    for env_id, watched in (("MiniGrid-DoorKey-5x5-v0", True), ("BabyAI-GoToRedBall-v0", False), ("CartPole-v1", False)):
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        assert watchable(env) is watched, env_id
+        env.close()
