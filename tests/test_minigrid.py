@@ -706,3 +706,24 @@ def test_only_environments_whose_whole_state_the_watch_takes_are_watched():
         env.reset(seed=0)
         assert watchable(env) is watched, env_id
         env.close()
+
+
+def test_pruning_counts_the_same_nodes_and_ticks_with_cycles_played_out():
+    """A played-out cycle adds ticks but no node that had not run: pruning drops the same."""
+    from btc.runtime.batch import run_batch
+    from btc.runtime.evaluate import run_episodes
+    from btc.runtime.train.prune import CountingPolicy
+
+    tree = (
+        "fallback { seq { affine(x, w = [1, 0, 0, 0, 0, 0], b = -0.5)  constant(a = [0, 0, 1]) }"
+        "  seq { affine(x, w = [0, 0, 0, 0, 0, 0], b = -1)  constant(a = [1, 0, 0]) }  constant(a = [0, 1, 0]) }"
+    )
+    p = cycle_program('"MiniGrid-SimpleCrossingS9N1-v0"', tree)
+    root = p.trees[0].root
+    played, short = CountingPolicy(p.task, root), CountingPolicy(p.task, root)
+    score = run_episodes(played, p.task, 12, seed=0, cycles=False)
+    assert sum(run_episodes(short, p.task, 12, seed=0).skipped) > 0
+    _, batched = run_batch(p.task, root, 12, seed=0, width=5, count=True)
+    assert set(played.counts) == set(short.counts) and short.counts == batched.counts
+    assert played.ticks == short.ticks == batched.ticks == sum(score.lengths)
+    assert sum(short.counts.values()) < sum(played.counts.values())
