@@ -75,12 +75,11 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
                 r.length += 1
                 if watches is not None and not (terminated or truncated):
                     ending = watches[slot].step(reward, obs[slot], info)
-                    if ending is not None:  # a cycle until the time limit: its rewards, in order
-                        for reward in ending.rewards:
-                            r.total += float(reward)
-                        r.length += len(ending.rewards)
-                        r.skipped += len(ending.rewards)
-                        policy.ticks += len(ending.rewards)
+                    if ending is not None:  # a cycle until the time limit
+                        r.total = ending.returned(r.total)
+                        r.length += ending.steps
+                        r.skipped += ending.steps
+                        policy.ticks += ending.steps
                         obs[slot], info, truncated = ending.obs, ending.info, True
                 if terminated or truncated:
                     if task.success is not None:

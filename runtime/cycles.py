@@ -68,11 +68,21 @@ class _Probe:
 
 @dataclass
 class Ending:
-    """The played-out rest of an episode: rewards to add in order, the last step's obs and info."""
+    """The played-out rest of an episode: its rewards in order, the last step's obs and info."""
 
     rewards: list
     obs: object
     info: dict
+
+    @property
+    def steps(self) -> int:
+        return len(self.rewards)
+
+    def returned(self, total: float) -> float:
+        """``total`` with the rest's rewards added one by one, as stepping would add them."""
+        for reward in self.rewards:
+            total += float(reward)
+        return total
 
 
 class CycleWatch:

@@ -142,10 +142,8 @@ def run_episodes(
                 taken += 1
                 if watch is not None and not (terminated or truncated):
                     ending = watch.step(reward, obs, info)
-                    if ending is not None:  # a cycle until the time limit: its rewards, in order
-                        for reward in ending.rewards:
-                            total += float(reward)
-                        skip = len(ending.rewards)
+                    if ending is not None:  # a cycle until the time limit
+                        total, skip = ending.returned(total), ending.steps
                         length += skip
                         obs, info, truncated = ending.obs, ending.info, True
                         if hasattr(policy, "ticks"):  # a CountingPolicy: the played-out ticks count
