@@ -2,23 +2,32 @@
 stable-baselines3 PPO with rl-baselines3-zoo's CartPole hyperparameters, on the same
 machine in the same run.
 
-For each method and seed: the wall time until the mean return of the last 16 training
-episodes first reaches 475 (both measured the same way, from the episodes each trainer
-finished, after every update; 16 is the window of the mean return btc's search reports),
-the wall time of the whole 100k-step run, and the final policy's score over 100
-evaluation episodes (episode i from ``reset(seed=i)``, as ``btc eval`` scores): the greedy
-tree ticked by the interpreter for btc, the deterministic (argmax) MLP policy for SB3.
+For each method and seed, two times to 475, both on the training clock (set-up and the
+evaluations below excluded):
+- to a policy at 475: every 1/20 of the budget the clock stops and the policy the method
+  would deliver then is scored over 50 episodes (episode i from ``reset(seed=10_000 + i)``,
+  the same for both) — btc's greedy tree of the search's parameters as they are (the
+  ``anytime`` snapshot of ``btc.synthesize``), ticked by the interpreter, and SB3's
+  deterministic (argmax) MLP policy; the time is that of the first evaluation at 475;
+- to a training mean of 475: when the mean return of the last 100 training episodes
+  (each trainer's stochastic policy, after every update) first reaches it.
+Beside them the wall time of the whole 100k-step run (evaluations excluded) and the final
+policy's score over 100 episodes (episode i from ``reset(seed=i)``, as ``btc eval``
+scores).
 
     pip install -e '.[baselines]'
-    python benchmarks/cartpole_vs_sb3.py                  # seeds 0 1 2, about 5 minutes on 2 cores
+    python benchmarks/cartpole_vs_sb3.py --out benchmarks/results/cartpole_vs_sb3.json   # seeds 0 1 2, ~3 minutes
     python benchmarks/cartpole_vs_sb3.py --seeds 0 --steps 100000
+    python benchmarks/cartpole_vs_sb3.py --render benchmarks/results/cartpole_vs_sb3.json
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
@@ -28,6 +37,9 @@ from _machine import cpu  # benchmarks/_machine.py
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET = 475.0
+CHECKS = 20  # evaluations of the deliverable policy over the budget
+CHECK_EPISODES = 50
+CHECK_SEED = 10_000
 # Both are measured over their last 100 finished training episodes: btc's progress rows
 # list the returns of the episodes that ended in each update (row["finished"]).
 WINDOW = 100
@@ -37,24 +49,54 @@ def window_mean(returns: list) -> float:
     return float(np.mean(returns[-WINDOW:])) if returns else float("nan")
 
 
+class Checks:
+    """The evaluations of a learner's deliverable policy every ``steps / CHECKS`` steps,
+    their time kept off the training clock, and when one first scored 475."""
+
+    def __init__(self, steps: int):
+        self.every, self.next, self.paused = steps // CHECKS, steps // CHECKS, 0.0
+        self.hit: tuple | None = None  # (training seconds, steps)
+        self.scores: list = []  # (steps, mean) of every evaluation
+
+    def due(self, step: int) -> bool:
+        return step >= self.next
+
+    def record(self, seconds: float, step: int, score: Callable[[], float]) -> None:
+        """Score the policy now (``score()``, off the clock); ``seconds`` is the clock's
+        reading before it."""
+        start = time.perf_counter()
+        mean = score()
+        self.paused += time.perf_counter() - start
+        self.scores.append((step, mean))
+        if self.hit is None and mean >= TARGET:
+            self.hit = (seconds, step)
+        while self.next <= step:
+            self.next += self.every
+
+
 def run_btc(seed: int, steps: int) -> dict:
     """Architecture search alone (``finetune=0, polish=0``), then the greedy tree, scored
     over 100 episodes.  The search's progress rows give the returns of the episodes that
-    ended in each update and the seconds since it started."""
+    ended in each update and the seconds since it started; its ``anytime`` snapshots,
+    the greedy tree of its parameters as they are."""
     import btc
 
     program = btc.load(ROOT / "examples" / "cartpole.bt")
+    checks = Checks(steps)
     hit: list = []
     returns: list = []
     last: dict = {}
 
-    def progress(stage: str, row: dict) -> None:
+    def anytime(stage: str, row: dict, snapshot) -> None:
         if stage != "search":
             return
-        last.update(row)
+        seconds = row["seconds"] - checks.paused
+        last.update(row, seconds=seconds)
         returns.extend(row["finished"])
         if not hit and returns and window_mean(returns) >= TARGET:
-            hit.append((row["seconds"], row["step"]))
+            hit.append((seconds, row["step"]))
+        if checks.due(row["step"]):
+            checks.record(seconds, row["step"], lambda: btc.evaluate(snapshot(), episodes=CHECK_EPISODES, seed=CHECK_SEED).mean)
 
     result = btc.synthesize(
         program,
@@ -64,11 +106,20 @@ def run_btc(seed: int, steps: int) -> dict:
         polish=0,
         extract=btc.Extract("greedy"),
         eval_episodes=100,
-        progress=progress,
+        anytime=anytime,
     )
     hit_s, hit_steps = hit[0] if hit else (None, None)
     wall = last.get("seconds", result.run.search.seconds)
-    return {"hit_s": hit_s, "hit_steps": hit_steps, "wall_s": wall, "steps": result.run.search.env_steps, "score": result.score.mean}
+    return {
+        "hit_s": hit_s,
+        "hit_steps": hit_steps,
+        "policy_s": checks.hit[0] if checks.hit else None,
+        "policy_steps": checks.hit[1] if checks.hit else None,
+        "checks": checks.scores,
+        "wall_s": wall,
+        "steps": result.run.search.env_steps,
+        "score": result.score.mean,
+    }
 
 
 def run_sb3(seed: int, steps: int) -> dict:
@@ -77,18 +128,40 @@ def run_sb3(seed: int, steps: int) -> dict:
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
 
+    def score(model, episodes: int, first: int) -> float:
+        env = gym.make("CartPole-v1")
+        returns = []
+        for i in range(episodes):
+            obs, _ = env.reset(seed=first + i)
+            total, done = 0.0, False
+            while not done:
+                action, _ = model.predict(obs, deterministic=True)
+                obs, r, term, trunc, _ = env.step(int(action))
+                total += float(r)
+                done = term or trunc
+            returns.append(total)
+        env.close()
+        return float(np.mean(returns))
+
+    checks = Checks(steps)
+
     class Watch(BaseCallback):
         def __init__(self):
             super().__init__()
             self.start, self.hit, self.hit_steps = time.perf_counter(), None, None
 
+        def seconds(self) -> float:
+            return time.perf_counter() - self.start - checks.paused
+
         def _on_step(self) -> bool:
+            if checks.due(self.model.num_timesteps):
+                checks.record(self.seconds(), self.model.num_timesteps, lambda: score(self.model, CHECK_EPISODES, CHECK_SEED))
             return True
 
         def _on_rollout_end(self) -> None:
             returns = [e["r"] for e in self.model.ep_info_buffer]
             if self.hit is None and len(returns) >= 1 and window_mean(returns) >= TARGET:
-                self.hit, self.hit_steps = time.perf_counter() - self.start, self.model.num_timesteps
+                self.hit, self.hit_steps = self.seconds(), self.model.num_timesteps
 
     def linear(v):
         return lambda frac: frac * v
@@ -112,26 +185,17 @@ def run_sb3(seed: int, steps: int) -> dict:
     )
     watch = Watch()
     model.learn(total_timesteps=steps, callback=watch)
-    wall = time.perf_counter() - watch.start
+    wall = watch.seconds()
     env.close()
-    eval_env = gym.make("CartPole-v1")
-    returns = []
-    for i in range(100):
-        obs, _ = eval_env.reset(seed=i)
-        total, done = 0.0, False
-        while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, r, term, trunc, _ = eval_env.step(int(action))
-            total += float(r)
-            done = term or trunc
-        returns.append(total)
-    eval_env.close()
     return {
         "hit_s": watch.hit,
         "hit_steps": watch.hit_steps,
+        "policy_s": checks.hit[0] if checks.hit else None,
+        "policy_steps": checks.hit[1] if checks.hit else None,
+        "checks": checks.scores,
         "wall_s": wall,
         "steps": model.num_timesteps,
-        "score": float(np.mean(returns)),
+        "score": score(model, 100, 0),
     }
 
 
@@ -139,8 +203,49 @@ def fmt(v, spec):
     return "—" if v is None else format(v, spec)
 
 
-def machine() -> str:
-    return cpu()
+def render(data: dict) -> str:
+    """The README's table and its summary lines."""
+    rows = data["rows"]
+    lines = [
+        f"CartPole-v1, {data['steps']:,} steps; {data['machine']}, {data['threads']} torch thread(s), {data['date']}"
+        " (`python benchmarks/cartpole_vs_sb3.py`)",
+        "",
+        f"| method | seed | time to a policy at {TARGET:g} ({CHECK_EPISODES} episodes, every {data['steps'] // CHECKS:,} steps) | steps then"
+        f" | time to a training mean of {TARGET:g} (last {WINDOW} episodes) | steps then | whole run | final score (100 episodes) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        name = "btc synth (greedy tree)" if r["method"] == "btc" else "SB3 PPO (rl-zoo)"
+        lines.append(
+            f"| {name} | {r['seed']} | {fmt(r['policy_s'], '.1f')} s | {fmt(r['policy_steps'], ',')} | {fmt(r['hit_s'], '.1f')} s"
+            f" | {fmt(r['hit_steps'], ',')} | {r['wall_s']:.1f} s | {r['score']:.1f} |"
+        )
+    lines.append("")
+    means = {}
+    for method in ("btc", "sb3"):
+        mine = [r for r in rows if r["method"] == method]
+        if not mine:
+            continue
+        means[method] = {key: mean_of(mine, key) for key in ("policy_s", "hit_s", "wall_s")}
+        reached = {key: sum(r[key] is not None for r in mine) for key in ("policy_s", "hit_s")}
+        m = means[method]
+        lines.append(
+            f"{method}: to a policy at {TARGET:g} {fmt(m['policy_s'], '.1f')} s ({reached['policy_s']}/{len(mine)} seeds),"
+            f" to a training mean of {TARGET:g} {fmt(m['hit_s'], '.1f')} s ({reached['hit_s']}/{len(mine)} seeds),"
+            f" whole run {m['wall_s']:.1f} s  "
+        )
+    if len(means) == 2:
+        ratio = {k: None if None in (means["btc"][k], means["sb3"][k]) else means["btc"][k] / means["sb3"][k] for k in means["btc"]}
+        lines.append(
+            f"btc ÷ SB3: to a policy at {TARGET:g} {fmt(ratio['policy_s'], '.2f')}, to a training mean of {TARGET:g}"
+            f" {fmt(ratio['hit_s'], '.2f')}, whole run {fmt(ratio['wall_s'], '.2f')} (means over the seeds that reached it)"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def mean_of(rows: list, key: str) -> float | None:
+    values = [r[key] for r in rows if r[key] is not None]
+    return float(np.mean(values)) if values else None
 
 
 def main() -> None:
@@ -148,34 +253,24 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--methods", default="btc,sb3")
+    ap.add_argument("--out", type=Path, help="write the results here (JSON)")
+    ap.add_argument("--render", type=Path, help="print the table of a results file and stop")
     args = ap.parse_args()
+    if args.render:
+        print(render(json.loads(args.render.read_text())), end="")
+        return
     runners = {"btc": run_btc, "sb3": run_sb3}
     rows = []
     for method in args.methods.split(","):
         for seed in args.seeds:
             r = runners[method](seed, args.steps)
-            rows.append((method, seed, r))
+            rows.append({"method": method, "seed": seed, **r})
             print(f"# {method} seed {seed}: {r}", flush=True)
-    print(f"\nCartPole-v1, {args.steps:,} steps; {machine()}, {torch.get_num_threads()} torch thread(s), {datetime.date.today()}\n")
-    print(
-        f"| method | seed | time to mean return ≥ {TARGET:g} (last {WINDOW} episodes) | steps then | wall, whole run | final score (100 episodes) |"
-    )
-    print("|---|---|---|---|---|---|")
-    for method, seed, r in rows:
-        name = "btc synth (greedy tree)" if method == "btc" else "SB3 PPO (rl-zoo)"
-        print(f"| {name} | {seed} | {fmt(r['hit_s'], '.1f')} s | {fmt(r['hit_steps'], ',')} | {r['wall_s']:.1f} s | {r['score']:.1f} |")
-    for method in ("btc", "sb3"):
-        hits = [r["hit_s"] for m, _, r in rows if m == method and r["hit_s"] is not None]
-        walls = [r["wall_s"] for m, _, r in rows if m == method]
-        if walls:
-            print(
-                f"\n{method}: mean time to {TARGET:g}: {fmt(np.mean(hits) if hits else None, '.1f')} s "
-                f"({len(hits)}/{len(walls)} seeds reached it), mean wall {np.mean(walls):.1f} s"
-            )
-    btc_w = [r["wall_s"] for m, _, r in rows if m == "btc"]
-    sb3_w = [r["wall_s"] for m, _, r in rows if m == "sb3"]
-    if btc_w and sb3_w:
-        print(f"wall-time ratio btc / SB3: {np.mean(btc_w) / np.mean(sb3_w):.2f}")
+    data = {"machine": cpu(), "threads": torch.get_num_threads(), "date": str(datetime.date.today()), "steps": args.steps, "rows": rows}
+    if args.out:
+        args.out.write_text(json.dumps(data, indent=1) + "\n")
+    print()
+    print(render(data), end="")
 
 
 if __name__ == "__main__":

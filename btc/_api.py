@@ -5,6 +5,7 @@ Everything the CLI does goes through these functions; the benchmarks use nothing
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 from collections.abc import Callable
@@ -161,6 +162,7 @@ def synthesize(
     on_stage: Callable[[Any], None] | None = None,
     checkpoint: str | os.PathLike | None = None,
     resume: bool = False,
+    anytime: Callable[[str, dict, Callable[[], Program]], None] | None = None,
     **settings: Any,
 ) -> Synthesis:
     """Search, extract, fine-tune, polish, prune and score a tree for ``program``'s task.
@@ -169,6 +171,14 @@ def synthesize(
     stage ends (``report.stage``, ``.soft``, ``.hard``, ``.note``, ``.line()``; the same
     reports are ``result.stages``).  Ctrl-C ends the running stage and the result holds
     the best tree so far (``.interrupted``).
+
+    ``anytime`` is called as ``anytime(stage, row, snapshot)`` where ``progress`` is, and
+    ``snapshot()`` is the program with, as its only tree, the tree the stage would hand on
+    if it stopped there (the search's ``extract`` on its parameters as they are,
+    fine-tuning's tree as it is, polishing's best candidate so far): ``btc.evaluate``,
+    ``btc.show`` and ``btc.export`` take it.  For scoring a run as it goes (an anytime
+    curve); a snapshot costs a fraction of an update, scoring it what its episodes cost,
+    and neither changes the run.
 
     ``checkpoint``: a file the search and fine-tuning save to every ``checkpoint_every``
     updates; with ``resume=True`` the run goes on from it — it must have been written by
@@ -200,7 +210,14 @@ def synthesize(
             raise CompileError(None, str(e)) from None
     graph = lower(program.grammar, config.depth)
     try:
-        return Synthesis(program, config, run(graph, program.task, config, progress, on_stage, saver), checkpoint)
+        snapshots = None
+        if anytime is not None:
+            given = program
+
+            def snapshots(stage: str, row: dict, tree: Callable[[], Tree]) -> None:
+                anytime(stage, row, lambda: dataclasses.replace(given, trees=[tree()]))
+
+        return Synthesis(program, config, run(graph, program.task, config, progress, on_stage, saver, snapshots), checkpoint)
     except CheckpointError as e:
         raise CompileError(None, str(e)) from None
 
@@ -326,8 +343,6 @@ def evaluate(
     program, t = resolve(obj, tree)
     assert program.task is not None  # a program with a tree has a task
     if env is not None:
-        import dataclasses
-
         program = dataclasses.replace(program, task=check_env_override(program.task, env))
         assert program.task is not None
     if video is not None:
@@ -591,8 +606,6 @@ def polish(
     comparing polishing's settings over many seeds without rerunning search.  A
     generation's candidates run side by side; ``batch=False`` runs them one at a time
     (the same result, slower)."""
-    import dataclasses
-
     from btc.runtime.train.polish import polish as run_polish
 
     program, t = resolve(obj, tree)
@@ -606,7 +619,7 @@ def polish(
         episodes=config.polish_episodes,
         sigma=config.polish_sigma,
         seed=config.seed,
-        progress=progress,
+        progress=None if progress is None else (lambda row, now: progress(row)),
         batch=batch,
     )
     polished = Tree(t.name, result.root)

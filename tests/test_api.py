@@ -295,3 +295,25 @@ def test_wrong_arguments_of_the_api_say_what_was_expected():
         btc.sweep(EXAMPLES / "cartpole.bt", [0, 0], "unused")
     with pytest.raises(ValueError, match="workers must be a whole number >= 1, not 0"):
         btc.sweep(EXAMPLES / "cartpole.bt", [0], "unused", workers=0)
+
+
+def test_anytime_snapshots_are_programs_of_each_stage_and_leave_the_run_as_it_was():
+    """``anytime(stage, row, snapshot)``: each stage's tree as it stands after every update
+    or generation, a program that evaluate and show take; building and scoring them does
+    not change the run (the same final tree as a run without them)."""
+    seen = []
+
+    def anytime(stage, row, snapshot):
+        program = snapshot()
+        assert isinstance(program, btc.Program) and len(program.trees) == 1
+        seen.append((stage, row["step"], btc.show(program), btc.evaluate(program, episodes=2).mean))
+
+    settings = dict(search=3000, finetune=3000, polish=3000, eval_episodes=5)
+    watched = btc.synthesize(EXAMPLES / "cartpole.bt", anytime=anytime, **settings)
+    plain = btc.synthesize(EXAMPLES / "cartpole.bt", **settings)
+    assert btc.show(watched) == btc.show(plain)
+    stages = [s for s, *_ in seen]
+    assert stages == sorted(stages, key=["search", "finetune", "polish"].index) and set(stages) == {"search", "finetune", "polish"}
+    assert stages == [m["stage"] for m in plain.metrics]  # one snapshot per progress row
+    searched = [text for s, _, text, _ in seen if s == "search"]
+    assert len(set(searched)) > 1  # the search's parameters move, and its snapshots with them

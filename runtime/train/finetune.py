@@ -91,7 +91,8 @@ def finetune(
     checkpoint: Checkpoint | None = None,
 ) -> FinetuneResult:
     """Fine-tune ``root``'s parameters for ``config.steps`` environment steps.
-    ``progress(row)`` is called after every update with that update's history row.
+    ``progress(row, now)`` is called after every update with that update's history row;
+    ``now()`` is the tree with the parameters as they are.
     ``initial``: the input tree's score on the selection episodes, where the caller has
     it already (its steps are then not this stage's)."""
     graph = graph_from_tree(root)
@@ -221,7 +222,7 @@ def finetune(
                 model.temperature = temperature_at(update.update / n_updates, config.temperature, final_temperature)
                 history.append(row)
                 if progress is not None:
-                    progress(row)
+                    progress(row, lambda: tree_of(graph, model))
                 if not more:
                     break
                 if checkpoint is not None and checkpoint.due(update.update):

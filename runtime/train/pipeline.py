@@ -45,6 +45,7 @@ from .prune import PruneReport, prune
 from .soft import SoftGraph, tree_of
 
 Progress = Callable[[str, dict], None]  # (stage, row) after every update or generation
+Anytime = Callable[[str, dict, Callable[[], Tree]], None]  # (stage, row, the stage's tree now), likewise
 
 
 @dataclass
@@ -139,11 +140,12 @@ def search(
     graph: DerivationGraph,
     task: Task,
     config: SynthConfig,
-    progress: Callable[[dict], None] | None = None,
+    progress: Callable[[dict, Callable[[], object]], None] | None = None,
     checkpoint: Checkpoint | None = None,
 ) -> SearchResult:
     """Train the derivation graph with PPO for ``config.search`` environment steps.
-    ``progress(row)`` is called after every update.  Ctrl-C stops the search; the result
+    ``progress(row, now)`` is called after every update, ``now()`` giving the tree the
+    ``extract`` setting takes from the parameters as they are.  Ctrl-C stops the search; the result
     then holds the best parameters so far (by recent mean return).  ``checkpoint``: saved
     every ``checkpoint.every`` updates, and resumed from where it holds a search."""
     ppo = PPOConfig.of(config, keep_states=DISTILL_STATES if may_distill(task, config) else 0)
@@ -165,7 +167,7 @@ def search(
             model.arch_temperature.fill_(fraction)
             model.temperature = config.temperature * fraction
             if progress is not None:
-                progress(row)
+                progress(row, lambda: extract_tree(task, config, result).root)
             if checkpoint is not None and checkpoint.due(update.update):
                 checkpoint.save("search", {"trainer": trainer.state_dict(), "history": result.history})
     except KeyboardInterrupt:
@@ -483,15 +485,28 @@ def run(
     progress: Progress | None = None,
     on_stage: Callable[[StageReport], None] | None = None,
     checkpoint: Checkpoint | None = None,
+    anytime: Anytime | None = None,
 ) -> Run:
     """Every stage in order.  ``progress(stage, row)`` is called after every PPO update
-    of the search and of fine-tuning, and after every polishing generation;
+    of the search and of fine-tuning, and after every polishing generation, and
+    ``anytime(stage, row, tree)`` likewise, ``tree()`` building the tree the stage would
+    hand on if it stopped there (the search: ``extract`` on its parameters as they are;
+    fine-tuning: its tree as it is; polishing: its best candidate so far);
     ``on_stage(report)`` as each stage ends, with its score.  ``checkpoint``: where the
     search and fine-tuning save as they go; what it holds already is not done again."""
     start = time.time()
 
     def report(stage: str):
-        return None if progress is None else (lambda row: progress(stage, row))
+        if progress is None and anytime is None:
+            return None
+
+        def reported(row: dict, now: Callable[[], object]) -> None:
+            if progress is not None:
+                progress(stage, row)
+            if anytime is not None:
+                anytime(stage, row, lambda: Tree(task.name, now()))
+
+        return reported
 
     if checkpoint is not None and "searched" in checkpoint.saved:
         result = searched(graph, task, config, checkpoint.saved["searched"])

@@ -199,8 +199,9 @@ def polish(
     batch: bool = True,
 ) -> PolishResult:
     """CEM over ``root``'s parameters within ``steps`` environment steps, every episode
-    counted: measuring the scales, the generations and the validation.  ``progress(row)``
-    is called after every generation.  A generation's candidates run side by side (the
+    counted: measuring the scales, the generations and the validation.  ``progress(row,
+    now)`` is called after every generation; ``now()`` is its best candidate so far (by
+    its generation's episodes).  A generation's candidates run side by side (the
     same scores as one at a time, which ``batch=False`` asks for)."""
     start = time.perf_counter()
     rng = np.random.default_rng([seed, 3])
@@ -273,7 +274,7 @@ def polish(
             }
             history.append(row)
             if progress is not None:
-                progress(row)
+                progress(row, lambda: with_parameters(root, slots, theta0 + scales * best_z))
             generation += 1
     except KeyboardInterrupt:
         interrupted = True
