@@ -212,7 +212,9 @@ class SoftGraph(nn.Module):
                     mixed = outcomes[0]
                 else:
                     weights = torch.softmax(self.omega[omega_idx] / self.arch_temperature, -1)  # [G, n_prod]
-                    mixed = torch.einsum("gp,gpbk->gbk", weights, torch.stack(outcomes, 1))
+                    stacked = torch.stack(outcomes, 1)  # [G, n_prod, B, K]
+                    # einsum("gp,gpbk->gbk") is this bmm, bit for bit, with fewer operations around it
+                    mixed = torch.bmm(weights.unsqueeze(1), stacked.view(*stacked.shape[:2], -1)).view(stacked.shape[0], batch, -1)
                 chunks.append(mixed)
         store = torch.cat(chunks, 0) if len(chunks) > 1 else chunks[0]
         root = store[self.root_row]
