@@ -305,11 +305,14 @@ def run_baseline(method: str, bench: Bench, seed: int, steps: int, episodes: int
 # ---- ours ----------------------------------------------------------------------------
 
 
-def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=None, polished: bool = True, progress=None) -> tuple:
+def run_ours(
+    bench: Bench, seed: int, steps: int | None, episodes: int, extract=None, polished: bool = True, progress=None, anytime=None
+) -> tuple:
     """Synthesize from the task's example file; returns the run and its step budget (search
     + fine-tune + polish).  Training time ends at the last training update (the final
     scoring excluded).  ``polished=False``: the polishing ablation, the polishing steps
-    given to fine-tuning instead.  ``progress(stage, row)``, if given, sees every update."""
+    given to fine-tuning instead.  ``progress(stage, row)`` and ``anytime(stage, row,
+    snapshot)``, if given, see every update (btc.synthesize's)."""
     path = str(ROOT / bench.example)
     synth = load_program(path).synth
     search, finetune, polish = synth.search, synth.finetune, synth.polish
@@ -330,7 +333,15 @@ def run_ours(bench: Bench, seed: int, steps: int | None, episodes: int, extract=
     # None: the file's own extraction; a method of the ablation alone, with no selection among methods
     settings = {} if extract is None else {"extract": extract, "select_extraction": 0}
     result = btc.synthesize(
-        path, seed=seed, search=search, finetune=finetune, polish=polish, eval_episodes=episodes, progress=watch, **settings
+        path,
+        seed=seed,
+        search=search,
+        finetune=finetune,
+        polish=polish,
+        eval_episodes=episodes,
+        progress=watch,
+        anytime=anytime,
+        **settings,
     )
     wall = (last_update[0] or time.perf_counter()) - start
     budget = result.config.total_steps

@@ -3,13 +3,14 @@ hyperparameters) train, in the same run on the same machine, before each deliver
 that scores the paper's figure for btc's method (Table 2) on Acrobot, MountainCar,
 MountainCarContinuous and Pendulum (CartPole's time to 475 is benchmarks/cartpole_vs_sb3.py's).
 
-- btc delivers one tree, at the end of the example's pipeline (the file's synth block):
-  it runs at a quarter, half and all of that budget (the stages in the file's ratio),
-  smallest first, and its time is the training time (to the last update or generation)
-  of the first run whose final tree scores the paper's figure over 100 episodes.
-- PPO's deterministic policy is scored over 50 episodes every 1/20 of its budget, the clock
-  stopped meanwhile: its time is that of the first evaluation at the score ("never" if
-  none), so it is never later than its whole budget.
+Each learner's deliverable policy is scored over the final evaluation's first 50 episodes
+every 1/20 of its budget, the clock stopped meanwhile, and its time to the score is that
+of the first evaluation at it ("never" if none):
+- btc: the example's pipeline at its file's budget, and the tree the running stage would
+  hand on (``btc.synthesize``'s ``anytime`` snapshot: the search's extraction on its
+  parameters as they are, fine-tuning's tree, polishing's best candidate), the stages'
+  steps added up; the final tree, scored over 100 episodes, is the last evaluation;
+- PPO: its deterministic policy.
 Beside these, when the mean return of each learner's last 100 training episodes first
 reached the score: PPO's stochastic policy; btc's search and fine-tuning episodes (the
 soft, stochastic policy), then polishing's candidate trees' episodes (MountainCar's soft
@@ -20,7 +21,7 @@ torch thread, one after the other; the machine's load weighs on both alike only 
 nothing else runs.  Budgets are classic_control.py's BENCHES, final scores its episodes.
 
     pip install -e '.[baselines]'
-    python benchmarks/time_to_score.py --out benchmarks/results/time_to_score.json   # ~35 min a seed
+    python benchmarks/time_to_score.py --out benchmarks/results/time_to_score.json   # ~25 min a seed
     python benchmarks/time_to_score.py --methods btc --out /tmp/btc.json &   # or each method on a core of its own
     python benchmarks/time_to_score.py --methods ppo --out /tmp/ppo.json
     python benchmarks/time_to_score.py --merge /tmp/btc.json --merge /tmp/ppo.json --out benchmarks/results/time_to_score.json
@@ -43,11 +44,12 @@ import torch
 from _machine import cpu  # benchmarks/_machine.py
 from _results import task_method_seed, with_rows  # benchmarks/_results.py
 
+import btc
+
 WINDOW = 100
 EPISODES = 100  # the final score's episodes (seeds EVAL_SEED + i, as classic_control.py scores)
-EVALUATIONS = 20  # PPO's deterministic policy is scored this many times over its budget
+EVALUATIONS = 20  # each learner's deliverable policy is scored this many times over its budget
 EVALUATION_EPISODES = 50
-FRACTIONS = (0.25, 0.5, 1.0)  # of the example's budget, for btc's runs
 TASKS = ("Acrobot-v1", "MountainCar-v0", "MountainCarContinuous-v0", "Pendulum-v1")
 
 
@@ -57,6 +59,7 @@ class Clock:
 
     def __init__(self, target: float):
         self.target, self.start = target, time.perf_counter()
+        self.paused_s = 0.0  # the evaluations' time, off the clock
         self.returns: list = []
         self.hit: tuple | None = None  # (seconds, steps, stage)
 
@@ -65,6 +68,7 @@ class Clock:
 
     def paused(self, seconds: float) -> None:
         self.start += seconds
+        self.paused_s += seconds
 
     def episodes(self, returns, steps: int, stage: str) -> None:
         self.returns.extend(returns)
@@ -73,41 +77,36 @@ class Clock:
 
 
 def run_btc(bench: cc.Bench, seed: int) -> dict:
-    """The example's pipeline delivers one tree, at its end: it runs at a quarter, half and
-    all of the file's budget (stages in the file's ratio, classic_control.py's rescaling),
-    smallest first, and its time to the score is the training time of the first whose
-    final tree scores it over 100 episodes.  The full-budget run's training episodes give
-    the other column."""
-    tries = []
-    for fraction in FRACTIONS:
-        clock = Clock(bench.paper)
-        steps = round(bench.steps * fraction)
-        run, budget = cc.run_ours(bench, seed, steps, EPISODES, progress=clock_progress(clock))
-        score = float(np.mean(run.returns))
-        tries.append({"budget": budget, "wall_s": run.wall_s, "steps": int(run.env_steps), "score": score})
-        if score >= bench.paper:
-            break
-    reached = tries[-1] if tries[-1]["score"] >= bench.paper else None
-    row = row_of(
-        clock,
-        (reached["wall_s"], reached["steps"]) if reached else (None, None),
-        tries[-1]["wall_s"],
-        tries[-1]["steps"],
-        tries[-1]["score"],
-    )
-    return {**row, "tries": tries}
-
-
-def clock_progress(clock: Clock):
-    """A progress callback that feeds the clock the training episodes of the search and
-    fine-tuning (PPO) and of polishing (its candidates)."""
+    """The example's pipeline at its file's budget.  Every 1/20 of that budget (the stages'
+    steps added up) the clock stops and the tree the running stage would hand on (the
+    ``anytime`` snapshot: the search's extraction, fine-tuning's tree, polishing's best
+    candidate) is scored over the final evaluation's first 50 episodes, as PPO's policy
+    is: its time to the score is that of the first evaluation at it, or the whole run's
+    where only the final tree (100 episodes) scores it."""
+    clock = Clock(bench.paper)
+    delivered: list = [None, None]
+    every = bench.steps // EVALUATIONS
     done = {"search": 0, "finetune": 0, "polish": 0}  # each stage's steps so far
+    due = [every]
 
-    def progress(stage: str, row: dict) -> None:
+    def anytime(stage: str, row: dict, snapshot) -> None:
         done[stage] = row.get("step", done[stage])
-        clock.episodes(row.get("finished", ()), sum(done.values()), stage)
+        steps = sum(done.values())
+        clock.episodes(row.get("finished", ()), steps, stage)
+        if delivered[0] is None and steps >= due[0]:
+            while due[0] <= steps:
+                due[0] += every
+            at, began = clock.now(), time.perf_counter()
+            if btc.evaluate(snapshot(), episodes=EVALUATION_EPISODES, seed=cc.EVAL_SEED).mean >= bench.paper:
+                delivered[:] = [at, steps]
+            clock.paused(time.perf_counter() - began)
 
-    return progress
+    run, budget = cc.run_ours(bench, seed, None, EPISODES, anytime=anytime)
+    wall = run.wall_s - clock.paused_s
+    score = float(np.mean(run.returns))
+    if delivered[0] is None and score >= bench.paper:
+        delivered[:] = [wall, int(run.env_steps)]
+    return {**row_of(clock, tuple(delivered), wall, int(run.env_steps), score), "budget": budget}
 
 
 def run_ppo(bench: cc.Bench, seed: int) -> dict:
@@ -171,10 +170,10 @@ def render(data: dict) -> str:
     out = [
         head,
         "",
-        "| task | paper's score | seed | btc: training time of the first budget whose tree scores it (budget; score) "
-        "| PPO: time to its first evaluation at the score (steps) | btc ÷ PPO | btc, that run: last 100 training episodes "
-        "at the score | PPO: last 100 training episodes at the score | PPO: whole budget (final score) |",
-        "|---|---:|---:|---|---|---:|---|---|---|",
+        "| task | paper's score | seed | btc: time to its first evaluation at the score (steps) "
+        "| PPO: time to its first evaluation at the score (steps) | btc ÷ PPO | btc: last 100 training episodes "
+        "at the score | PPO: last 100 training episodes at the score | btc: whole budget (final score) | PPO: whole budget (final score) |",
+        "|---|---:|---:|---|---|---:|---|---|---|---|",
     ]
     for task in data["tasks"]:
         for seed in sorted({r["seed"] for r in data["rows"] if r["task"] == task}):
@@ -183,18 +182,15 @@ def render(data: dict) -> str:
             if b is None or p is None:
                 continue
             ratio = b["delivered_s"] / p["delivered_s"] if b["delivered_s"] and p["delivered_s"] else None
-            ppo_at = "never" if p["delivered_s"] is None else f"{p['delivered_s']:.1f} s ({p['delivered_steps']:,})"
-            last = b["tries"][-1]
-            ours = (
-                f"{b['delivered_s']:.1f} s ({last['budget']:,}; {last['score']:.2f})"
-                if b["delivered_s"] is not None
-                else f"never ({last['budget']:,}; {last['score']:.2f})"
-            )
             out.append(
-                f"| {task} | {data['paper'][task]:g} | {seed} | {ours} | {ppo_at} | {fmt(ratio, '.2f')} "
-                f"| {hit(b)} | {hit(p)} | {p['wall_s']:.1f} s ({p['score']:.2f}) |"
+                f"| {task} | {data['paper'][task]:g} | {seed} | {delivered(b)} | {delivered(p)} | {fmt(ratio, '.2f')} "
+                f"| {hit(b)} | {hit(p)} | {b['wall_s']:.1f} s ({b['score']:.2f}) | {p['wall_s']:.1f} s ({p['score']:.2f}) |"
             )
     return "\n".join(out)
+
+
+def delivered(row: dict) -> str:
+    return "never" if row["delivered_s"] is None else f"{row['delivered_s']:.1f} s ({row['delivered_steps']:,})"
 
 
 def hit(row: dict) -> str:
