@@ -4,7 +4,7 @@ machine in the same run.
 
 For each method and seed, two times to 475, both on the training clock (set-up and the
 evaluations below excluded):
-- to a policy at 475: every 1/20 of the budget the clock stops and the policy the method
+- to a policy at 475: every 1/100 of the budget the clock stops and the policy the method
   would deliver then is scored over 50 episodes (episode i from ``reset(seed=10_000 + i)``,
   the same for both) — btc's greedy tree of the search's parameters as they are (the
   ``anytime`` snapshot of ``btc.synthesize``), ticked by the interpreter, and SB3's
@@ -16,7 +16,7 @@ policy's score over 100 episodes (episode i from ``reset(seed=i)``, as ``btc eva
 scores).
 
     pip install -e '.[baselines]'
-    python benchmarks/cartpole_vs_sb3.py --out benchmarks/results/cartpole_vs_sb3.json   # seeds 0 1 2, ~3 minutes
+    python benchmarks/cartpole_vs_sb3.py --out benchmarks/results/cartpole_vs_sb3.json   # seeds 0 1 2, ~15 minutes
     python benchmarks/cartpole_vs_sb3.py --seeds 0 --steps 100000
     python benchmarks/cartpole_vs_sb3.py --render benchmarks/results/cartpole_vs_sb3.json
 """
@@ -37,7 +37,7 @@ from _machine import cpu  # benchmarks/_machine.py
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET = 475.0
-CHECKS = 20  # evaluations of the deliverable policy over the budget
+CHECKS = 100  # evaluations of the deliverable policy over the budget (--checks)
 CHECK_EPISODES = 50
 CHECK_SEED = 10_000
 # Both are measured over their last 100 finished training episodes: btc's progress rows
@@ -50,11 +50,11 @@ def window_mean(returns: list) -> float:
 
 
 class Checks:
-    """The evaluations of a learner's deliverable policy every ``steps / CHECKS`` steps,
+    """The evaluations of a learner's deliverable policy every ``steps / checks`` steps,
     their time kept off the training clock, and when one first scored 475."""
 
-    def __init__(self, steps: int):
-        self.every, self.next, self.paused = steps // CHECKS, steps // CHECKS, 0.0
+    def __init__(self, steps: int, checks: int):
+        self.every, self.next, self.paused = steps // checks, steps // checks, 0.0
         self.hit: tuple | None = None  # (training seconds, steps)
         self.scores: list = []  # (steps, mean) of every evaluation
 
@@ -74,7 +74,7 @@ class Checks:
             self.next += self.every
 
 
-def run_btc(seed: int, steps: int) -> dict:
+def run_btc(seed: int, steps: int, n_checks: int) -> dict:
     """Architecture search alone (``finetune=0, polish=0``), then the greedy tree, scored
     over 100 episodes.  The search's progress rows give the returns of the episodes that
     ended in each update and the seconds since it started; its ``anytime`` snapshots,
@@ -82,7 +82,7 @@ def run_btc(seed: int, steps: int) -> dict:
     import btc
 
     program = btc.load(ROOT / "examples" / "cartpole.bt")
-    checks = Checks(steps)
+    checks = Checks(steps, n_checks)
     hit: list = []
     returns: list = []
     last: dict = {}
@@ -122,7 +122,7 @@ def run_btc(seed: int, steps: int) -> dict:
     }
 
 
-def run_sb3(seed: int, steps: int) -> dict:
+def run_sb3(seed: int, steps: int, n_checks: int) -> dict:
     import gymnasium as gym
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -143,7 +143,7 @@ def run_sb3(seed: int, steps: int) -> dict:
         env.close()
         return float(np.mean(returns))
 
-    checks = Checks(steps)
+    checks = Checks(steps, n_checks)
 
     class Watch(BaseCallback):
         def __init__(self):
@@ -203,6 +203,10 @@ def fmt(v, spec):
     return "—" if v is None else format(v, spec)
 
 
+def seconds(v) -> str:
+    return "—" if v is None else f"{v:.1f} s"
+
+
 def render(data: dict) -> str:
     """The README's table and its summary lines."""
     rows = data["rows"]
@@ -210,14 +214,14 @@ def render(data: dict) -> str:
         f"CartPole-v1, {data['steps']:,} steps; {data['machine']}, {data['threads']} torch thread(s), {data['date']}"
         " (`python benchmarks/cartpole_vs_sb3.py`)",
         "",
-        f"| method | seed | time to a policy at {TARGET:g} ({CHECK_EPISODES} episodes, every {data['steps'] // CHECKS:,} steps) | steps then"
+        f"| method | seed | time to a policy at {TARGET:g} ({CHECK_EPISODES} episodes, every {data['steps'] // data.get('checks', 20):,} steps) | steps then"
         f" | time to a training mean of {TARGET:g} (last {WINDOW} episodes) | steps then | whole run | final score (100 episodes) |",
         "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         name = "btc synth (greedy tree)" if r["method"] == "btc" else "SB3 PPO (rl-zoo)"
         lines.append(
-            f"| {name} | {r['seed']} | {fmt(r['policy_s'], '.1f')} s | {fmt(r['policy_steps'], ',')} | {fmt(r['hit_s'], '.1f')} s"
+            f"| {name} | {r['seed']} | {seconds(r['policy_s'])} | {fmt(r['policy_steps'], ',')} | {seconds(r['hit_s'])}"
             f" | {fmt(r['hit_steps'], ',')} | {r['wall_s']:.1f} s | {r['score']:.1f} |"
         )
     lines.append("")
@@ -230,8 +234,8 @@ def render(data: dict) -> str:
         reached = {key: sum(r[key] is not None for r in mine) for key in ("policy_s", "hit_s")}
         m = means[method]
         lines.append(
-            f"{method}: to a policy at {TARGET:g} {fmt(m['policy_s'], '.1f')} s ({reached['policy_s']}/{len(mine)} seeds),"
-            f" to a training mean of {TARGET:g} {fmt(m['hit_s'], '.1f')} s ({reached['hit_s']}/{len(mine)} seeds),"
+            f"{method}: to a policy at {TARGET:g} {seconds(m['policy_s'])} ({reached['policy_s']}/{len(mine)} seeds),"
+            f" to a training mean of {TARGET:g} {seconds(m['hit_s'])} ({reached['hit_s']}/{len(mine)} seeds),"
             f" whole run {m['wall_s']:.1f} s  "
         )
     if len(means) == 2:
@@ -253,6 +257,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--methods", default="btc,sb3")
+    ap.add_argument("--checks", type=int, default=CHECKS, help="evaluations of each learner's deliverable policy over the budget")
     ap.add_argument("--out", type=Path, help="write the results here (JSON)")
     ap.add_argument("--render", type=Path, help="print the table of a results file and stop")
     args = ap.parse_args()
@@ -263,10 +268,17 @@ def main() -> None:
     rows = []
     for method in args.methods.split(","):
         for seed in args.seeds:
-            r = runners[method](seed, args.steps)
+            r = runners[method](seed, args.steps, args.checks)
             rows.append({"method": method, "seed": seed, **r})
             print(f"# {method} seed {seed}: {r}", flush=True)
-    data = {"machine": cpu(), "threads": torch.get_num_threads(), "date": str(datetime.date.today()), "steps": args.steps, "rows": rows}
+    data = {
+        "machine": cpu(),
+        "threads": torch.get_num_threads(),
+        "date": str(datetime.date.today()),
+        "steps": args.steps,
+        "checks": args.checks,
+        "rows": rows,
+    }
     if args.out:
         args.out.write_text(json.dumps(data, indent=1) + "\n")
     print()

@@ -109,6 +109,18 @@ def test_the_readmes_sweep_table_is_the_result_file_rendered():
     assert all(row["same_trees"] for row in data["rows"]) and data["rows"][0]["seeds"] >= 8
 
 
+def test_the_readmes_cartpole_table_is_the_result_file_rendered():
+    import json
+
+    bench = load_script("cartpole_vs_sb3")
+    data = json.loads((RESULTS / "cartpole_vs_sb3.json").read_text())
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert bench.render(data) in readme, (
+        "re-render the table: python benchmarks/cartpole_vs_sb3.py --render benchmarks/results/cartpole_vs_sb3.json"
+    )
+    assert {r["method"] for r in data["rows"]} == {"btc", "sb3"} and all(len(r["checks"]) >= 19 for r in data["rows"])
+
+
 def test_the_readmes_speed_tables_are_the_result_file_rendered():
     import json
 
