@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Union
@@ -152,6 +153,10 @@ def check_output_dir(directory: str, force: bool, flag: str = "force=True") -> N
         raise CompileError(None, f"cannot make the output directory {directory}: {existing} is a file")
     if not os.access(existing, os.W_OK):
         raise CompileError(None, f"cannot make the output directory {directory}: {existing} is not writable")
+    try:  # os.access trusts the mode bits: /proc and read-only mounts say writable
+        tempfile.TemporaryFile(dir=existing).close()
+    except OSError as e:
+        raise CompileError(None, f"cannot make the output directory {directory}: cannot write in {existing} ({e.strerror})") from None
 
 
 def synthesize(
@@ -198,6 +203,13 @@ def synthesize(
     saver = None
     if checkpoint is not None:
         checkpoint = os.fspath(checkpoint)
+        if os.path.isdir(checkpoint):
+            raise CompileError(
+                None,
+                f"checkpoint={checkpoint!r} is a directory: give the file to save to, e.g. {os.path.join(checkpoint, 'checkpoint.pt')!r}",
+            )
+        if not resume:
+            check_output_dir(os.path.dirname(os.path.abspath(checkpoint)), True)
         digest = hashlib.sha256(program.source.text.encode()).hexdigest()
         ident = identity(digest, config, btc_version(), program.task.name)
         try:
@@ -259,6 +271,8 @@ def sweep(
         raise CompileError(None, "a sweep needs at least one seed")
     for seed in seeds:
         _count("a seed", seed, 0)
+        if seed >= 2**63:
+            raise CompileError(None, f"a seed is a whole number below 2^63 (a 64-bit integer), not {seed}")
     if len(set(seeds)) < len(seeds):
         raise CompileError(None, "a seed is given twice: each seed is a trial, the same one would run twice")
     if workers is not None:
@@ -347,6 +361,8 @@ def evaluate(
         assert program.task is not None
     if video is not None:
         from btc.compiler._video import record
+
+        check_output_dir(os.fspath(video), True)  # before any episode: a directory that cannot be made
 
         return record(program, t, os.fspath(video), episodes, seed, None)
     return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, batch=batch, cycles=cycles)

@@ -82,6 +82,12 @@ def train_skills(
                 continue
             except SkillError:
                 pass  # missing or stale: train it
+        try:  # before training: a directory that cannot be written would lose the trained weights
+            from btc._api import check_output_dir
+
+            check_output_dir(spec.directory, True)
+        except CompileError as e:
+            raise CompileError(spec.where, f"skill '{spec.name}': {e.message}") from None
         if on_start is not None:
             on_start(spec)
         report = None if progress is None else (lambda steps, mean, name=spec.name: progress(name, steps, mean))

@@ -77,6 +77,7 @@ class Library:
 
 
 LIBRARY: ContextVar = ContextVar("btc_library", default=None)  # the program being checked
+MAX_INLINED = 10_000  # function bodies one call may expand to
 
 
 def number(node: ast.Number) -> float:
@@ -108,6 +109,7 @@ class Scope:
         self.library = library if library is not None else (LIBRARY.get() or Library())
         self.slots: list = []  # History nodes created, in order
         self.calling: tuple = ()  # the functions being inlined, innermost last
+        self.inlined: list = [0, None, ""]  # bodies inlined under the outermost call (its span, its name): shared by nested scopes
 
 
 def _folded(node, expr: ir.Expr) -> ir.Const:
@@ -380,8 +382,20 @@ class ExprChecker:
             if formal.type is not None:
                 _check_function_formal(formal, value, arg, name)
             values[formal.name.id] = value
+        if not self.scope.calling:
+            self.scope.inlined = [0, node.func.span, name]  # a fresh count for each outermost call
+        self.scope.inlined[0] += 1
+        if self.scope.inlined[0] > MAX_INLINED:
+            _, outer, outer_name = self.scope.inlined
+            raise CompileError(
+                outer,
+                f"this call of function '{outer_name}' expands to more than {MAX_INLINED:,} inlined function bodies"
+                " (each call of a function is its body, inlined: a function that calls another twice doubles it);"
+                " compute the shared part once, in a let",
+            )
         scope = Scope(values, f"the body of function '{name}'", library=self.scope.library)
         scope.calling = (*self.scope.calling, name)
+        scope.inlined = self.scope.inlined
         checker = ExprChecker(scope)
         for let in definition.lets:
             values[let.name.id] = checker.check_any(let.expr)

@@ -155,8 +155,8 @@ def _whole(setting, default: int, least: int, what: str) -> int:
     if setting is None:
         return default
     v = constant(setting.value, f"skill setting '{what}'")
-    if v.shape != () or float(v) != int(v) or float(v) < least:
-        raise CompileError(setting.value.span, f"skill setting '{what}' is a whole number >= {least:,}")
+    if v.shape != () or float(v) != int(v) or float(v) < least or float(v) >= 2**63:
+        raise CompileError(setting.value.span, f"skill setting '{what}' is a whole number >= {least:,}, below 2^63")
     return int(v)
 
 

@@ -273,6 +273,12 @@ def test_wrong_arguments_of_the_api_say_what_was_expected():
         btc.configure(None)
     with pytest.raises(btc.CompileError, match="synth setting 'gamma' takes a finite number, not nan"):
         btc.configure(EXAMPLES / "cartpole.bt", gamma=float("nan"))
+    with pytest.raises(btc.CompileError, match=r"synth setting 'seed' takes a whole number below 2\^63"):
+        btc.configure(EXAMPLES / "cartpole.bt", seed=2**70)  # torch's generators overflowed
+    with pytest.raises(btc.CompileError, match=r"synth setting 'lr' takes a number within ±3.4e38"):
+        btc.configure(EXAMPLES / "cartpole.bt", lr=1e39)  # float32 parameters overflowed
+    with pytest.raises(btc.CompileError, match=r"a seed is a whole number below 2\^63"):
+        btc.sweep(EXAMPLES / "cartpole.bt", [2**64], "unused")
     with pytest.raises(ValueError, match="episodes must be a whole number >= 1, not 0"):
         btc.evaluate(HAND, episodes=0)
     with pytest.raises(ValueError, match="seed must be a whole number >= 0, not -1"):

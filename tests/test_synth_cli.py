@@ -4,6 +4,7 @@ gives the same file; Ctrl-C keeps the best tree so far.  Budget: about 45 s."""
 
 import csv
 import re
+from pathlib import Path
 
 import pytest
 import torch
@@ -11,6 +12,7 @@ from click.testing import CliRunner
 from conftest import EXAMPLES
 from strategies import TASKS
 
+import btc
 from btc.compiler import load
 from btc.compiler.cli import main
 from btc.runtime.evaluate import run_episodes
@@ -67,6 +69,13 @@ def test_user_mistakes_are_reported(tmp_path):
         r.exit_code == 1
         and r.output == f"btc: error: cannot make the output directory {tmp_path / 'afile' / 'sub'}: {tmp_path / 'afile'} is a file\n"
     )
+    if Path("/proc/self").is_dir():  # a directory whose mode bits say writable but that takes no new file: refused before training
+        r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", "/proc/sub", "--search", "100"])
+        assert r.exit_code == 1 and r.output.startswith("btc: error: cannot make the output directory /proc/sub: cannot write in /proc (")
+        r = runner.invoke(main, ["eval", str(EXAMPLES / "cartpole_hand.bt"), "-n", "1", "--video", "/proc/vid"])
+        assert r.exit_code == 1 and r.output.startswith("btc: error: cannot make the output directory /proc/vid: cannot write in /proc (")
+    with pytest.raises(btc.CompileError, match="is a directory: give the file to save to"):
+        btc.synthesize(EXAMPLES / "cartpole.bt", checkpoint=tmp_path, search=100)
 
 
 def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):

@@ -301,6 +301,9 @@ def spec(name: str) -> Spec:
     return table[name]
 
 
+FLOAT32_MAX = 3.4028234663852886e38  # the largest 32-bit float: the parameters' and the training's type
+
+
 def check_setting(name: str, value: Any) -> Any:
     """``value`` as setting ``name`` takes it (an int for a whole-number setting), or a
     :class:`SettingError` with the message the synth block would get."""
@@ -320,10 +323,14 @@ def check_setting(name: str, value: Any) -> Any:
         if v != int(v):
             raise SettingError(name, f"synth setting '{name}' takes a whole number")
         v = int(v)
-    elif isinstance(v, int):
-        if abs(v) > 2**1023:
+        if abs(v) >= 2**63:
+            raise SettingError(name, f"synth setting '{name}' takes a whole number below 2^63 (a 64-bit integer)")
+    else:
+        if isinstance(v, int) and abs(v) > 2**1023:
             raise SettingError(name, f"synth setting '{name}' takes a finite number; this one overflows a float")
         v = float(v)
+        if abs(v) > FLOAT32_MAX:
+            raise SettingError(name, f"synth setting '{name}' takes a number within ±3.4e38: training computes in 32-bit floats")
     if s.above is not None and not v > s.above:
         raise SettingError(name, f"synth setting '{name}' must be > {s.above:g}")
     too_low = s.low is not None and v < s.low
