@@ -269,6 +269,8 @@ def _action_space(space, env_id: str, settings: dict) -> ActionSpace:
                 if v != int(v) or not 0 <= v < n:
                     raise CompileError(node.span, f"default must name an action or be an index from 0 to {n - 1}")
                 default = int(v)
+        if not subset and int(space.start):  # Discrete(n, start = k): the environment's actions are k … k + n - 1
+            subset = tuple(range(int(space.start), int(space.start) + n))
         return ActionSpace(True, n, names=names, default=default, env_actions=subset)
     if isinstance(space, spaces.Box) and len(space.shape) == 1:
         n = int(space.shape[0])
@@ -306,8 +308,11 @@ def _subset(node: ast.Call, space, env_id: str) -> tuple:
         v = float(value) if value.shape == () else float("nan")
         if v != int(v) if v == v else True:
             raise CompileError(kw.value.span, f"action '{kw.name.id}' must be one of {env_id}'s action indices, a whole number")
-        if not 0 <= v < n:
-            raise CompileError(kw.value.span, f"action index {int(v)} is out of range: {env_id} has {n} actions, 0 to {n - 1}")
+        start = int(space.start)
+        if not start <= v < start + n:
+            raise CompileError(
+                kw.value.span, f"action index {int(v)} is out of range: {env_id} has {n} actions, {start} to {start + n - 1}"
+            )
         if int(v) in actions:
             other = names[actions.index(int(v))]
             raise CompileError(kw.value.span, f"action index {int(v)} is given twice (also '{other}')")
@@ -433,7 +438,9 @@ def check_env_override(task: Task, env: str) -> Task:
         raise CompileError(span, f"{env_id}'s observations are {obs}, but task '{task.name}' reads {reads}")
     subset = task.action.env_actions
     fits = (
-        isinstance(act, spaces.Discrete) and task.action.discrete and (int(act.n) > max(subset) if subset else int(act.n) == task.action.n)
+        isinstance(act, spaces.Discrete)
+        and task.action.discrete
+        and (all(act.contains(np.int64(a)) for a in subset) if subset else int(act.n) == task.action.n and not int(act.start))
     ) or (isinstance(act, spaces.Box) and not task.action.discrete and tuple(act.shape) == task.action.shape)
     if not fits:
         raise CompileError(span, f"{env_id}'s action space {act} does not fit task '{task.name}'")

@@ -205,3 +205,36 @@ tree right_then_down {
     assert program.task.env_kwargs["desc"] == ["SF", "HG"]
     score = btc.evaluate(program, episodes=2)
     assert score.returns == [1.0, 1.0] and score.mean_length == 2
+
+
+class _StartedActions(gym.Env):
+    """Actions 5, 6, 7 (``Discrete(3, start=5)``); an episode of 10 steps pays 1 for action 7."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    action_space = gym.spaces.Discrete(3, start=5)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        assert self.action_space.contains(action), f"action {action!r} is not one of {self.action_space}'s"
+        self.t += 1
+        return self.observation_space.sample(), float(action == 7), False, self.t >= 10, {}
+
+
+def test_a_discrete_action_space_that_starts_past_0_gets_its_own_actions(tmp_path):
+    """Found by a probe: Discrete(3, start=5) got actions 0-2 (an internal error where the
+    environment checks them, wrong actions where it does not)."""
+    gym.register("btc-test/Started-v0", entry_point=_StartedActions)
+    task = 'task started {\n    env     = gym("btc-test/Started-v0")\n    input x = obs\n    actions = [a, b, c]\n}\n'
+    program = load_text(task + "tree t { constant(a = [0, 0, 1]) }\n", "started.bt")
+    assert btc.evaluate(program, episodes=2).mean == 10.0
+    policy = btc.Policy(program)
+    assert policy.act(policy.make_env().reset(seed=0)[0]) == 7
+    assert python_policy(program, tmp_path, "started_policy").act([0.0, 0.0]) == 7
+    picked = load_text(task.replace("[a, b, c]", "subset(a = 5, c = 7)") + "tree t { constant(a = [0, 1]) }\n", "picked.bt")
+    assert btc.evaluate(picked, episodes=1).mean == 10.0
+    with pytest.raises(CompileError, match="action index 0 is out of range: btc-test/Started-v0 has 3 actions, 5 to 7"):
+        load_text(task.replace("[a, b, c]", "subset(a = 0)") + "tree t { constant(a = [1]) }\n", "wrong.bt")
