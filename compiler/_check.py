@@ -4,6 +4,7 @@ and hands the task, grammar, synth and tree blocks to their checkers."""
 from __future__ import annotations
 
 import os
+import stat
 from dataclasses import dataclass, field
 from importlib.resources import files
 
@@ -77,12 +78,25 @@ class Program:
 # ---- loading ------------------------------------------------------------------------
 
 
+MAX_FILE_BYTES = 50_000_000  # a .bt file (or one it imports) at most
+
+
 def read(path: str) -> bytes:
+    """A source file's bytes: a regular file of at most :data:`MAX_FILE_BYTES` (a device
+    such as /dev/zero never ends)."""
     try:
+        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):  # a directory: open says so
+            raise CompileError(None, "cannot read this file: it is not a regular file (a device, a pipe or a socket)", path=path)
         with open(path, "rb") as f:
-            return f.read()
+            data = f.read(MAX_FILE_BYTES + 1)
+    except ValueError:  # a NUL character in the name
+        raise CompileError(None, "cannot read this file: its name holds a NUL character", path=path.replace("\0", "\\x00")) from None
     except OSError as e:
         raise CompileError(None, f"cannot read this file: {e.strerror}", path=path) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise CompileError(None, f"cannot read this file: it is larger than {MAX_FILE_BYTES // 1_000_000} MB", path=path)
+    return data
 
 
 def load(path: str, text: str | bytes | None = None) -> Program:
@@ -195,7 +209,8 @@ class Checker:
                 try:
                     data = read(target)
                 except CompileError as e:
-                    raise CompileError(item.path.span, f"cannot import '{item.path.value}': {e.message.split(': ', 1)[-1]}") from None
+                    shown = "".join(c if c.isprintable() else f"\\x{ord(c):02x}" for c in item.path.value)  # a NUL, written out
+                    raise CompileError(item.path.span, f"cannot import '{shown}': {e.message.split(': ', 1)[-1]}") from None
             imported = parse_bytes(target, data)
             for other in imported.items:
                 if not isinstance(other, (ast.NodeDef, ast.Import, ast.ConstDecl)):

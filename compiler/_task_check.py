@@ -35,6 +35,8 @@ def check_task(block: ast.TaskBlock, templates: dict) -> Task:
         env.close()
     fields = obs_fields(obs_space, env_id, settings["env"].value.span)
     obs_shape = (sum(f.size for f in fields),) if fields else tuple(int(d) for d in obs_space.shape)
+    if int(np.prod(obs_shape)) == 0:
+        raise CompileError(settings["env"].value.span, f"{env_id}'s observation space {obs_space} holds no number for a tree to read")
     action = _action_space(act_space, env_id, settings)
     inputs = _inputs(block, obs_shape, fields)
     success = _success(settings.get("success"))
@@ -274,6 +276,8 @@ def _action_space(space, env_id: str, settings: dict) -> ActionSpace:
         return ActionSpace(True, n, names=names, default=default, env_actions=subset)
     if isinstance(space, spaces.Box) and len(space.shape) == 1:
         n = int(space.shape[0])
+        if n == 0:
+            raise CompileError(settings["env"].value.span, f"{env_id}'s action space {space} has no component to act on")
         if names and len(names) != n:
             raise CompileError(settings["actions"].value.span, f"{env_id}'s action has {n} components, but {len(names)} names are given")
         if "default" in settings:

@@ -124,6 +124,9 @@ def test_cli_refuses_a_name_that_is_not_an_identifier():
     result = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "python", "--name", "class"])
     assert result.exit_code == 1
     assert re.search(r"'class' cannot name a Python module .* pass --name NAME", result.output)
+    for shadowed in ("math", "numpy"):  # found by a probe: math.py could not be imported (it shadowed the math it imports)
+        result = CliRunner().invoke(main, ["export", str(EXAMPLES / "cartpole_hand.bt"), "-t", "python", "--name", shadowed])
+        assert result.exit_code == 1 and f"'{shadowed}' cannot name the Python module: {shadowed}.py would shadow" in result.output
 
 
 def test_the_exported_policy_refuses_an_observation_of_another_shape(tmp_path):

@@ -238,3 +238,22 @@ def test_a_discrete_action_space_that_starts_past_0_gets_its_own_actions(tmp_pat
     assert btc.evaluate(picked, episodes=1).mean == 10.0
     with pytest.raises(CompileError, match="action index 0 is out of range: btc-test/Started-v0 has 3 actions, 5 to 7"):
         load_text(task.replace("[a, b, c]", "subset(a = 0)") + "tree t { constant(a = [1]) }\n", "wrong.bt")
+
+
+def test_a_space_with_no_component_is_refused_at_env():
+    """Found by a probe: Box(shape=(0,)) passed the check and failed in training."""
+    for name, obs, act in (("NoObs", (0,), (1,)), ("NoAct", (1,), (0,))):
+
+        class Empty(gym.Env):
+            observation_space = gym.spaces.Box(-1.0, 1.0, obs)
+            action_space = gym.spaces.Box(-1.0, 1.0, act)
+
+        gym.register(f"btc-test/{name}-v0", entry_point=Empty)
+        with pytest.raises(CompileError) as e:
+            load_text(f'task t {{\n    env     = gym("btc-test/{name}-v0")\n    input x = obs\n}}\n', "empty.bt")
+        what = (
+            "observation space Box([], [], (0,), float32) holds no number"
+            if obs == (0,)
+            else "action space Box([], [], (0,), float32) has no component"
+        )
+        assert str(e.value).startswith(f"empty.bt:2:15: error: btc-test/{name}-v0's {what}")

@@ -8,6 +8,7 @@ per module however many call sites call it."""
 from __future__ import annotations
 
 import keyword
+import sys
 
 import numpy as np
 
@@ -20,9 +21,17 @@ from ._ops import Act, Cond, Lowered, SkillWeights, lower_tree, size
 from ._templates import indent, render
 
 
+IMPORTED = frozenset({"numpy", "gymnasium"})  # what the generated module imports, besides the standard library
+
+
 def check_name(name: str) -> None:
     if not name.isidentifier() or keyword.iskeyword(name):
         raise CompileError(None, f"'{name}' cannot name a Python module (it is not an identifier, or is a keyword); pass --name NAME")
+    if name in IMPORTED or name in sys.stdlib_module_names:
+        raise CompileError(
+            None,
+            f"'{name}' cannot name the Python module: {name}.py would shadow the module of that name wherever it is imported; pass --name NAME",
+        )
 
 
 def generate(task, tree, name: str) -> dict[str, str]:
