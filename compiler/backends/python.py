@@ -20,7 +20,6 @@ from .._source import CompileError
 from ._ops import Act, Cond, Lowered, SkillWeights, lower_tree, size
 from ._templates import indent, render
 
-
 IMPORTED = frozenset({"numpy", "gymnasium"})  # what the generated module imports, besides the standard library
 
 
