@@ -222,10 +222,23 @@ def _literal(node):
     if isinstance(node, ast.Vector) and not _numeric(node):  # e.g. FrozenLake's desc = ["SFFF", "FHFH", …]
         return [_literal(item) for item in node.items]
     value = constant(node, "an environment's keyword argument")
-    if value.shape == ():
-        v = float(value)
-        return int(v) if isinstance(node, ast.Number) and v == int(v) and "." not in node.text and "e" not in node.text.lower() else v
-    return value.tolist()
+    if _integral(node):  # whole numbers written as such stay ints: gymnasium's environments test for int
+        return int(value) if value.shape == () else value.astype(np.int64).tolist()
+    return float(value) if value.shape == () else value.tolist()
+
+
+def _integral(node) -> bool:
+    """Is a constant written with whole-number literals only (no ``.`` or exponent), and
+    ``+ - *`` and lists of them?  ``size = 4 + 4`` is the int 8, ``scale = 8 / 2`` the float 4.0."""
+    if isinstance(node, ast.Number):
+        return "." not in node.text and "e" not in node.text.lower() and float(node.value).is_integer()
+    if isinstance(node, ast.Neg):
+        return _integral(node.operand)
+    if isinstance(node, ast.BinOp):
+        return node.op in ("+", "-", "*") and _integral(node.lhs) and _integral(node.rhs)
+    if isinstance(node, ast.Vector):
+        return bool(node.items) and all(_integral(item) for item in node.items)
+    return False
 
 
 def _numeric(node) -> bool:

@@ -257,3 +257,20 @@ def test_a_space_with_no_component_is_refused_at_env():
             else "action space Box([], [], (0,), float32) has no component"
         )
         assert str(e.value).startswith(f"empty.bt:2:15: error: btc-test/{name}-v0's {what}")
+
+
+def test_whole_numbers_written_as_such_reach_the_environment_as_ints():
+    """Found by a probe: ``size = 4 + 4`` and ``b = -3`` reached gym.make as 8.0 and -3.0,
+    which MiniGrid refuses (max_steps must be an int)."""
+    program = load_text(
+        'task room {\n    env     = gym("MiniGrid-Empty-5x5-v0", size = 4 + 4)\n    input x = obs["direction"]\n'
+        "    actions = subset(left = 0, right = 1, forward = 2)\n}\n",
+        "room.bt",
+    )
+    assert program.task.env_kwargs == {"size": 8} and type(program.task.env_kwargs["size"]) is int
+    from btc.compiler._task_check import _literal
+    from btc.compiler._parse import parse_expr
+
+    kinds = {text: _literal(parse_expr("kw.bt", text)) for text in ("-3", "2 * 3 - 1", "[1, -2]", "8 / 2", "1e3", "3.0", "-1.5")}
+    assert kinds == {"-3": -3, "2 * 3 - 1": 5, "[1, -2]": [1, -2], "8 / 2": 4.0, "1e3": 1000.0, "3.0": 3.0, "-1.5": -1.5}
+    assert [type(kinds[t]) for t in ("-3", "8 / 2", "1e3")] == [int, float, float] and type(kinds["[1, -2]"][0]) is int
