@@ -268,8 +268,8 @@ def test_whole_numbers_written_as_such_reach_the_environment_as_ints():
         "room.bt",
     )
     assert program.task.env_kwargs == {"size": 8} and type(program.task.env_kwargs["size"]) is int
-    from btc.compiler._task_check import _literal
     from btc.compiler._parse import parse_expr
+    from btc.compiler._task_check import _literal
 
     kinds = {text: _literal(parse_expr("kw.bt", text)) for text in ("-3", "2 * 3 - 1", "[1, -2]", "8 / 2", "1e3", "3.0", "-1.5")}
     assert kinds == {"-3": -3, "2 * 3 - 1": 5, "[1, -2]": [1, -2], "8 / 2": 4.0, "1e3": 1000.0, "3.0": 3.0, "-1.5": -1.5}
