@@ -442,6 +442,7 @@ def check_env_override(task: Task, env: str) -> Task:
         raise CompileError(span, make_failed(env_id, e)) from None
     try:
         obs, act = made.observation_space, made.action_space
+        step_limit = declared_step_limit(made)
         read = {k: (r.name, shape) for r in task.reports for k, shape in r.info_keys}
         info = _step_info(made, env_id, span) if read else {}
     finally:
@@ -468,4 +469,4 @@ def check_env_override(task: Task, env: str) -> Task:
             raise CompileError(
                 span, f"{env_id}'s info['{key}'] is {describe(info[key])}, but report '{report}' reads {describe(tuple(shape))}"
             )
-    return dataclasses.replace(task, env_id=env_id, env_kwargs=kwargs)
+    return dataclasses.replace(task, env_id=env_id, env_kwargs=kwargs, step_limit=step_limit)

@@ -196,3 +196,17 @@ def test_eval_json_is_valid_json_where_a_report_is_not_finite(tmp_path):
     assert result.exit_code == 0, result.output
     metric = json.loads(result.stdout, parse_constant=lambda c: pytest.fail(f"{c} in JSON"))["metrics"]["ratio"]
     assert metric == {"mean": None, "std": None, "values": [None, None]}
+
+
+def test_eval_warns_where_the_episodes_may_never_end(tmp_path):
+    """Found by a probe: ``--env 'gym("CartPole-v1", max_episode_steps = -1)'`` (no step
+    limit) ticked a balancing tree for ever without a word; the warning comes first now."""
+    path = tmp_path / "falls.bt"  # a tree that pushes left only: the pole falls within a few dozen steps
+    path.write_text((EXAMPLES / "cartpole_hand.bt").read_text().split("tree ")[0] + "tree falls { constant(a = [1, 0]) }\n")
+    unlimited = 'gym("CartPole-v1", max_episode_steps = -1)'
+    r = invoke("eval", str(path), "-n", "2", "--env", unlimited)
+    assert r.exit_code == 0 and r.output.startswith("--env: warning: CartPole-v1 declares no step limit, so an episode ends only when")
+    path.write_text(path.read_text().replace('gym("CartPole-v1")', unlimited))
+    r = invoke("eval", str(path), "-n", "2")
+    assert r.exit_code == 0 and "falls.bt:3:15: warning: CartPole-v1 declares no step limit" in r.output
+    assert "falls on CartPole-v1: " in invoke("eval", str(path), "-n", "2", "--env", "CartPole-v1").output.splitlines()[0]
