@@ -7,6 +7,8 @@ so it is type-checked once per distinct argument shape, at the first call that u
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from btc.runtime import expr as ir
@@ -18,6 +20,7 @@ from ._exprs import LIBRARY, ExprChecker, NameMistake, Scope, constant, describe
 from ._source import CompileError
 
 TYPE_NAMES = ("real", "vec", "mat", "act", "prims")
+MAX_ELEMENTS = 10_000_000  # a parameter or argument of a node at most (the graph's max_parameters default)
 
 
 class NodeTemplate:
@@ -141,6 +144,8 @@ class NodeTemplate:
             raise CompileError(t.span, f"{what} needs a size: write {name}[{size}]")
         if len(dims) != expected:
             raise CompileError(t.span, f"'{name}' takes {expected} size{'s' if expected > 1 else ''}, {len(dims)} given")
+        if math.prod(dims) > MAX_ELEMENTS:
+            raise CompileError(t.span, f"this {name} has {math.prod(dims):,} elements; a node's value is at most {MAX_ELEMENTS:,}")
         return tuple(dims)
 
     def _dim(self, e, shapes: dict, action: ActionSpace) -> int:
