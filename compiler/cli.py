@@ -63,6 +63,36 @@ def fail(message: str) -> None:
     raise CompileError(None, message)
 
 
+def _our_dirs() -> tuple:
+    """Where btc's own modules are, installed or in a checkout (btc.compiler and btc.runtime
+    live in their own folders)."""
+    import btc
+    import btc.runtime
+
+    return tuple(os.path.dirname(os.path.abspath(m.__file__)) + os.sep for m in (btc, sys.modules[__package__], btc.runtime))
+
+
+_LIBRARIES = ("torch", "numpy", "click", "lark", "jinja2", "stable_baselines3")  # raising inside these is btc's doing
+
+
+def _environment_frame(e: BaseException) -> str | None:
+    """``file:line`` of the environment's code that raised ``e`` — the innermost frame
+    below btc's own that belongs neither to btc nor to the libraries it computes with
+    (gymnasium's wrappers, an environment's module) — or None: btc's bug."""
+    frames = traceback.extract_tb(e.__traceback__)
+    ours = _our_dirs()
+    below = []
+    for frame in reversed(frames):  # innermost first, up to btc's own code
+        if os.path.abspath(frame.filename).startswith(ours):
+            break
+        below.append(frame)
+    for frame in below:
+        parts = set(os.path.normpath(frame.filename).split(os.sep))
+        if not parts & set(_LIBRARIES):
+            return f"{os.path.basename(frame.filename)}:{frame.lineno}, in {frame.name}"
+    return None
+
+
 def reports_errors(fn):
     """Turn a CompileError into its report on stderr and exit status 1; an unexpected
     exception into a one-line internal error (BTC_DEBUG=1 shows the traceback)."""
@@ -82,9 +112,15 @@ def reports_errors(fn):
             sys.exit(EXIT_SIGINT)
         except (click.exceptions.Exit, click.ClickException, SystemExit):
             raise
-        except Exception as e:  # a bug in btc: say so, briefly
+        except Exception as e:  # a bug in btc, or the user's environment raised: say which, briefly
             if os.environ.get("BTC_DEBUG"):
                 traceback.print_exc()
+            where = _environment_frame(e)
+            if where is not None:
+                click.echo(
+                    f"btc: error: the environment raised {type(e).__name__}: {e} (at {where}; BTC_DEBUG=1 shows the traceback)", err=True
+                )
+                sys.exit(EXIT_USER)
             click.echo(f"btc: internal error: {type(e).__name__}: {e} (set BTC_DEBUG=1 for the traceback)", err=True)
             sys.exit(EXIT_INTERNAL)
 

@@ -2,6 +2,7 @@
 
 import json
 
+import gymnasium as gym
 import pytest
 from click.testing import CliRunner
 from conftest import EXAMPLES
@@ -210,3 +211,27 @@ def test_eval_warns_where_the_episodes_may_never_end(tmp_path):
     r = invoke("eval", str(path), "-n", "2")
     assert r.exit_code == 0 and "falls.bt:3:15: warning: CartPole-v1 declares no step limit" in r.output
     assert "falls on CartPole-v1: " in invoke("eval", str(path), "-n", "2", "--env", "CartPole-v1").output.splitlines()[0]
+
+
+class _Exploding(gym.Env):
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        raise RuntimeError("the simulator exploded")
+
+
+def test_an_environment_that_raises_is_the_users_error_not_btcs(tmp_path):
+    """Found by a probe: an environment's own exception was reported as btc's internal
+    error (exit 3); it is the environment's, named with where it was raised (exit 1)."""
+    gym.register("btc-test/Exploding-v0", entry_point=_Exploding, max_episode_steps=10)
+    path = tmp_path / "boom.bt"
+    path.write_text('task boom {\n    env     = gym("btc-test/Exploding-v0")\n    input x = obs\n}\ntree t { constant() }\n')
+    r = invoke("eval", str(path), "-n", "1")
+    assert r.exit_code == 1
+    assert r.output.startswith("btc: error: the environment raised RuntimeError: the simulator exploded (at test_cli.py:")
+    assert ", in step; BTC_DEBUG=1 shows the traceback)" in r.output
