@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import os
 import tempfile
 from collections.abc import Callable
@@ -33,6 +34,10 @@ def loads(text: str | bytes, name: str = "<string>") -> Program:
         return _load(name, text)
     if not isinstance(text, str):
         raise TypeError(f"loads takes the source text (str or bytes), not {type(text).__name__}; btc.load reads a file")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as e:  # a lone surrogate: no file could hold it
+        raise ValueError(f"the source text holds {text[e.start]!r} at offset {e.start}, which no UTF-8 file can hold") from None
     return load_text(text, name)
 
 
@@ -391,6 +396,8 @@ def export_files(
     from btc.compiler.backends import export as generate
     from btc.compiler.backends import write_files
 
+    if name is not None and not isinstance(name, str):
+        raise TypeError(f"name takes the exported module's or tree's name, as text, not {type(name).__name__}")
     program, t = resolve(obj, tree)
     if out is not None and target == "python" and name is None and os.fspath(out).endswith(".py"):
         name = os.path.basename(os.fspath(out))[:-3]  # the module's own name, for its docstring's import
@@ -550,6 +557,8 @@ def soft_model(
     :func:`history_features`.  ``model.graph`` is the derivation graph it runs."""
     from btc.runtime.train.soft import SoftGraph, graph_from_tree
 
+    if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) or not 0 < temperature < math.inf:
+        raise ValueError(f"temperature must be a number > 0, not {temperature!r}")
     if not isinstance(program, Program):
         program = load(program)
     if program.task is None:

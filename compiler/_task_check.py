@@ -409,7 +409,7 @@ def make_failed(env_id: str, error: Exception) -> str:
     ``map_name = "5x5"`` raises KeyError('5x5')) says what it is."""
     if isinstance(error, LookupError):
         return f"gym.make('{env_id}') failed: {type(error).__name__} {error} (a keyword argument names something the environment does not have)"
-    return f"gym.make('{env_id}') failed: {error}"
+    return f"gym.make('{env_id}') failed: {error or type(error).__name__ + ' (it gave no message: a keyword argument out of its range?)'}"
 
 
 def check_env_override(task: Task, env: str) -> Task:

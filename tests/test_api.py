@@ -279,6 +279,14 @@ def test_wrong_arguments_of_the_api_say_what_was_expected():
         btc.configure(EXAMPLES / "cartpole.bt", lr=1e39)  # float32 parameters overflowed
     with pytest.raises(btc.CompileError, match=r"a seed is a whole number below 2\^63"):
         btc.sweep(EXAMPLES / "cartpole.bt", [2**64], "unused")
+    with pytest.raises(TypeError, match="name takes the exported module's or tree's name, as text, not int"):
+        btc.export(HAND, "c", name=5)
+    with pytest.raises(ValueError, match="which no UTF-8 file can hold"):
+        btc.loads("const a = 1 \ud800")
+    with pytest.raises(ValueError, match="threshold is a number"):
+        btc.Extract(threshold="a")
+    with pytest.raises(ValueError, match="temperature must be a number > 0, not 0"):
+        btc.soft_model(EXAMPLES / "cartpole.bt", temperature=0)
     with pytest.raises(ValueError, match="episodes must be a whole number >= 1, not 0"):
         btc.evaluate(HAND, episodes=0)
     with pytest.raises(ValueError, match="seed must be a whole number >= 0, not -1"):

@@ -38,6 +38,8 @@ class Extract:
 
     def __post_init__(self) -> None:
         """A wrong field raises :class:`SettingError` named after the field."""
+        if isinstance(self.threshold, bool) or not isinstance(self.threshold, numbers.Real):
+            raise SettingError("threshold", f"threshold is a number (a probability gap), not {type(self.threshold).__name__}")
         if self.method not in ("fallback", "greedy"):
             raise SettingError("method", "extract takes fallback(threshold = 0.1) or greedy()")
         if not 0 <= self.threshold <= 1:
