@@ -67,9 +67,10 @@ def _our_dirs() -> tuple:
     """Where btc's own modules are, installed or in a checkout (btc.compiler and btc.runtime
     live in their own folders)."""
     import btc
+    import btc.compiler
     import btc.runtime
 
-    return tuple(os.path.dirname(os.path.abspath(m.__file__)) + os.sep for m in (btc, sys.modules[__package__], btc.runtime))
+    return tuple(os.path.dirname(os.path.abspath(str(m.__file__))) + os.sep for m in (btc, btc.compiler, btc.runtime))
 
 
 _LIBRARIES = ("torch", "numpy", "click", "lark", "jinja2", "stable_baselines3")  # raising inside these is btc's doing

@@ -209,7 +209,7 @@ def test_ctrl_c_keeps_the_best_parameters_so_far():
     config = btc.configure(program, seed=0, search=5000)
     seen = []
 
-    def progress(row):
+    def progress(row, now):
         seen.append(row)
         if len(seen) == 3:
             raise KeyboardInterrupt
