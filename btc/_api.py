@@ -580,6 +580,11 @@ def soft_inputs(program: Program, obs: Any) -> dict:
 
     if program.task is None:
         raise CompileError(None, "no task block: a soft model's inputs are the task's", path=program.path)
+    shape = tuple(getattr(obs, "shape", ()))
+    if shape and not program.task.obs_fields and shape[1:] != program.task.obs_shape:
+        raise ValueError(
+            f"soft_inputs takes a batch of observations [batch, {', '.join(map(str, program.task.obs_shape))}], not {list(shape)}"
+        )
     return program.task.input_values(obs, torch_ops())
 
 
@@ -591,6 +596,8 @@ def history_features(model: Any) -> Any:
     argument.  Empty (``len() == 0``) when no node reads history."""
     from btc.runtime.features import HistoryFeatures
 
+    if not hasattr(model, "graph"):
+        raise TypeError(f"history_features takes a btc.soft_model(...), not {type(model).__name__}")
     return HistoryFeatures([(site.node, site.args) for site in model.graph.sites])
 
 

@@ -285,6 +285,10 @@ def test_wrong_arguments_of_the_api_say_what_was_expected():
         btc.loads("const a = 1 \ud800")
     with pytest.raises(ValueError, match="threshold is a number"):
         btc.Extract(threshold="a")
+    with pytest.raises(ValueError, match=r"soft_inputs takes a batch of observations \[batch, 4\], not \[2, 3\]"):
+        btc.soft_inputs(btc.load(EXAMPLES / "cartpole.bt"), np.zeros((2, 3)))
+    with pytest.raises(TypeError, match="history_features takes a btc.soft_model"):
+        btc.history_features(None)
     with pytest.raises(ValueError, match="temperature must be a number > 0, not 0"):
         btc.soft_model(EXAMPLES / "cartpole.bt", temperature=0)
     with pytest.raises(ValueError, match="episodes must be a whole number >= 1, not 0"):
