@@ -335,3 +335,11 @@ def test_anytime_snapshots_are_programs_of_each_stage_and_leave_the_run_as_it_wa
     assert stages == [m["stage"] for m in plain.metrics]  # one snapshot per progress row
     searched = [text for s, _, text, _ in seen if s == "search"]
     assert len(set(searched)) > 1  # the search's parameters move, and its snapshots with them
+
+
+def test_a_temperature_too_small_for_float32_is_a_setting_error():
+    """Found by a probe: ``temperature = 1e-320`` passed "> 0" and the search stopped at
+    stdlib's affine node with a NaN gradient; the bound says what a temperature can be."""
+    for name in ("temperature", "finetune_temperature", "search_anneal"):
+        with pytest.raises(btc.CompileError, match=f"synth setting '{name}' must be (>= 1e-06|between 1e-06 and 1)"):
+            btc.configure(EXAMPLES / "cartpole.bt", **{name: 1e-320})

@@ -72,10 +72,12 @@ class Extract:
         return cls("fallback", value, order or "ascending")  # type: ignore[arg-type]
 
 
-def setting(default: Any, doc: str, low: float | None = None, high: float | None = None, *, above: float | None = None) -> Any:
-    """A field of :class:`SynthConfig`: ``low``/``high`` are inclusive bounds, ``above`` an
-    exclusive lower bound (a temperature must be > 0)."""
-    return field(default=default, metadata={"doc": doc, "low": low, "high": high, "above": above})
+def setting(default: Any, doc: str, low: float | None = None, high: float | None = None) -> Any:
+    """A field of :class:`SynthConfig`: ``low``/``high`` are inclusive bounds."""
+    return field(default=default, metadata={"doc": doc, "low": low, "high": high})
+
+
+MIN_TEMPERATURE = 1e-6  # below it a gate's score / T overflows float32 for ordinary scores (1e-320 made NaN gradients)
 
 
 @dataclass(frozen=True)
@@ -143,13 +145,13 @@ class SynthConfig:
         0,
     )
     # search: PPO over ω and θ
-    temperature: float = setting(1.0, "gate temperature of the soft semantics during search", above=0)
+    temperature: float = setting(1.0, "gate temperature of the soft semantics during search", MIN_TEMPERATURE)
     search_anneal: float = setting(
         1.0,
         "the search anneals ω's softmax temperature and the gate temperature geometrically to this fraction of their start"
         " (1: none): the policy being trained converges to one hard tree, the one extraction takes",
-        high=1,
-        above=0,
+        MIN_TEMPERATURE,
+        1,
     )
     envs: int = setting(8, "parallel environments", 1)
     rollout: int = setting(32, "steps per environment per PPO update", 1)
@@ -215,7 +217,7 @@ class SynthConfig:
     )
     # fine-tuning
     finetune_lr: float = setting(0.01, "learning rate of the node parameters θ during fine-tuning", 0)
-    finetune_temperature: float = setting(1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", above=0)
+    finetune_temperature: float = setting(1.0, "gate temperature at the start of fine-tuning (annealed towards 0.01)", MIN_TEMPERATURE)
     finetune_entropy: float = setting(0.0, "entropy bonus of the action distribution during fine-tuning", 0)
     finetune_evals: int = setting(
         0,
@@ -263,12 +265,9 @@ class Spec:
     doc: str
     low: float | None
     high: float | None
-    above: float | None
 
     @property
     def range_text(self) -> str:
-        if self.above is not None:
-            return f"> {self.above:g}" + (f", ≤ {self.high:g}" if self.high is not None else "")
         if self.low is not None and self.high is not None:
             return f"{self.low:g} – {self.high:g}"
         if self.low is not None:
@@ -290,7 +289,7 @@ def specs() -> dict[str, Spec]:
     out = {}
     for f in dataclasses.fields(SynthConfig):
         m = f.metadata
-        out[f.name] = Spec(f.name, _TYPES[str(f.type)], f.default, m["doc"], m["low"], m["high"], m["above"])
+        out[f.name] = Spec(f.name, _TYPES[str(f.type)], f.default, m["doc"], m["low"], m["high"])
     return out
 
 
@@ -333,8 +332,6 @@ def check_setting(name: str, value: Any) -> Any:
         v = float(v)
         if abs(v) > FLOAT32_MAX:
             raise SettingError(name, f"synth setting '{name}' takes a number within ±3.4e38: training computes in 32-bit floats")
-    if s.above is not None and not v > s.above:
-        raise SettingError(name, f"synth setting '{name}' must be > {s.above:g}")
     too_low = s.low is not None and v < s.low
     too_high = s.high is not None and v > s.high
     if too_low or too_high:
