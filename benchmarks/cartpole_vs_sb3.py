@@ -31,6 +31,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and minigrid packages)
+import classic_control as cc  # benchmarks/classic_control.py: its batched scoring of SB3's deterministic policy
 import numpy as np
 import torch
 from _machine import cpu  # benchmarks/_machine.py
@@ -123,25 +124,12 @@ def run_btc(seed: int, steps: int, n_checks: int) -> dict:
 
 
 def run_sb3(seed: int, steps: int, n_checks: int) -> dict:
-    import gymnasium as gym
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
 
     def score(model, episodes: int, first: int) -> float:
-        env = gym.make("CartPole-v1")
-        returns = []
-        for i in range(episodes):
-            obs, _ = env.reset(seed=first + i)
-            total, done = 0.0, False
-            while not done:
-                action, _ = model.predict(obs, deterministic=True)
-                obs, r, term, trunc, _ = env.step(int(action))
-                total += float(r)
-                done = term or trunc
-            returns.append(total)
-        env.close()
-        return float(np.mean(returns))
+        return float(np.mean(cc.score_baseline(cc.deterministic_policy(model), "CartPole-v1", episodes, seed=first)))
 
     checks = Checks(steps, n_checks)
 

@@ -268,8 +268,8 @@ def deterministic_policy(model):
     return act
 
 
-def score_baseline(act, env_id: str, episodes: int, batch: int = 100) -> list:
-    """The returns of episodes ``EVAL_SEED + i``.  ``batch`` environments step side by side
+def score_baseline(act, env_id: str, episodes: int, batch: int = 100, seed: int = EVAL_SEED) -> list:
+    """The returns of episodes ``seed + i``.  ``batch`` environments step side by side
     so that the policy is asked for a batch of actions at a time (each episode is the same
     as run alone; it only makes 1000 episodes affordable)."""
     import gymnasium as gym
@@ -278,7 +278,7 @@ def score_baseline(act, env_id: str, episodes: int, batch: int = 100) -> list:
     for first in range(0, episodes, batch):
         envs = [gym.make(env_id) for _ in range(min(batch, episodes - first))]
         try:
-            obs = [env.reset(seed=EVAL_SEED + first + j)[0] for j, env in enumerate(envs)]
+            obs = [env.reset(seed=seed + first + j)[0] for j, env in enumerate(envs)]
             totals = [0.0] * len(envs)
             live = list(range(len(envs)))
             while live:
