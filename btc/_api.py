@@ -227,13 +227,11 @@ def synthesize(
             raise CompileError(None, str(e)) from None
     graph = lower(program.grammar, config.depth)
     try:
-        snapshots = None
-        if anytime is not None:
-            given = program
-
-            def snapshots(stage: str, row: dict, tree: Callable[[], Tree]) -> None:
-                anytime(stage, row, lambda: dataclasses.replace(given, trees=[tree()]))
-
+        snapshots = (
+            None
+            if anytime is None
+            else (lambda stage, row, tree: anytime(stage, row, lambda: dataclasses.replace(program, trees=[tree()])))
+        )
         return Synthesis(program, config, run(graph, program.task, config, progress, on_stage, saver, snapshots), checkpoint)
     except CheckpointError as e:
         raise CompileError(None, str(e)) from None

@@ -15,6 +15,7 @@ import platform
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from btc._api import check_output_dir
 from btc.compiler import CompileError
 from btc.compiler._check import load_skills
 from btc.runtime.skills import FORMAT, SkillError, SkillSpec, file_sha256, read_manifest
@@ -83,8 +84,6 @@ def train_skills(
             except SkillError:
                 pass  # missing or stale: train it
         try:  # before training: a directory that cannot be written would lose the trained weights
-            from btc._api import check_output_dir
-
             check_output_dir(spec.directory, True)
         except CompileError as e:
             raise CompileError(spec.where, f"skill '{spec.name}': {e.message}") from None

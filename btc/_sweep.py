@@ -82,8 +82,6 @@ def parse_seeds(text: str) -> list:
         lo, hi = int(m.group(1)), int(m.group(2) or m.group(1))
         if hi < lo:
             raise CompileError(None, f"the seed range {part} is empty: write it low-high")
-        if hi >= 2**63:
-            raise CompileError(None, f"--seeds {part}: a seed is a whole number below 2^63 (a 64-bit integer)")
         if hi - lo + 1 + len(seeds) > MAX_SEEDS:
             raise CompileError(None, f"--seeds {text} names more than {MAX_SEEDS:,} seeds, each a training run: split the sweep")
         seeds.update(dict.fromkeys(range(lo, hi + 1)))

@@ -9,6 +9,7 @@ Warnings (``file:line:col: warning: …``) change none of these.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import json
 import math
@@ -592,10 +593,12 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
     from ._task_check import check_env_override
     from ._warnings import step_limit_warning
 
-    task = program.task if env_id is None else check_env_override(program.task, env_id)
-    if task.step_limit is None:  # the episodes may never end: say so before they start
-        _warn([step_limit_warning(task, None, "--env") if env_id else step_limit_warning(task, program.env_span, program.path)])
-    score = btc.evaluate(program, episodes=episodes, seed=seed, env=env_id, tree=tree_name, video=video_dir)
+    if env_id is not None:  # made and checked once, here: the warning below reads its step limit
+        program = dataclasses.replace(program, task=check_env_override(program.task, env_id))
+    if program.task.step_limit is None:  # the episodes may never end: say so before they start
+        span, where = (None, "--env") if env_id else (program.env_span, program.path)
+        _warn([step_limit_warning(program.task, span, where)])
+    score = btc.evaluate(program, episodes=episodes, seed=seed, tree=tree_name, video=video_dir)
     if as_json:
         click.echo(json.dumps(_finite_json(score.as_dict()), allow_nan=False))
         return
