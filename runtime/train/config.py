@@ -136,6 +136,15 @@ class SynthConfig:
         0,
         1,
     )
+    extract_final: int = setting(
+        1,
+        "1: the extract tree of the search's final parameters is scored against that of its best ones (by training"
+        " return) on the same hard episodes (10, up to 40 while it is ahead; counted in fine-tuning's budget, or"
+        " polishing's without fine-tuning) and kept where it is ahead by two standard errors of the paired"
+        " differences; 0: the best parameters' tree (select_extraction and catch_all, where on, choose instead)",
+        0,
+        1,
+    )
     seed: int = setting(0, "random seed: the same file and seed give the same tree", 0)
     eval_episodes: int = setting(1000, "episodes of the final hard-tree evaluation", 1)
     checkpoint_every: int = setting(

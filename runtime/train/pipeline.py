@@ -99,6 +99,7 @@ class Extraction:
     env_steps: int = 0
     candidates: list = field(default_factory=list)  # (label, Score) in the order tried
     distilled: Distilled | None = None  # the fit to the search's policy, where distill = 1 ran
+    note: str = ""  # how the kept tree was chosen, where candidates' best mean does not say it
 
 
 @dataclass
@@ -374,6 +375,75 @@ def select_extraction(task: Task, config: SynthConfig, result: SearchResult, bud
     return out
 
 
+CHALLENGE_ROUNDS = 4  # the final parameters' tree is judged on at most 4 × 10 paired selection episodes
+CHALLENGE_Z = 2.0  # it replaces the best parameters' tree only where it is ahead by two standard errors
+
+
+def challenge_final(task: Task, config: SynthConfig, result: SearchResult, budget: int, extra: int) -> Extraction:
+    """``extract_final = 1``: the ``extract`` tree of the search's final parameters is
+    scored against that of its best ones (by training return, the tree extraction takes)
+    on the same selection episodes, and replaces it only where it is better beyond their
+    noise: the mean of the paired differences above :data:`CHALLENGE_Z` standard errors,
+    after 10, 20, … up to :data:`CHALLENGE_ROUNDS` · 10 episodes each (more episodes only
+    while the final one is ahead).  A search that ends annealed or past its best soft
+    return often ends nearer one tree than at its best (Pendulum's final parameters
+    scored better on every seed), but where the two trees are near-equal ten episodes
+    cannot tell them apart, and picking by them drew Acrobot's worse tree as often as its
+    better one.  The best tree's first ten episodes are fine-tuning's evaluation of its
+    input; the other episodes may take ``extra`` steps, and all of it no more than
+    ``budget``."""
+    incumbent = extract_tree(task, config, result)
+    if "best" not in result.states:
+        return Extraction(incumbent)
+    result.model.load_state_dict(result.states["final"], strict=False)
+    challenger = extract_tree(task, config, result)
+    result.model.load_state_dict(result.states["best"], strict=False)
+    if structure(challenger.root) == structure(incumbent.root):
+        return Extraction(incumbent)
+    policies = (TreePolicy(task, incumbent.root), TreePolicy(task, challenger.root))
+    out = Extraction(incumbent)
+    firsts: list = []
+    returns: tuple = ([], [])
+    limit, round_steps = budget, 0
+    for r in range(CHALLENGE_ROUNDS):
+        if out.env_steps + round_steps > limit:  # the next round would likely end unfinished
+            break
+        scores = []
+        for policy in policies:
+            score = run_episodes(policy, task, SELECTION_EPISODES, SELECTION_SEED + r * SELECTION_EPISODES, max_steps=limit - out.env_steps)
+            out.env_steps += score.steps
+            if score.episodes < SELECTION_EPISODES:  # the steps ended inside it
+                break
+            scores.append(score)
+            if not firsts:
+                limit = min(budget, score.steps + extra)
+        if len(scores) < 2:
+            break
+        round_steps = sum(score.steps for score in scores)
+        if not firsts:
+            firsts = scores
+            out.score = scores[0]
+        for kept, score in zip(returns, scores):
+            kept.extend(score.returns)
+        diff = np.asarray(returns[1]) - np.asarray(returns[0])
+        ahead, error = float(diff.mean()), float(diff.std(ddof=1) / np.sqrt(len(diff)))
+        if ahead > CHALLENGE_Z * error:
+            out.tree, out.score = challenger, firsts[1]
+            result.model.load_state_dict(result.states["final"], strict=False)
+            break
+        if ahead <= 0:
+            break
+    if firsts:
+        out.candidates = [("the search's best parameters", firsts[0]), ("its final parameters", firsts[1])]
+        margin = f"{ahead:+.2f} ± {error:.2f} over {len(returns[0])} paired episodes"
+        out.note = (
+            f"{config.extract} on the search's final parameters: ahead of its best parameters' tree by {margin}"
+            if out.tree is challenger
+            else f"{config.extract} on the search's best parameters: the final parameters' tree {margin}, not two standard errors ahead"
+        )
+    return out
+
+
 def finetune_tree(
     task: Task,
     config: SynthConfig,
@@ -408,6 +478,8 @@ def finetune_tree(
 
 def selection_note(extraction: Extraction, config: SynthConfig) -> str:
     """Which extraction the tree came from, of how many scored, and how it was distilled."""
+    if extraction.note:
+        return extraction.note if extraction.distilled is None else extraction.note + "; " + extraction.distilled.note()
     scores = [s for _, s in extraction.candidates]
     best = max(range(len(scores)), key=lambda i: (scores[i].mean, -i)) if scores else None
     label = extraction.candidates[best][0] if best is not None else str(config.extract)
@@ -517,6 +589,8 @@ def run(
         extraction = select_extraction(task, config, result, after, after // SELECTION_SHARE)
     elif config.catch_all and after > 0 and not result.interrupted:
         extraction = choose_catch_all(task, config, result, after, after // SELECTION_SHARE)
+    elif config.extract_final and after > 0 and not result.interrupted:
+        extraction = challenge_final(task, config, result, after, after // SELECTION_SHARE)
     else:
         extraction = Extraction(extract_tree(task, config, result))
     extraction = distilled(task, config, result, extraction, after, after // SELECTION_SHARE)
