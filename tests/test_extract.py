@@ -3,6 +3,7 @@ the simplification it applies, and the print → parse → tick round trip."""
 
 import numpy as np
 import pytest
+import torch
 from conftest import EXAMPLES
 
 from btc import compiler
@@ -397,3 +398,43 @@ def test_selection_with_catch_all_also_scores_each_tree_with_the_searchs_catch_a
     chosen = select_extraction(program.task, config, result, budget=1_000_000, extra=1_000_000)
     names = [label for label, _ in chosen.candidates]
     assert "fallback(threshold = 0.1, order = ascending) on the search's best parameters, the search's catch-all" in names
+
+
+def test_final_parameters_replace_the_best_only_where_ahead_beyond_noise():
+    """extract_final: the final parameters' tree replaces the best ones' where it is ahead
+    by two standard errors on the paired selection episodes (a trained tree against the
+    search's random start), and not where it is behind (the first ten episodes then
+    decide); the kept tree's score is its first ten episodes, every step counted."""
+    import btc
+    from btc.runtime.evaluate import run_episodes
+    from btc.runtime.train.pipeline import SELECTION_EPISODES, SELECTION_SEED, challenge_final, perturb_nodes, search, search_model
+
+    program = btc.load(EXAMPLES / "cartpole.bt")
+    config = btc.configure(program, search=6000)
+    graph = compiler.lower(program.grammar, config.depth)
+    result = search(graph, program.task, config)
+    start = search_model(graph, program.task, config)
+    perturb_nodes(start, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
+    trained, untrained = result.states["final"], {k: v.detach().clone() for k, v in start.state_dict().items()}
+
+    result.states.update(best=untrained, final=trained)
+    result.model.load_state_dict(untrained, strict=False)
+    won = challenge_final(program.task, config, result, budget=100_000, extra=100_000)
+    (_, first), (_, second) = won.candidates
+    assert second.mean > first.mean and won.score is second
+    assert "on the search's final parameters: ahead of its best parameters' tree by +" in won.note
+    assert won.env_steps == first.steps + second.steps  # ahead at once: one round
+    again = run_episodes(TreePolicy(program.task, won.tree.root), program.task, SELECTION_EPISODES, SELECTION_SEED)
+    assert again.returns == won.score.returns
+    assert all(torch.equal(v, trained[k]) for k, v in result.model.state_dict().items() if k in trained)
+
+    result.states.update(best=trained, final=untrained)
+    result.model.load_state_dict(trained, strict=False)
+    lost = challenge_final(program.task, config, result, budget=100_000, extra=100_000)
+    assert lost.score is lost.candidates[0][1] and lost.tree is not won.tree
+    assert structure(lost.tree.root) == structure(won.tree.root)
+    assert "on the search's best parameters: the final parameters' tree -" in lost.note and "10 paired episodes" in lost.note
+
+    result.states.update(final=trained)
+    same = challenge_final(program.task, config, result, budget=100_000, extra=100_000)
+    assert same.candidates == [] and same.env_steps == 0 and same.score is None

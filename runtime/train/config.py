@@ -137,7 +137,7 @@ class SynthConfig:
         1,
     )
     extract_final: int = setting(
-        1,
+        0,
         "1: the extract tree of the search's final parameters is scored against that of its best ones (by training"
         " return) on the same hard episodes (10, up to 40 while it is ahead; counted in fine-tuning's budget, or"
         " polishing's without fine-tuning) and kept where it is ahead by two standard errors of the paired"
