@@ -54,9 +54,17 @@ class DictValue:
 
     name: str
     fields: dict  # key -> ir.Expr over the flat observation vector
+    unreadable: dict = field(default_factory=dict)  # key -> what it holds, for a key no expression can read (text)
 
     def field(self, key: ast.String) -> ir.Expr:
         value = self.fields.get(key.value)
+        if value is None and key.value in self.unreadable:
+            listed = ", ".join(f'"{k}"' for k in self.fields)
+            raise CompileError(
+                key.span,
+                f"key \"{key.value}\" of '{self.name}' is {self.unreadable[key.value]}, which btc cannot read: "
+                f"read one of its Box and Discrete keys instead, {listed}",
+            )
         if value is None:
             listed = ", ".join(f'"{k}"' for k in self.fields)
             keys = f"its keys are {listed}" if self.fields else "it has none"

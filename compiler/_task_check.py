@@ -38,9 +38,10 @@ def check_task(block: ast.TaskBlock, templates: dict) -> Task:
     if int(np.prod(obs_shape)) == 0:
         raise CompileError(settings["env"].value.span, f"{env_id}'s observation space {obs_space} holds no number for a tree to read")
     action = _action_space(act_space, env_id, settings)
-    inputs = _inputs(block, obs_shape, fields)
+    unreadable = unreadable_keys(obs_space)
+    inputs = _inputs(block, obs_shape, fields, unreadable)
     success = _success(settings.get("success"))
-    reports = _reports(block, obs_shape, fields, inputs, info)
+    reports = _reports(block, obs_shape, fields, inputs, info, unreadable)
     fallback = templates["constant"].instantiate((), action)
     return Task(
         block.name.id,
@@ -92,12 +93,12 @@ def _step_info(env, env_id: str, span) -> dict:
     return numeric_info(info)
 
 
-def _reports(block: ast.TaskBlock, obs_shape: tuple, fields: tuple, inputs: list, info: dict) -> tuple:
+def _reports(block: ast.TaskBlock, obs_shape: tuple, fields: tuple, inputs: list, info: dict, unreadable: dict) -> tuple:
     """``report NAME = EXPR`` lines: reals over the last observation (``obs``, the
     inputs), the last step's info (``info["KEY"]`` or the bare key) and
     ``episode_return``, ``episode_length``."""
     keys = {k: ir.Ref(shape, "info." + k, "info") for k, shape in info.items()}
-    values: dict = {"obs": obs_value(obs_shape, fields)}
+    values: dict = {"obs": obs_value(obs_shape, fields, unreadable)}
     values.update({i.name: i.expr for i in inputs})
     values.update({name: ir.Ref((), name, "episode") for name in EPISODE_VALUES})
     values["info"] = DictValue("info", keys)
@@ -154,10 +155,25 @@ def obs_fields(space, env_id: str, span) -> tuple:
     return tuple(fields)
 
 
-def obs_value(obs_shape: tuple, fields: tuple):
+def unreadable_keys(space) -> dict:
+    """A dictionary observation's keys that :func:`obs_fields` leaves out (text, such as
+    MiniGrid's ``mission``), each with what it holds: an error names it, not "no key"."""
+    from gymnasium import spaces
+
+    if not isinstance(space, spaces.Dict):
+        return {}
+    out = {}
+    for key, sub in space.spaces.items():
+        if not isinstance(sub, (spaces.Box, spaces.Discrete)):
+            text = sub.dtype is not None and np.dtype(sub.dtype).kind in "US"
+            out[str(key)] = f"text (a {type(sub).__name__})" if text else f"a {type(sub).__name__} space"
+    return out
+
+
+def obs_value(obs_shape: tuple, fields: tuple, unreadable: dict | None = None):
     """What ``obs`` denotes in an input: the observation (a tuple's or a Discrete's as the
     flat vector of its entries), or for a dictionary observation its keys, each read out of
-    the flat vector."""
+    the flat vector (``unreadable``: the keys it has that cannot be read, and what they hold)."""
     flat = ir.Ref(obs_shape, "obs", "obs")
     if not keyed(fields):
         return flat
@@ -170,7 +186,7 @@ def obs_value(obs_shape: tuple, fields: tuple):
             part = ir.Slice((f.size,), flat, offset, offset + f.size)
             values[f.key] = part if len(f.shape) == 1 else ir.Reshape(f.shape, part)
         offset += f.size
-    return DictValue("obs", values)
+    return DictValue("obs", values, dict(unreadable or {}))
 
 
 def _env(node):
@@ -338,8 +354,8 @@ def _subset(node: ast.Call, space, env_id: str) -> tuple:
     return tuple(names), tuple(actions)
 
 
-def _inputs(block: ast.TaskBlock, obs_shape: tuple, fields: tuple = ()) -> list:
-    values: dict = {"obs": obs_value(obs_shape, fields)}
+def _inputs(block: ast.TaskBlock, obs_shape: tuple, fields: tuple = (), unreadable: dict | None = None) -> list:
+    values: dict = {"obs": obs_value(obs_shape, fields, unreadable)}
     inputs = []
     for decl in block.inputs:
         name = decl.name.id
