@@ -143,6 +143,7 @@ class Checker:
             LIBRARY.reset(token)
 
     def _program(self, skills_only: bool) -> Program:
+        self.library.skill_names = {item.name.id for item in self.module.items if isinstance(item, ast.SkillBlock)}
         self._add_nodes(_stdlib_module(), from_stdlib=True)
         self._imports(self.path, self.module, seen={os.path.abspath(self.path)})
         self._add_nodes(self.module, from_stdlib=False)

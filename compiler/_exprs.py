@@ -82,6 +82,7 @@ class Library:
     functions: dict = field(default_factory=dict)  # name -> ast.NodeDef
     skills: dict = field(default_factory=dict)  # name -> btc.runtime.skills.SkillSpec
     skill_nets: dict = field(default_factory=dict)  # name -> its loaded SkillNet
+    skill_names: set = field(default_factory=set)  # the file's skill blocks, known before any constant is checked
 
 
 LIBRARY: ContextVar = ContextVar("btc_library", default=None)  # the program being checked
@@ -107,13 +108,21 @@ class Scope:
     """
 
     def __init__(
-        self, values: dict, what: str, history: bool = False, functions=True, library: Library | None = None, components: dict | None = None
+        self,
+        values: dict,
+        what: str,
+        history: bool = False,
+        functions=True,
+        library: Library | None = None,
+        components: dict | None = None,
+        constant: bool = False,
     ):
         self.values = values
         self.components = components or {}  # an input's component name -> how to read it, e.g. "x[0]"
         self.what = what
         self.history = history  # are integral/prev allowed here?
         self.functions = functions
+        self.constant = constant  # is this a constant, computed once (no skill may be called)?
         self.library = library if library is not None else (LIBRARY.get() or Library())
         self.slots: list = []  # History nodes created, in order
         self.calling: tuple = ()  # the functions being inlined, innermost last
@@ -323,6 +332,12 @@ class ExprChecker:
         fn = node.func.id
         if fn in HISTORY_OPS:
             return self._history(node)
+        if self.scope.constant and (fn in self.scope.library.skill_names or fn in self.scope.library.skills):
+            raise CompileError(
+                node.func.span,
+                f"skill '{fn}' is a policy evaluated every tick on what it observes, so it cannot be used in a constant "
+                f"(computed once, from numbers, constants and functions): call {fn}(…) in an input, a node body or a node call's argument",
+            )
         if self.scope.functions and fn in self.scope.library.functions and fn not in ir.FUNCTIONS:
             return self._inline(node, self.scope.library.functions[fn])
         if self.scope.functions and fn in self.scope.library.skills:
@@ -401,7 +416,7 @@ class ExprChecker:
                 " (each call of a function is its body, inlined: a function that calls another twice doubles it);"
                 " compute the shared part once, in a let",
             )
-        scope = Scope(values, f"the body of function '{name}'", library=self.scope.library)
+        scope = Scope(values, f"the body of function '{name}'", library=self.scope.library, constant=self.scope.constant)
         scope.calling = (*self.scope.calling, name)
         scope.inlined = self.scope.inlined
         checker = ExprChecker(scope)
@@ -493,7 +508,7 @@ def _matmul_shape(a: tuple, b: tuple):
 def constant(node, what: str, library: Library | None = None) -> np.ndarray:
     """A constant written in the source: a number or a (nested) vector of numbers (with
     a ``library``, also expressions over its named constants and functions)."""
-    value = ExprChecker(Scope({}, what, functions=library is not None, library=library)).check(node)
+    value = ExprChecker(Scope({}, what, functions=library is not None, library=library, constant=True)).check(node)
     if not isinstance(value, ir.Const):
         raise CompileError(node.span, f"{what} must be a constant")
     return np.asarray(value.value, dtype=np.float64)
