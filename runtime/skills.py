@@ -245,7 +245,8 @@ def read_manifest(spec: SkillSpec) -> dict:
         raise SkillError(f"cannot read {path}: {e}") from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise SkillError(f"{path} is not a btc skill manifest (format {FORMAT})")
-    trained = manifest.get("declaration", {})
+    check_fields(manifest, path)
+    trained = manifest["declaration"]
     now = spec.declaration()
     changed = [key for key in now if trained.get(key) != now[key]]
     if changed:
@@ -253,9 +254,39 @@ def read_manifest(spec: SkillSpec) -> dict:
         raise SkillError(f"{path} was trained for another declaration (its {listed} differ{'s' if len(changed) == 1 else ''})")
     if not os.path.exists(spec.weights_path):
         raise SkillError(f"{spec.weights_path} does not exist (its manifest {path} does)")
-    if file_sha256(spec.weights_path) != manifest.get("weights", {}).get("sha256"):
+    if file_sha256(spec.weights_path) != manifest["weights"]["sha256"]:
         raise SkillError(f"{spec.weights_path} is not the file its manifest {path} describes (another sha256)")
     return manifest
+
+
+_NUMBER = (int, float)
+# What btc reads of a manifest (the compiler, btc check, btc skills), as JSON types: a field
+# of another type is refused by name, not met as a TypeError wherever it is read.
+FIELDS: dict = {
+    "declaration": (dict, "an object"),
+    "weights": (dict, "an object"),
+    "weights.file": (str, "a string"),
+    "weights.sha256": (str, "a string"),
+    "training": (dict, "an object"),
+    "training.steps": (int, "a whole number"),
+    "score": (dict, "an object"),
+    **{f"score.{key}": (_NUMBER, "a number") for key in ("mean", "std", "env_mean", "env_std")},
+    "score.episodes": (int, "a whole number"),
+}
+
+
+def check_fields(manifest: dict, path: str) -> None:
+    """Every field of :data:`FIELDS` is there, of its type (a JSON true is no number)."""
+    for name, (kind, what) in FIELDS.items():
+        parent, _, key = name.rpartition(".")
+        holder = manifest[parent] if parent else manifest
+        if key not in holder:
+            raise SkillError(f"{path} has no field '{name}'")
+        value = holder[key]
+        if isinstance(value, bool) or not isinstance(value, kind):
+            shown = json.dumps(value)
+            shown = shown if len(shown) <= 40 else shown[:37] + "..."
+            raise SkillError(f"field '{name}' of {path} is {shown}, not {what}")
 
 
 def file_sha256(path: str) -> str:

@@ -241,6 +241,37 @@ def test_weights_that_are_not_the_manifests_are_refused(trained, tmp_path):
         btc.load(copy / "skills.bt")
 
 
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda m: m.update(weights=5), "field 'weights' of {path} is 5, not an object"),
+        (lambda m: m["weights"].update(sha256=None), "field 'weights.sha256' of {path} is null, not a string"),
+        (lambda m: m.update(declaration=[1, 2]), "field 'declaration' of {path} is [1, 2], not an object"),
+        (lambda m: m["score"].update(mean="high"), "field 'score.mean' of {path} is \"high\", not a number"),
+        (lambda m: m["training"].update(steps=True), "field 'training.steps' of {path} is true, not a whole number"),
+        (lambda m: m.pop("score"), "{path} has no field 'score'"),
+    ],
+)
+def test_a_malformed_manifest_field_is_named_with_its_file(trained, tmp_path, edit, message):
+    """Found by a probe: ``"weights": 5`` in a manifest was an internal error
+    (AttributeError); every field btc reads is checked, and the error names the file and
+    the field, at the call, for btc check as for btc.load."""
+    folder, _ = trained
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    path = copy / "skills" / "spin.json"
+    manifest = json.loads(path.read_text())
+    edit(manifest)
+    path.write_text(json.dumps(manifest))
+    expected = message.format(path=path)
+    with pytest.raises(CompileError) as info:
+        btc.load(copy / "skills.bt")
+    assert (info.value.line, info.value.col) == (GRAMMAR_LINE, 28)
+    assert info.value.message == f"skill 'spin': {expected}; train it with `btc skills {copy / 'skills.bt'}`"
+    result = CliRunner().invoke(main, ["check", str(copy / "skills.bt")])
+    assert result.exit_code == 1 and expected in result.output and "Traceback" not in result.output
+
+
 def states(n: int, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
     theta = rng.uniform(-np.pi, np.pi, n)
