@@ -17,6 +17,7 @@ from typing import Any, Union
 from btc.compiler import CompileError, Program, load_text
 from btc.compiler import load as _load
 from btc.runtime.evaluate import Score, run_episodes
+from btc.runtime.task import RunError
 from btc.runtime.tick import TreePolicy
 from btc.runtime.train.config import SettingError, SynthConfig
 from btc.runtime.tree import Tree
@@ -235,6 +236,8 @@ def synthesize(
         return Synthesis(program, config, run(graph, program.task, config, progress, on_stage, saver, snapshots), checkpoint)
     except CheckpointError as e:
         raise CompileError(None, str(e)) from None
+    except RunError as e:
+        raise located(e) from None
 
 
 def sweep(
@@ -362,13 +365,22 @@ def evaluate(
     if env is not None:
         program = dataclasses.replace(program, task=check_env_override(program.task, env))
         assert program.task is not None
-    if video is not None:
-        from btc.compiler._video import record
+    try:
+        if video is not None:
+            from btc.compiler._video import record
 
-        check_output_dir(os.fspath(video), True)  # before any episode: a directory that cannot be made
+            check_output_dir(os.fspath(video), True)  # before any episode: a directory that cannot be made
 
-        return record(program, t, os.fspath(video), episodes, seed, None)
-    return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, batch=batch, cycles=cycles)
+            return record(program, t, os.fspath(video), episodes, seed, None)
+        return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, batch=batch, cycles=cycles)
+    except RunError as e:
+        raise located(e) from None
+
+
+def located(e: RunError) -> CompileError:
+    """A mistake the episodes showed (a node's NaN, a report's missing info key, an
+    observation of another shape) as the user error at its place in the source."""
+    return CompileError(e.where, e.message)
 
 
 def export(
@@ -641,17 +653,20 @@ def polish(
     program, t = resolve(obj, tree)
     given = {"polish": steps, "seed": seed, "polish_population": population, "polish_episodes": episodes, "polish_sigma": sigma}
     config = SynthConfig().replace(**{k: v for k, v in given.items() if v is not None})  # checked as the synth block checks them
-    result = run_polish(
-        program.task,
-        t.root,
-        config.polish,
-        population=config.polish_population,
-        episodes=config.polish_episodes,
-        sigma=config.polish_sigma,
-        seed=config.seed,
-        progress=None if progress is None else (lambda row, now: progress(row)),
-        batch=batch,
-    )
+    try:
+        result = run_polish(
+            program.task,
+            t.root,
+            config.polish,
+            population=config.polish_population,
+            episodes=config.polish_episodes,
+            sigma=config.polish_sigma,
+            seed=config.seed,
+            progress=None if progress is None else (lambda row, now: progress(row)),
+            batch=batch,
+        )
+    except RunError as e:
+        raise located(e) from None
     polished = Tree(t.name, result.root)
     copy = dataclasses.replace(program, trees=[polished])
     return Polished(copy, polished, result.score, result.initial, result.env_steps, result.history, result.interrupted)

@@ -114,7 +114,7 @@ def _reports(block: ast.TaskBlock, obs_shape: tuple, fields: tuple, inputs: list
         if expr.shape != ():
             raise CompileError(decl.expr.span, f"a report is a real; this is {describe(expr.shape)}")
         read = sorted({n[len("info.") :] for kind, n in ir.refs(expr) if kind == "info"})
-        reports.append(Report(name, expr, tuple((k, info[k]) for k in read)))
+        reports.append(Report(name, expr, tuple((k, info[k]) for k in read), decl.expr.span))
     return tuple(reports)
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from .cycles import CycleWatch, watchable
 from .evaluate import Score, episodes_score
+from .task import RunError
 from .tick import BatchPolicy
 
 WIDTH = 32  # environments side by side
@@ -48,6 +49,10 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
     job = np.full(width, -1)  # which job each slot runs; -1: none
     obs: list = [None] * width
     started = 0
+
+    def during(e: RunError, index: int) -> RunError:
+        """``e`` said to have happened in job ``index``'s episode."""
+        return e.during(jobs[index][1])
 
     def start(slot: int) -> None:
         nonlocal started
@@ -84,7 +89,10 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
                 if terminated or truncated:
                     if task.success is not None:
                         r.success = task.success(r.total, terminated)
-                    r.metrics = {rep.name: rep.value(obs[slot], info, r.total, r.length) for rep in reports}
+                    try:
+                        r.metrics = {rep.name: rep.value(obs[slot], info, r.total, r.length) for rep in reports}
+                    except RunError as e:
+                        raise during(e, int(job[slot])) from None
                     if started < len(jobs):
                         start(slot)
                         fresh.append(slot)

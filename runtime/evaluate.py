@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .task import RunError
+
 
 @dataclass
 class Score:
@@ -155,8 +157,11 @@ def run_episodes(
             skipped.append(skip)
             if task.success is not None:
                 successes.append(task.success(total, terminated))
-            for r in reports:
-                metrics[r.name].append(r.value(obs, info, total, length))
+            try:
+                for r in reports:
+                    metrics[r.name].append(r.value(obs, info, total, length))
+            except RunError as e:
+                raise e.during(seed + i) from None
     finally:
         env.close()
     return episodes_score(task, returns, lengths, successes, metrics, env_id, seed, cut, skipped)

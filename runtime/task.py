@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -19,6 +20,34 @@ class Input:
     @property
     def width(self) -> int:
         return int(np.prod(self.expr.shape)) if self.expr.shape else 1
+
+
+class RunError(Exception):
+    """A mistake that shows only as episodes run (a node's NaN, an info key a step did not
+    return, an observation of another shape than its space's): ``what`` happened, a
+    ``hint`` of what to do, and ``where``, the place in the source to blame (a compiler
+    Span; None: the environment's).  The loop that ran the episode adds which one it was
+    (:meth:`during`); btc's API raises it as a CompileError at ``where``."""
+
+    def __init__(self, what: str, hint: str = "", where: Any = None):
+        super().__init__(what)
+        self.what, self.hint, self.where = what, hint, where
+        self.when = ""
+
+    def during(self, seed: int, step: int | None = None) -> RunError:
+        """This error, said to have happened in the episode from ``reset(seed=seed)`` (at
+        its ``step``-th step, counted from 1)."""
+        if not self.when:
+            episode = f"the episode from reset(seed = {seed})"
+            self.when = f" in {episode}" if step is None else f" at step {step:,} of {episode}"
+        return self
+
+    @property
+    def message(self) -> str:
+        return self.what + self.when + (f"; {self.hint}" if self.hint else "")
+
+    def __str__(self) -> str:
+        return self.message
 
 
 @dataclass(frozen=True)
@@ -122,6 +151,7 @@ class Report:
     name: str
     expr: Expr
     info_keys: tuple = ()  # ((key, shape), …) of the step's info that the expression reads
+    where: Any = None  # the report's place in the source (a compiler Span), for errors
 
     def value(self, obs, info: dict, episode_return: float, episode_length: int) -> float:
         values: dict = {
@@ -129,12 +159,22 @@ class Report:
             "episode_return": np.asarray(float(episode_return)),
             "episode_length": np.asarray(float(episode_length)),
         }
+        hint = "a report reads the info of its episode's last step: read a key the environment returns at every step"
         for key, shape in self.info_keys:
             if key not in info:
-                raise ValueError(f"report '{self.name}' reads info['{key}'], which the episode's last step did not return")
+                raise RunError(
+                    f"report '{self.name}' reads info[\"{key}\"], which the last step (step {episode_length:,}) did not return",
+                    hint,
+                    self.where,
+                )
             value = np.asarray(info[key], dtype=np.float64)
             if value.shape != tuple(shape):
-                raise ValueError(f"report '{self.name}' reads info['{key}'] of shape {tuple(shape)}, but the last step's is {value.shape}")
+                raise RunError(
+                    f"report '{self.name}' reads info[\"{key}\"] of shape {tuple(shape)}, but the last step (step {episode_length:,}) "
+                    f"returned one of shape {value.shape}",
+                    hint,
+                    self.where,
+                )
             values["info." + key] = value
         with np.errstate(all="ignore"):  # a 0/0 is the report's NaN, not a numpy warning
             return float(evaluate(self.expr, values))

@@ -235,3 +235,40 @@ def test_an_environment_that_raises_is_the_users_error_not_btcs(tmp_path):
     assert r.exit_code == 1
     assert r.output.startswith("btc: error: the environment raised RuntimeError: the simulator exploded (at test_cli.py:")
     assert ", in step; BTC_DEBUG=1 shows the traceback)" in r.output
+
+
+class _DroppedInfo(gym.Env):
+    """Episodes (5 steps: registered so) whose info has "gauge" in their first two steps only."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        self.t += 1
+        return self.observation_space.sample(), 1.0, False, False, {"gauge": 1.0} if self.t < 3 else {}
+
+
+gym.register("btc-test/DroppedInfo-v0", entry_point=_DroppedInfo, max_episode_steps=5)
+
+
+@pytest.mark.parametrize("episodes", ["1", "3"])  # one at a time, and side by side (runtime/batch.py)
+def test_a_report_whose_info_key_a_later_step_drops_is_an_error_at_the_report(tmp_path, episodes):
+    """Found by a probe: a report reading an info key that the environment's first step
+    returns (so the file checks) but its last does not was an internal error (exit 3)."""
+    path = tmp_path / "gauge.bt"
+    path.write_text(
+        'task gauge {\n    env     = gym("btc-test/DroppedInfo-v0")\n    input x = obs\n    report  g = info["gauge"]\n}\ntree t { constant() }\n'
+    )
+    r = invoke("eval", str(path), "-n", episodes)
+    assert r.exit_code == 1
+    assert r.output == (
+        f"{path}:4:17: error: report 'g' reads info[\"gauge\"], which the last step (step 5) did not return in the episode from"
+        " reset(seed = 0); a report reads the info of its episode's last step: read a key the environment returns at every step\n"
+        '        report  g = info["gauge"]\n'
+        "                    ^~~~~~~~~~~~~\n"
+    )
