@@ -7,7 +7,7 @@ import importlib
 import gymnasium as gym
 import numpy as np
 
-from .task import flatten_obs
+from .task import RunError, flatten_obs
 
 # id prefixes of packages whose environments register when the package is imported
 PACKAGES = {"MiniGrid-": "minigrid", "BabyAI-": "minigrid"}
@@ -48,10 +48,51 @@ def make_env(adapter: str, env_id: str, kwargs: dict, obs_fields: tuple = (), en
     if adapter != "gym":
         raise ValueError(f"unknown environment adapter {adapter!r}")
     register(env_id)
-    env = gym.make(env_id, **kwargs)
+    env: gym.Env = ShapeChecked(gym.make(env_id, **kwargs), tuple(obs_fields))
     if obs_fields or env_actions:
         env = Adapted(env, tuple(obs_fields), tuple(env_actions))
     return env
+
+
+HINT = "fix the environment's observations or its observation_space"
+
+
+class ShapeChecked(gym.Wrapper):
+    """Refuses an observation of another shape than its space says (a Box's, or each Box
+    key or entry of a dictionary or tuple): the tree would read the wrong numbers, or a
+    vector env would fail to stack it.  One shape comparison a reset or step."""
+
+    def __init__(self, env, obs_fields: tuple):
+        super().__init__(env)
+        space = env.observation_space
+        boxes = [(f.key, f.shape) for f in obs_fields if f.dtype != "discrete"]
+        self.shapes = boxes if obs_fields else ([(None, tuple(space.shape))] if isinstance(space, gym.spaces.Box) else [])
+
+    def _check(self, obs, where: str) -> None:
+        for key, shape in self.shapes:
+            if key is None:
+                got, what = np.shape(obs), "an observation of shape"
+            else:
+                label = f"key {key!r}" if isinstance(key, str) else f"entry {key}"
+                try:
+                    got, what = np.shape(obs[key]), f"an observation whose {label} has shape"
+                except (KeyError, IndexError, TypeError):
+                    raise RunError(
+                        f"the environment returned an observation without its {label} from {where}, where its observation_space has it",
+                        HINT,
+                    ) from None
+            if got != shape:
+                raise RunError(f"the environment returned {what} {got} from {where}, where its observation_space says {shape}", HINT)
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._check(obs, "reset()")
+        return obs, info
+
+    def step(self, action):
+        out = self.env.step(action)
+        self._check(out[0], "step()")
+        return out
 
 
 class Adapted(gym.Wrapper):

@@ -3,6 +3,7 @@
 import json
 
 import gymnasium as gym
+import numpy as np
 import pytest
 from click.testing import CliRunner
 from conftest import EXAMPLES
@@ -272,3 +273,47 @@ def test_a_report_whose_info_key_a_later_step_drops_is_an_error_at_the_report(tm
         '        report  g = info["gauge"]\n'
         "                    ^~~~~~~~~~~~~\n"
     )
+
+
+class _WrongShape(gym.Env):
+    """Observations of shape (3,) where the space says (2,): from reset, or (``late``) from the steps only."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    action_space = gym.spaces.Discrete(2)
+
+    def __init__(self, late: bool = False):
+        self.late = late
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(2 if self.late else 3, dtype=np.float32), {}
+
+    def step(self, action):
+        return np.zeros(3, dtype=np.float32), 1.0, False, False, {}
+
+
+gym.register("btc-test/WrongShape-v0", entry_point=_WrongShape, max_episode_steps=10)
+
+
+@pytest.mark.parametrize("late", [False, True])
+def test_an_observation_of_another_shape_than_its_space_is_the_environments_error(tmp_path, late):
+    """Found by a probe: an environment whose observations do not have its observation
+    space's shape made btc eval read the wrong numbers (or fail inside numpy) and btc synth
+    fail inside gymnasium's vector env; both say what the environment returned (exit 1)."""
+    path = tmp_path / "shape.bt"
+    env = f'gym("btc-test/WrongShape-v0", late = {"true" if late else "false"})'
+    path.write_text(f"task shape {{\n    env     = {env}\n    input x = obs\n}}\n")
+    path.write_text(path.read_text() + "grammar {\n    BT := constant()\n}\ntree t { constant(a = [1, 0]) }\n")
+    where = "step()" if late else "reset()"
+    expected = (
+        f"btc: error: the environment returned an observation of shape (3,) from {where}, where its observation_space says (2,); "
+        "fix the environment's observations or its observation_space\n"
+    )
+    for args in (
+        ["eval", str(path), "-n", "1"],
+        ["eval", str(path), "-n", "3"],
+        ["synth", str(path), "-o", str(tmp_path / "out"), "--search", "256"],
+    ):
+        r = invoke(*args)
+        assert r.exit_code == 1, r.output
+        assert r.output.endswith(expected) and "internal error" not in r.output

@@ -11,6 +11,7 @@ import subprocess
 
 import export_support as es
 import gymnasium as gym
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -274,3 +275,32 @@ def test_whole_numbers_written_as_such_reach_the_environment_as_ints():
     kinds = {text: _literal(parse_expr("kw.bt", text)) for text in ("-3", "2 * 3 - 1", "[1, -2]", "8 / 2", "1e3", "3.0", "-1.5")}
     assert kinds == {"-3": -3, "2 * 3 - 1": 5, "[1, -2]": [1, -2], "8 / 2": 4.0, "1e3": 1000.0, "3.0": 3.0, "-1.5": -1.5}
     assert [type(kinds[t]) for t in ("-3", "8 / 2", "1e3")] == [int, float, float] and type(kinds["[1, -2]"][0]) is int
+
+
+class _WrongKey(gym.Env):
+    """A dictionary observation whose "pos" (Box (2,)) comes back of shape (3,)."""
+
+    observation_space = gym.spaces.Dict({"pos": gym.spaces.Box(-1.0, 1.0, (2,)), "room": gym.spaces.Discrete(3)})
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return {"pos": np.zeros(3, dtype=np.float32), "room": 0}, {}
+
+    def step(self, action):
+        return {"pos": np.zeros(3, dtype=np.float32), "room": 0}, 0.0, False, True, {}
+
+
+def test_a_dictionary_key_of_another_shape_than_its_space_is_the_environments_error():
+    """Found by a probe (with a Box): a key of another shape than its space's shifted every
+    key after it in the flat vector; it is refused as the environment's error."""
+    gym.register("btc-test/WrongKey-v0", entry_point=_WrongKey)
+    program = load_text(
+        'task t {\n    env     = gym("btc-test/WrongKey-v0")\n    input x = obs["pos"]\n}\ntree t { constant() }\n', "key.bt"
+    )
+    with pytest.raises(CompileError) as e:
+        btc.evaluate(program, episodes=1)
+    assert e.value.span is None and str(e.value) == (
+        "btc: error: the environment returned an observation whose key 'pos' has shape (3,) from reset(), where its observation_space"
+        " says (2,); fix the environment's observations or its observation_space"
+    )
