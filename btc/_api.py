@@ -372,7 +372,8 @@ def evaluate(
             check_output_dir(os.fspath(video), True)  # before any episode: a directory that cannot be made
 
             return record(program, t, os.fspath(video), episodes, seed, None)
-        return run_episodes(TreePolicy(program.task, t.root), program.task, episodes, seed, batch=batch, cycles=cycles)
+        policy = TreePolicy(program.task, t.root, strict=True)
+        return run_episodes(policy, program.task, episodes, seed, batch=batch, cycles=cycles)
     except RunError as e:
         raise located(e) from None
 

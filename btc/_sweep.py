@@ -133,8 +133,9 @@ def run_trial(spec: dict) -> dict:
             out["score"] = result.score.as_dict()
         validation = btc.evaluate(result, episodes=spec["validation_episodes"], seed=VALIDATION_SEED)
         out["validation"] = validation.as_dict()
-    except CompileError as e:
-        out["status"] = f"error: {e.message}"
+    except CompileError as e:  # a stopped run's tree may fail its validation for the same reason (a NaN): the stop says why
+        if out["status"] == "ok":
+            out["status"] = f"error: {e.message}"
     except KeyboardInterrupt:
         out["status"] = "stopped: interrupted"
     except Exception as e:  # a bug in btc: the sweep goes on and the summary says so

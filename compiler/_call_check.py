@@ -129,5 +129,5 @@ def tree_node(node, task: Task, templates: dict):
                         node.span,
                         f"parameter '{spec.name}' of '{instance.name}' needs a value in a tree (it has no default): add {spec.name} = …",
                     )
-        return Leaf(instance, args, params)
+        return Leaf(instance, args, params, where=node.span)
     raise CompileError(node.span, "expected a node call or seq { … } / fallback { … }")

@@ -31,7 +31,7 @@ def record(program, tree, directory: str, episodes: int, seed: int, env_id: str 
         return gym.wrappers.RecordVideo(env, directory, episode_trigger=lambda _: True, name_prefix=tree.name, disable_logger=True)
 
     try:
-        return run_episodes(TreePolicy(task, tree.root), task, episodes, seed, env_id, make_env=make_env)
+        return run_episodes(TreePolicy(task, tree.root, strict=True), task, episodes, seed, env_id, make_env=make_env)
     except Exception as e:  # a renderer that cannot start raises its own kinds, deep in OpenGL or MuJoCo
         text = f"{type(e).__module__} {type(e).__name__} {e}"
         if not any(k in text for k in ("OpenGL", "GLFW", "EGL", "opengl", "glfw", "egl", "mujoco")):

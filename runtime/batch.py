@@ -33,15 +33,26 @@ class _Episode:
     skipped: int = 0  # steps played out without the simulator (a cycle's; runtime/cycles.py)
 
 
-def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: bool = False, trees: list | None = None, cycles: bool = True):
+def _run_jobs(
+    task,
+    root,
+    jobs: list,
+    env_id: str | None,
+    width: int,
+    count: bool = False,
+    trees: list | None = None,
+    cycles: bool = True,
+    strict: bool = False,
+):
     """Run every job ``(tree index, seed)`` — one episode from ``reset(seed)`` of
     ``trees[index]`` (or of ``root``) — ``width`` at a time; their results in job order,
     and the policy.  A memoryless tree's episode that enters a cycle is played out
     without the simulator (runtime/cycles.py; ``cycles`` false plays every step); with ``count``, its played-out ticks count
     in ``policy.ticks`` but not in the nodes' counts, since they repeat ticks already
-    counted (pruning asks only which nodes never ran)."""
+    counted (pruning asks only which nodes never ran); ``strict``: a NaN in a tick raises
+    (:class:`~.tick.BatchPolicy`), naming the episode and step."""
     width = max(1, min(width, len(jobs)))
-    policy = BatchPolicy(task, root, width, count=count, population=trees is not None)
+    policy = BatchPolicy(task, root, width, count=count, population=trees is not None, strict=strict)
     reports = getattr(task, "reports", ())
     envs = [task.make_env(env_id) for _ in range(width)]
     watches = [CycleWatch(env) for env in envs] if cycles and len(policy.history) == 0 and watchable(envs[0]) else None
@@ -50,9 +61,9 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
     obs: list = [None] * width
     started = 0
 
-    def during(e: RunError, index: int) -> RunError:
-        """``e`` said to have happened in job ``index``'s episode."""
-        return e.during(jobs[index][1])
+    def during(e: RunError, index: int, next_step: bool = False) -> RunError:
+        """``e`` said to have happened in job ``index``'s episode (in its next step)."""
+        return e.during(jobs[index][1], results[index].length + 1 if next_step else None)
 
     def start(slot: int) -> None:
         nonlocal started
@@ -71,7 +82,10 @@ def _run_jobs(task, root, jobs: list, env_id: str | None, width: int, count: boo
         policy.reset(np.arange(width))
         while (job >= 0).any():
             rows = np.flatnonzero(job >= 0)
-            actions = policy.act(np.stack(obs), rows)
+            try:
+                actions = policy.act(np.stack(obs), rows)
+            except RunError as e:
+                raise (e if e.row is None else during(e, int(job[e.row]), next_step=True)) from None
             fresh = []
             for slot, action in zip(rows.tolist(), actions):
                 r = results[int(job[slot])]
@@ -115,12 +129,20 @@ def _score(task, runs: list, seed: int, env_id: str | None) -> Score:
 
 
 def run_batch(
-    task, root, episodes: int, seed: int = 0, env_id: str | None = None, width: int = WIDTH, count: bool = False, cycles: bool = True
+    task,
+    root,
+    episodes: int,
+    seed: int = 0,
+    env_id: str | None = None,
+    width: int = WIDTH,
+    count: bool = False,
+    cycles: bool = True,
+    strict: bool = False,
 ):
     """Episodes ``0 … episodes - 1`` of ``root`` (as ``run_episodes(TreePolicy(task,
-    root), task, episodes, seed, env_id)`` runs them, ``episodes`` ≥ 1).  Returns (Score,
-    the policy: its ``counts`` and ``ticks`` when ``count``)."""
-    runs, policy = _run_jobs(task, root, [(0, seed + i) for i in range(episodes)], env_id, width, count, cycles=cycles)
+    root, strict), task, episodes, seed, env_id)`` runs them, ``episodes`` ≥ 1).  Returns
+    (Score, the policy: its ``counts`` and ``ticks`` when ``count``)."""
+    runs, policy = _run_jobs(task, root, [(0, seed + i) for i in range(episodes)], env_id, width, count, cycles=cycles, strict=strict)
     return _score(task, runs, seed, env_id), policy
 
 

@@ -117,7 +117,7 @@ def run_episodes(
     if batch and episodes > 1 and max_steps is None and make_env is None and type(policy) is TreePolicy and batchable(task, policy.root):
         from .batch import run_batch
 
-        return run_batch(task, policy.root, episodes, seed, env_id, cycles=cycles)[0]
+        return run_batch(task, policy.root, episodes, seed, env_id, cycles=cycles, strict=policy.strict)[0]
     env = (make_env or task.make_env)(env_id)
     memoryless = isinstance(policy, TreePolicy) and len(policy.history) == 0
     watch = CycleWatch(env) if cycles and make_env is None and memoryless and watchable(env) else None
@@ -138,7 +138,11 @@ def run_episodes(
                 if max_steps is not None and taken >= max_steps:
                     cut = length
                     break
-                obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+                try:
+                    action = policy.act(obs)
+                except RunError as e:
+                    raise e.during(seed + i, length + 1) from None
+                obs, reward, terminated, truncated, info = env.step(action)
                 total += float(reward)
                 length += 1
                 taken += 1

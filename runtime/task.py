@@ -29,9 +29,10 @@ class RunError(Exception):
     Span; None: the environment's).  The loop that ran the episode adds which one it was
     (:meth:`during`); btc's API raises it as a CompileError at ``where``."""
 
-    def __init__(self, what: str, hint: str = "", where: Any = None):
+    def __init__(self, what: str, hint: str = "", where: Any = None, row: int | None = None):
         super().__init__(what)
         self.what, self.hint, self.where = what, hint, where
+        self.row = row  # the batch row it happened in (runtime/batch.py names its episode)
         self.when = ""
 
     def during(self, seed: int, step: int | None = None) -> RunError:

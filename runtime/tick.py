@@ -13,18 +13,21 @@ from __future__ import annotations
 import numpy as np
 
 from .features import HistoryFeatures
+from .task import RunError
 from .tree import Fallback, Leaf, Sequence, Status, leaves
 
 
 class Tick:
     """What one tick sees: the inputs, the history features, and the action so far."""
 
-    def __init__(self, inputs: dict, history: dict, site_of: dict):
+    def __init__(self, inputs: dict, history: dict, site_of: dict, strict: bool = False):
         self.inputs = inputs
         self.history = history
         self.site_of = site_of  # id(leaf) -> call-site index
         self.action: np.ndarray | None = None
+        self.actor: Leaf | None = None  # the leaf whose value the action is
         self.arg_cache: dict = {}
+        self.strict = strict  # a condition's NaN raises (see TreePolicy)
 
     def leaf_value(self, leaf: Leaf):
         from .expr import evaluate
@@ -55,36 +58,73 @@ def tick(node, t: Tick) -> Status:
     if isinstance(node, Leaf):
         value = t.leaf_value(node)
         if node.kind == "condition":
-            return Status.SUCCESS if float(value) >= 0 else Status.FAILURE
+            score = float(value)
+            if score >= 0:
+                return Status.SUCCESS
+            if t.strict and score != score:
+                raise nan_error(node, t.arg_cache[id(node)])
+            return Status.FAILURE
         if t.action is None:
             t.action = np.asarray(value, dtype=np.float64)
+            t.actor = node
         return Status.SUCCESS
     return node.tick(t)  # an extension node type: anything with a tick(Tick) method
 
 
+def nan_error(leaf: Leaf, args: dict, row: int | None = None) -> RunError:
+    """A leaf that gave NaN (its ``args``' values; ``row``: in that row of a batch): the
+    observation's doing where an argument is NaN already, else the node's."""
+    where = leaf.where if leaf.where is not None else leaf.node.where
+    what = f"{leaf.kind} '{leaf.node.name}'"
+    for name, value in args.items():
+        if np.isnan(value).any():
+            return RunError(
+                f"{what} got nan in its argument '{name}'",
+                "the observation holds nan: check the environment and the task's inputs",
+                where,
+                row,
+            )
+    hint = "check its body for a 0/0, inf - inf, 0 * inf, or a log or sqrt of a negative number that this state reaches, and its parameters"
+    return RunError(f"{what} gave nan", hint, where, row)
+
+
 class TreePolicy:
     """A discrete tree acting in its task's environment: ``reset()`` at each episode's
-    start, ``act(obs)`` each step."""
+    start, ``act(obs)`` each step.  A ``strict`` policy (btc eval's) raises
+    :class:`~.task.RunError` where a condition it ticks or the action it takes is NaN, and
+    numpy's warnings are silenced in its ticks (an inf compares and clips as it is)."""
 
-    def __init__(self, task, root):
+    def __init__(self, task, root, strict: bool = False):
         self.task = task
         self.root = root
+        self.strict = strict
         sites = [leaf for leaf in leaves(root) if isinstance(leaf, Leaf)]
         self.site_of = {id(leaf): i for i, leaf in enumerate(sites)}
         self.history = HistoryFeatures([(leaf.node, leaf.args) for leaf in sites])
-        self.last_status = None
+        self.last_status: Status | None = None
 
     def reset(self):
         self.history.reset()
 
     def value(self, obs) -> np.ndarray:
         """The tick's policy value: logits (discrete) or the unclipped action vector."""
-        inputs = self.task.input_values(obs)
-        t = Tick(inputs, self.history.step(inputs), self.site_of)
-        self.last_status = tick(self.root, t)
+        if self.strict:
+            with np.errstate(all="ignore"):
+                t = self._tick(obs)
+            if t.action is not None and np.isnan(t.action).any():
+                assert t.actor is not None  # set with the action
+                raise nan_error(t.actor, t.arg_cache[id(t.actor)])
+        else:
+            t = self._tick(obs)
         if t.action is None:
             return self.task.action.default_value()
         return t.action
+
+    def _tick(self, obs) -> Tick:
+        inputs = self.task.input_values(obs)
+        t = Tick(inputs, self.history.step(inputs), self.site_of, self.strict)
+        self.last_status = tick(self.root, t)
+        return t
 
     def act(self, obs):
         action = self.task.action.to_env(self.value(obs))
@@ -111,9 +151,18 @@ class BatchTick:
     and (when counting) how many rows each node ran for."""
 
     def __init__(
-        self, inputs: dict, history: dict, site_of: dict, batch: int, default: np.ndarray, counts: dict | None, params: dict | None = None
+        self,
+        inputs: dict,
+        history: dict,
+        site_of: dict,
+        batch: int,
+        default: np.ndarray,
+        counts: dict | None,
+        params: dict | None = None,
+        strict: bool = False,
     ):
         self.inputs, self.history, self.site_of, self.batch = inputs, history, site_of, batch
+        self.strict = strict  # a NaN that a row's tick reads raises (see BatchPolicy)
         self.action = np.repeat(np.asarray(default, dtype=np.float64)[None], batch, 0)
         self.acted = np.zeros(batch, dtype=bool)
         self.counts = counts
@@ -137,6 +186,18 @@ class BatchTick:
             self.values[key] = value
         return value
 
+    def nan_error(self, leaf: Leaf, row: int) -> RunError:
+        """The leaf gave NaN in batch row ``row``: its arguments there, computed again to
+        say whether they were NaN already (a constant argument has no batch axis)."""
+        from .expr import evaluate
+
+        shapes = dict(leaf.node.args)
+        args = {}
+        for name, e in leaf.args.items():
+            value = np.asarray(evaluate(e, self.inputs))
+            args[name] = value[row] if value.ndim > len(shapes[name]) else value
+        return nan_error(leaf, args, int(row))
+
 
 def tick_batch(node, t: BatchTick, rows: np.ndarray) -> np.ndarray:
     """Tick ``node`` for the batch rows ``rows``; their statuses (SUCCESS / FAILURE)."""
@@ -155,9 +216,14 @@ def tick_batch(node, t: BatchTick, rows: np.ndarray) -> np.ndarray:
         return status
     value = t.leaf_value(node)[rows]
     if node.kind == "condition":
+        if t.strict and np.isnan(value).any():
+            raise t.nan_error(node, rows[np.isnan(value)][0])
         return np.where(value >= 0, SUCCESS, FAILURE).astype(np.int8)
     first = ~t.acted[rows]
-    t.action[rows[first]] = value[first]
+    chosen = value[first]
+    if t.strict and np.isnan(chosen).any():
+        raise t.nan_error(node, rows[first][np.isnan(chosen).reshape(len(chosen), -1).any(-1)][0])
+    t.action[rows[first]] = chosen
     t.acted[rows] = True
     return np.full(len(rows), SUCCESS, dtype=np.int8)
 
@@ -184,10 +250,12 @@ class BatchPolicy:
     [B, …] and the rows whose episodes are running; ``counts`` (when ``count``) as
     :class:`~btc.runtime.train.prune.CountingPolicy` keeps them.  With ``population``
     each row may run another tree of the same shape (``load(row, tree)``: the same
-    structure and nodes, its own parameters), as polishing's candidates are."""
+    structure and nodes, its own parameters), as polishing's candidates are.  ``strict``
+    as :class:`TreePolicy`'s: a NaN a row's tick reads raises, its ``row`` named."""
 
-    def __init__(self, task, root, batch: int, count: bool = False, population: bool = False):
+    def __init__(self, task, root, batch: int, count: bool = False, population: bool = False, strict: bool = False):
         self.task, self.root, self.batch = task, root, batch
+        self.strict = strict
         sites = [leaf for leaf in leaves(root) if isinstance(leaf, Leaf)]
         self.sites = sites
         self.site_of = {id(leaf): i for i, leaf in enumerate(sites)}
@@ -215,9 +283,17 @@ class BatchPolicy:
 
     def act(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """The environment actions of ``rows`` (an array, one per row)."""
-        inputs = self.task.input_values(obs)
-        default = self.task.action.default_value()
-        t = BatchTick(inputs, self.history.step(inputs), self.site_of, self.batch, default, self.counts, self.params)
-        tick_batch(self.root, t, rows)
+        if self.strict:
+            with np.errstate(all="ignore"):
+                t = self._tick(obs, rows)
+        else:
+            t = self._tick(obs, rows)
         self.ticks += len(rows)
         return self.task.action.to_env(t.action[rows])
+
+    def _tick(self, obs: np.ndarray, rows: np.ndarray) -> BatchTick:
+        inputs = self.task.input_values(obs)
+        default = self.task.action.default_value()
+        t = BatchTick(inputs, self.history.step(inputs), self.site_of, self.batch, default, self.counts, self.params, self.strict)
+        tick_batch(self.root, t, rows)
+        return t

@@ -36,6 +36,7 @@ class Leaf:
     node: NodeInstance
     args: dict  # name -> Expr over task inputs, in the node's argument order
     params: dict = field(default_factory=dict)  # name -> np.ndarray
+    where: object = field(default=None, repr=False)  # the call's place in a tree block (a compiler Span), for reports
 
     @property
     def kind(self) -> str:

@@ -317,3 +317,40 @@ def test_an_observation_of_another_shape_than_its_space_is_the_environments_erro
         r = invoke(*args)
         assert r.exit_code == 1, r.output
         assert r.output.endswith(expected) and "internal error" not in r.output
+
+
+NAN_TREES = {
+    # an action that is inf - inf once |theta_dot| passes 1.8: at step 4 of the episodes from seeds 0 and 1
+    "action": (
+        'task p {\n    env     = gym("Pendulum-v1")\n    input s = obs as [cos_theta, sin_theta, theta_dot]\n}\n'
+        "action boom(s: vec) {\n    return [s[2] * 1e308 - s[2] * 1e308 + 2]\n}\n"
+        "tree t {\n    boom(s)\n}\n",
+        "t.bt:9:5: error: action 'boom' gave nan at step 4 of the episode from reset(seed = {seed})",
+        "        boom(s)\n        ^~~~~~~",
+    ),
+    # a condition that is 0/0 at every state
+    "condition": (
+        (EXAMPLES / "cartpole_hand.bt").read_text().split("tree ")[0]
+        + "condition odd(x: vec) {\n    return (x[0] - x[0]) / (x[0] - x[0])\n}\n"
+        + "tree t {\n    fallback {\n        odd(x)\n        constant(a = [1, 0])\n    }\n}\n",
+        "t.bt:14:9: error: condition 'odd' gave nan at step 1 of the episode from reset(seed = {seed})",
+        "            odd(x)\n            ^~~~~~",
+    ),
+}
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # numpy's 0/0 and overflow warnings stay in the tick
+@pytest.mark.parametrize("kind", sorted(NAN_TREES))
+@pytest.mark.parametrize("episodes", ["1", "3"])  # the one-episode interpreter, and the batched one (runtime/batch.py)
+def test_a_node_that_gives_nan_stops_eval_with_an_error_at_the_node(tmp_path, monkeypatch, kind, episodes):
+    """Found by a probe: a tree whose node gave NaN printed numpy's RuntimeWarnings and a
+    score of nan ± nan with exit status 0; eval stops at the node's call in the tree,
+    naming the step and the episode's seed, and exits 1."""
+    text, first, caret = NAN_TREES[kind]
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "t.bt").write_text(text)
+    for seed in ("0", "1"):
+        r = invoke("eval", "t.bt", "-n", episodes, "--seed", seed)
+        assert r.exit_code == 1, r.output
+        hint = "check its body for a 0/0, inf - inf, 0 * inf, or a log or sqrt of a negative number that this state reaches, and its parameters"
+        assert r.output == f"{first.format(seed=seed)}; {hint}\n{caret}\n"

@@ -294,3 +294,69 @@ def test_population_scores_are_each_trees_own():
     for tree, score in zip(candidates, got):
         want = run_episodes(TreePolicy(p.task, tree), p.task, 3, seed=100, batch=False)
         assert (score.returns, score.lengths, score.mean) == (want.returns, want.lengths, want.mean)
+
+
+# ---- strict policies (btc eval's): a NaN the tick reads is an error at its node -----------
+
+NAN_CONDITION = (
+    CARTPOLE
+    + """
+tree t {
+    fallback {
+        affine(x, w = [1, 0, 0, 0], b = 0)
+        constant(a = [1, 0])
+    }
+}
+"""
+)
+
+
+def test_a_strict_policy_names_the_node_whose_argument_is_nan_in_either_interpreter():
+    """An observation that holds NaN is the environment's doing: the node that reads it
+    says its argument was NaN already; the batched policy names the row."""
+    from btc.runtime.task import RunError
+
+    p = load_text(NAN_CONDITION, "t.bt")
+    root = p.trees[0].root
+    bad = np.array([np.nan, 0.0, 0.0, 0.0])
+    with pytest.raises(RunError) as one:
+        TreePolicy(p.task, root, strict=True).value(bad)
+    batched = BatchPolicy(p.task, root, 3, strict=True)
+    batched.reset(np.arange(3))
+    with pytest.raises(RunError) as many:
+        batched.act(np.stack([np.zeros(4), bad, bad]), np.arange(3))
+    for e in (one.value, many.value):
+        assert (
+            e.message
+            == "condition 'affine' got nan in its argument 'x'; the observation holds nan: check the environment and the task's inputs"
+        )
+        assert (e.where.line, e.where.col) == (11, 9)  # the call in the tree block
+    assert (one.value.row, many.value.row) == (None, 1)
+    assert TreePolicy(p.task, root).act(bad) == 0  # not strict (training's): NaN fails the condition, as ever
+
+
+def test_a_strict_evaluation_scores_a_finite_tree_exactly_as_before():
+    text = CARTPOLE + "tree t {\n    fallback {\n        affine(x, w = [0.1, 0.5, 10, 2], b = 0)\n        constant(a = [1, 0])\n    }\n}\n"
+    p = load_text(text, "t.bt")
+    root = p.trees[0].root
+    for batch in (False, True):
+        strict = run_episodes(TreePolicy(p.task, root, strict=True), p.task, 8, seed=5, batch=batch)
+        plain = run_episodes(TreePolicy(p.task, root), p.task, 8, seed=5, batch=batch)
+        assert strict.returns == plain.returns and strict.lengths == plain.lengths
+
+
+def test_a_strict_batch_names_the_nan_argument_beside_a_constant_one():
+    """A constant argument has no batch axis (row 4 of it is no row): the row's own
+    argument is the one named."""
+    from btc.runtime.task import RunError
+
+    text = 'task p {\n    env     = gym("Pendulum-v1")\n    input s = obs\n}\n'
+    aim = "action aim(goal: vec, s: vec[len(goal)]) {\n    return [dot(goal, s)]\n}\n"
+    p = load_text(text + aim + "tree t {\n    aim([1, 0, 0], s)\n}\n", "p.bt")
+    batched = BatchPolicy(p.task, p.trees[0].root, 6, strict=True)
+    batched.reset(np.arange(6))
+    obs = np.zeros((6, 3))
+    obs[4, 1] = np.nan
+    with pytest.raises(RunError) as e:
+        batched.act(obs, np.arange(6))
+    assert e.value.row == 4 and e.value.what == "action 'aim' got nan in its argument 's'"
