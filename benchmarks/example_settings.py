@@ -1,6 +1,8 @@
 """What each example's synth settings buy: every example synthesized as written and with its
 synth block reduced to budgets and depth (search, finetune, polish, depth; every other
 setting at btc's default), on the same seeds, each final tree scored by the hard tree.
+The variant ``each`` synthesizes the example once per setting it keeps, with only that one
+back at its default ("without gamma"): what each setting buys on its own.
 
 A setting an example keeps must say in a comment what it buys; this is the measurement
 those comments quote.  ``--set KEY=VALUE`` applies to the reduced block only (a candidate
@@ -8,6 +10,7 @@ default tried on every example).
 
     python benchmarks/example_settings.py --seeds 3 --out benchmarks/results/example_settings.json
     python benchmarks/example_settings.py --examples acrobot,cartpole --seeds 1 --variants reduced
+    python benchmarks/example_settings.py --examples mountaincar --variants each --episodes 1000 --out F.json
     python benchmarks/example_settings.py --render benchmarks/results/example_settings.json
 """
 
@@ -45,6 +48,11 @@ def reduced(program, extra: dict) -> dict:
     return {**out, **extra}
 
 
+def kept_settings(program) -> list:
+    """The settings an example's synth block sets beyond budgets and depth, in SynthConfig's order."""
+    return list(reduced(program, {}))
+
+
 def parse_value(key: str, text: str):
     kind = type(getattr(btc.SynthConfig(), key, None))
     if kind is int:
@@ -57,7 +65,13 @@ def parse_value(key: str, text: str):
 def run(example: str, variant: str, seed: int, episodes: int, extra: dict) -> dict:
     path = ROOT / "examples" / f"{example}.bt"
     program = btc.load(path)
-    settings = reduced(program, extra) if variant == "reduced" else {}
+    if variant == "reduced":
+        settings = reduced(program, extra)
+    elif variant.startswith("without "):
+        key = variant.removeprefix("without ")
+        settings = {key: getattr(btc.SynthConfig(), key)}
+    else:
+        settings = {}
     result = btc.synthesize(program, seed=seed, eval_episodes=episodes, **settings)
     return dict(
         example=example,
@@ -135,15 +149,16 @@ def main(argv=None) -> None:
         print(render(data))
         return
     unknown = set(args.examples) - set(EXAMPLES)
-    if unknown or not set(args.variants) <= {"as written", "reduced"}:
-        raise SystemExit(f"examples: {', '.join(EXAMPLES)}; variants: as written, reduced")
+    if unknown or not all(v in ("as written", "reduced", "each") or v.startswith("without ") for v in args.variants):
+        raise SystemExit(f"examples: {', '.join(EXAMPLES)}; variants: as written, reduced, each, without SETTING")
     extra = {k: parse_value(k, v) for k, v in (kv.split("=", 1) for kv in args.set)}
     command = " ".join(["python benchmarks/example_settings.py", *(sys.argv[1:] if argv is None else argv)])
     data = {"machine": f"{cpu()}, Python {platform.python_version()}", "episodes": args.episodes, "rows": []}
     if args.out and args.out.exists():
         data = json.loads(args.out.read_text())
     for example in args.examples:
-        for variant in args.variants:
+        each = [f"without {key}" for key in kept_settings(btc.load(ROOT / "examples" / f"{example}.bt"))]
+        for variant in (v for given in args.variants for v in (each if given == "each" else [given])):
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 row = run(example, variant, seed, args.episodes, extra) | {"command": command}
                 print(f"{example} [{row['variant']}] seed {seed}: {row['mean']:.2f} ± {row['std']:.2f}", file=sys.stderr)
