@@ -10,7 +10,7 @@ from btc.runtime.task import Task
 from btc.runtime.tree import Fallback, Leaf, Sequence
 
 from . import ast
-from ._exprs import ExprChecker, Scope, component_reads, constant, describe, suggest
+from ._exprs import LIBRARY, ExprChecker, Library, Scope, component_reads, constant, describe, suggest
 from ._nodes import NodeTemplate
 from ._source import CompileError
 
@@ -65,7 +65,7 @@ def call_site(call: ast.Call, task: Task, templates: dict):
     params = {}
     for key, kw in given_params.items():
         spec = node.param(key)
-        value = constant(kw.value, f"parameter '{key}'")
+        value = constant(kw.value, f"parameter '{key}' (a constant: numbers, constants and functions of them)", LIBRARY.get() or Library())
         try:
             params[key] = np.broadcast_to(value, spec.shape).astype(np.float64).copy()
         except ValueError:

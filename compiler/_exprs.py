@@ -344,6 +344,11 @@ class ExprChecker:
             from ._skill_check import skill_call
 
             return skill_call(self, node, self.scope.library.skills[fn], self.scope.library.skill_nets)
+        if not self.scope.functions and (fn in ir.FUNCTIONS or fn in self.scope.library.functions):
+            raise CompileError(
+                node.func.span,
+                f"'{fn}' cannot be called in {self.scope.what}, which is written with numbers and arithmetic on them: write the value itself",
+            )
         if fn not in ir.FUNCTIONS or not self.scope.functions:
             library = [*self.scope.library.functions, *self.scope.library.skills]
             known = ", ".join(sorted(ir.FUNCTIONS) + list(HISTORY_OPS) + library)

@@ -179,7 +179,7 @@ class NodeTemplate:
         if init is None:
             return Normal(0.0, 0.1)
         if isinstance(init, ast.ValueInit):
-            value = constant(init.value, f"the initial value of '{p.name.id}'")
+            value = constant(init.value, f"the initial value of '{p.name.id}'", self.library)
             try:
                 np.broadcast_to(value, shape)
             except ValueError:
@@ -191,7 +191,7 @@ class NodeTemplate:
         fn = call.func.id
         if fn not in ("normal", "uniform") or len(call.args) != 2 or call.keywords:
             raise CompileError(call.span, "a random initialiser is normal(mean, std) or uniform(low, high)")
-        a, b = (float(constant(arg, "an initialiser's argument")) for arg in call.args)
+        a, b = (float(constant(arg, "an initialiser's argument", self.library)) for arg in call.args)
         if fn == "normal":
             if b < 0:
                 raise CompileError(call.args[1].span, "a standard deviation must be >= 0")

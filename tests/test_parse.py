@@ -156,3 +156,22 @@ def test_grammar_alternatives_between_node_kinds():
     program = load(str(EXAMPLES / "pendulum.bt"))
     names = [p.node.name for p in program.grammar.rules["Act"]]
     assert names == ["constant", "pid"]
+
+
+def test_parameter_values_are_constant_expressions():
+    """Found by a probe: ``constant(a = [exp(1), 0])`` in a tree said "unknown function
+    'exp'; did you mean 'exp'?"; a parameter's value (in a tree, a grammar or its `=`
+    initialiser) is a constant expression, as a `const`'s."""
+    text = (
+        TASK
+        + "const g = 2\nfunction sq(v) { return v * v }\n"
+        + "action k() { param a: act = [exp(0), g]  param b: real ~ normal(0, 1 / sqrt(4))  return a + b }\n"
+        + "grammar { BT := constant(a = [sq(g), 0]) | k() }\n"
+        + "tree t { constant(a = [exp(1), sq(g) - g]) }\n"
+    )
+    program = load_text(text)
+    assert program.trees[0].root.params["a"].tolist() == [np.exp(1), 2.0]
+    first, second = program.grammar.rules["BT"]
+    assert first.init["a"].tolist() == [4.0, 0.0]
+    second = second.node
+    assert second.param("a").init.value.tolist() == [1.0, 2.0] and second.param("b").init.std == 0.5
