@@ -55,21 +55,30 @@ class DictValue:
     name: str
     fields: dict  # key -> ir.Expr over the flat observation vector
     unreadable: dict = field(default_factory=dict)  # key -> what it holds, for a key no expression can read (text)
+    readable: str = "Box and Discrete"  # what the readable keys are, for that error
 
     def field(self, key: ast.String) -> ir.Expr:
         value = self.fields.get(key.value)
         if value is None and key.value in self.unreadable:
             listed = ", ".join(f'"{k}"' for k in self.fields)
+            instead = f"read one of its {self.readable} keys instead, {listed}" if listed else f"it has no {self.readable} key"
             raise CompileError(
-                key.span,
-                f"key \"{key.value}\" of '{self.name}' is {self.unreadable[key.value]}, which btc cannot read: "
-                f"read one of its Box and Discrete keys instead, {listed}",
+                key.span, f"key \"{key.value}\" of '{self.name}' is {self.unreadable[key.value]}, which btc cannot read: {instead}"
             )
         if value is None:
             listed = ", ".join(f'"{k}"' for k in self.fields)
             keys = f"its keys are {listed}" if self.fields else "it has none"
             raise CompileError(key.span, f"'{self.name}' has no key \"{key.value}\"" + (suggest(key.value, self.fields) or f"; {keys}"))
         return value
+
+
+def info_value(info: dict) -> DictValue:
+    """What ``info`` denotes in a report or a skill's reward: a step's numeric keys, each
+    read as ``info.KEY``; its other keys are named with what they hold, not as missing."""
+    from btc.runtime.skills import numeric_info, unreadable_info
+
+    keys = {k: ir.Ref(shape, "info." + k, "info") for k, shape in numeric_info(info).items()}
+    return DictValue("info", keys, unreadable_info(info), readable="numeric")
 
 
 @dataclass(eq=False)

@@ -18,7 +18,7 @@ from btc.runtime import expr as ir
 from btc.runtime.skills import SkillError, SkillSpec, numeric_info
 
 from . import ast
-from ._exprs import DictValue, ExprChecker, Scope, constant, describe, suggest
+from ._exprs import ExprChecker, Scope, constant, describe, info_value, suggest
 from ._source import CompileError, slice_text
 from ._task_check import _env
 
@@ -77,6 +77,7 @@ def check_skill(block: ast.SkillBlock, base_dir: str) -> tuple:
     low, high = np.asarray(act_space.low, dtype=np.float64), np.asarray(act_space.high, dtype=np.float64)
     reward_node = settings["reward"].value
     reward = _reward(reward_node, name, obs_shape, len(low), info)
+    shapes = numeric_info(info)
     written = _string(settings.get("dir"), DEFAULT_DIR)
     spec = SkillSpec(
         name=name,
@@ -90,7 +91,7 @@ def check_skill(block: ast.SkillBlock, base_dir: str) -> tuple:
         high=high,
         reward=reward,
         reward_text=slice_text(reward_node.span.source, reward_node.span),
-        info_keys=tuple((k, info[k]) for k in sorted(_info_read(reward))),
+        info_keys=tuple((k, shapes[k]) for k in sorted(_info_read(reward))),
         hidden=_policy(settings.get("policy")),
         steps=_whole(settings.get("steps"), DEFAULT_STEPS, MIN_STEPS, "steps"),
         seed=_whole(settings.get("seed"), 0, 0, "seed"),
@@ -105,8 +106,7 @@ def _info_read(reward: ir.Expr) -> set:
 
 
 def _first_info(env, env_id: str, node) -> dict:
-    """The numeric keys of the info of one step from a reset (the action: zeros, clipped
-    to the bounds), with their shapes."""
+    """The info of one step from a reset (the action: zeros, clipped to the bounds)."""
     try:
         env.reset(seed=0)
         action = env.action_space.sample()
@@ -115,17 +115,18 @@ def _first_info(env, env_id: str, node) -> dict:
         info = env.step(action)[4]
     except Exception as e:  # gymnasium environments raise anything
         raise CompileError(node.span, f"gym('{env_id}') fails in its first reset or step ({type(e).__name__}: {e})") from None
-    return numeric_info(info)
+    return info
 
 
 def _reward(node, name: str, obs_shape: tuple, n_act: int, info: dict) -> ir.Expr:
-    keys = {k: ir.Ref(shape, "info." + k, "info") for k, shape in info.items()}
+    read = info_value(info)
+    keys = read.fields
     values: dict = {
         "obs": ir.Ref(obs_shape, "obs", "obs"),
         "next_obs": ir.Ref(obs_shape, "next_obs", "obs"),
         "act": ir.Ref((n_act,), "act", "act"),
         "reward": ir.Ref((), "reward", "reward"),
-        "info": DictValue("info", keys),
+        "info": read,
     }
     for key, ref in keys.items():
         if key.isidentifier() and key not in values:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from btc.runtime import expr as ir
-from btc.runtime.task import ActionSpace, Input, ObsField, Report, SuccessRule, Task, keyed
+from btc.runtime.task import ActionSpace, Input, ObsField, Report, SuccessRule, Task, info_array, keyed
 
 from . import ast
-from ._exprs import DictValue, ExprChecker, Scope, component_reads, constant, describe, describe_obs, suggest
+from ._exprs import DictValue, ExprChecker, Scope, component_reads, constant, describe, describe_obs, info_value, suggest
 from ._source import CompileError
 
 
@@ -74,12 +74,9 @@ EPISODE_VALUES = ("episode_return", "episode_length")  # what a report reads bes
 
 
 def _step_info(env, env_id: str, span) -> dict:
-    """The numeric keys of the info of one step from a reset (the action: zeros, clipped
-    to the bounds, or the first discrete action), with their shapes: what a report may
-    read."""
+    """The info of one step from a reset (the action: zeros, clipped to the bounds, or the
+    first discrete action): what a report may read."""
     from gymnasium import spaces
-
-    from btc.runtime.skills import numeric_info
 
     try:
         env.reset(seed=0)
@@ -90,18 +87,18 @@ def _step_info(env, env_id: str, span) -> dict:
         info = env.step(action)[4]
     except Exception as e:  # gymnasium environments raise anything
         raise CompileError(span, f"gym('{env_id}') fails in its first reset or step ({type(e).__name__}: {e})") from None
-    return numeric_info(info)
+    return info
 
 
 def _reports(block: ast.TaskBlock, obs_shape: tuple, fields: tuple, inputs: list, info: dict, unreadable: dict) -> tuple:
     """``report NAME = EXPR`` lines: reals over the last observation (``obs``, the
     inputs), the last step's info (``info["KEY"]`` or the bare key) and
     ``episode_return``, ``episode_length``."""
-    keys = {k: ir.Ref(shape, "info." + k, "info") for k, shape in info.items()}
     values: dict = {"obs": obs_value(obs_shape, fields, unreadable)}
     values.update({i.name: i.expr for i in inputs})
     values.update({name: ir.Ref((), name, "episode") for name in EPISODE_VALUES})
-    values["info"] = DictValue("info", keys)
+    values["info"] = info_value(info)
+    keys = values["info"].fields
     for key, ref in keys.items():
         if key.isidentifier() and key not in values:
             values[key] = ref
@@ -114,7 +111,7 @@ def _reports(block: ast.TaskBlock, obs_shape: tuple, fields: tuple, inputs: list
         if expr.shape != ():
             raise CompileError(decl.expr.span, f"a report is a real; this is {describe(expr.shape)}")
         read = sorted({n[len("info.") :] for kind, n in ir.refs(expr) if kind == "info"})
-        reports.append(Report(name, expr, tuple((k, info[k]) for k in read), decl.expr.span))
+        reports.append(Report(name, expr, tuple((k, keys[k].shape) for k in read), decl.expr.span))
     return tuple(reports)
 
 
@@ -481,8 +478,11 @@ def check_env_override(task: Task, env: str) -> Task:
     for key, (report, shape) in read.items():
         if key not in info:
             raise CompileError(span, f"{env_id}'s step returns no info['{key}'], which report '{report}' reads")
-        if info[key] != tuple(shape):
+        value = info_array(info[key])
+        if isinstance(value, str):
+            raise CompileError(span, f"{env_id}'s info['{key}'] is {value}, which btc cannot read, but report '{report}' reads it")
+        if value.shape != tuple(shape):
             raise CompileError(
-                span, f"{env_id}'s info['{key}'] is {describe(info[key])}, but report '{report}' reads {describe(tuple(shape))}"
+                span, f"{env_id}'s info['{key}'] is {describe(value.shape)}, but report '{report}' reads {describe(tuple(shape))}"
             )
     return dataclasses.replace(task, env_id=env_id, env_kwargs=kwargs, step_limit=step_limit)

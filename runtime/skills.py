@@ -27,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 from .expr import NUMPY, Expr, evaluate
+from .task import info_array
 
 FORMAT = "btc-skill/1"  # the manifest's format; a reader refuses any other
 OBS_EPS = 1e-8  # the observation normaliser: (x - mean) / sqrt(var + OBS_EPS), clipped to ±OBS_CLIP
@@ -205,7 +206,9 @@ class DeclaredReward(gym.Wrapper):
         for key, shape in spec.info_keys:
             if key not in info:
                 raise SkillError(f"{spec.env_id}'s step returned no info['{key}'], which the reward of skill '{spec.name}' reads")
-            value = np.asarray(info[key], dtype=np.float64)
+            value = info_array(info[key])
+            if isinstance(value, str):
+                raise SkillError(f"{spec.env_id}'s info['{key}'] is {value} in this step, which the reward of skill '{spec.name}' reads")
             if value.shape != tuple(shape):
                 raise SkillError(f"{spec.env_id}'s info['{key}'] has shape {value.shape} in this step, {tuple(shape)} in the first")
             values["info." + key] = value
@@ -217,17 +220,15 @@ class DeclaredReward(gym.Wrapper):
 def numeric_info(info: dict) -> dict:
     """The keys of a step's info that a reward may read: numbers and numeric arrays of
     rank ≤ 2 (with their shapes)."""
-    out: dict = {}
-    for key, value in info.items():
-        if not isinstance(key, str) or isinstance(value, str):
-            continue
-        try:
-            array = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            continue
-        if array.ndim <= 2:
-            out[key] = tuple(array.shape)
-    return out
+    read = {key: info_array(value) for key, value in info.items() if isinstance(key, str)}
+    return {key: tuple(a.shape) for key, a in read.items() if not isinstance(a, str)}
+
+
+def unreadable_info(info: dict) -> dict:
+    """The keys of a step's info that :func:`numeric_info` leaves out, each with what it
+    holds (text, a dictionary): an error names it, not "no key"."""
+    read = {key: info_array(value) for key, value in info.items() if isinstance(key, str)}
+    return {key: a for key, a in read.items() if isinstance(a, str)}
 
 
 def read_manifest(spec: SkillSpec) -> dict:

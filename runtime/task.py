@@ -51,6 +51,20 @@ class RunError(Exception):
         return self.message
 
 
+def info_array(value: Any) -> np.ndarray | str:
+    """A step's info value as the floats btc reads (a number, a vector or a matrix), or
+    what it holds where it is none of these, for an error to say."""
+    if isinstance(value, str):
+        return f"text ({value if len(value) <= 20 else value[:20] + '…'!r})"
+    if value is None or isinstance(value, dict):
+        return "None" if value is None else "a dictionary"
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return f"a {type(value).__name__} that is not an array of numbers"
+    return array if array.ndim <= 2 else f"a {array.ndim}-D array (shape {array.shape})"
+
+
 @dataclass(frozen=True)
 class ObsField:
     """One part of an observation that is not a Box, as the task reads it: a key of a
@@ -168,7 +182,13 @@ class Report:
                     hint,
                     self.where,
                 )
-            value = np.asarray(info[key], dtype=np.float64)
+            value = info_array(info[key])
+            if isinstance(value, str):
+                raise RunError(
+                    f"report '{self.name}' reads info[\"{key}\"], which is {value} at the last step (step {episode_length:,})",
+                    "btc reads info values that are numbers, vectors or matrices: read a key that holds one at every step",
+                    self.where,
+                )
             if value.shape != tuple(shape):
                 raise RunError(
                     f"report '{self.name}' reads info[\"{key}\"] of shape {tuple(shape)}, but the last step (step {episode_length:,}) "

@@ -354,3 +354,72 @@ def test_a_node_that_gives_nan_stops_eval_with_an_error_at_the_node(tmp_path, mo
         assert r.exit_code == 1, r.output
         hint = "check its body for a 0/0, inf - inf, 0 * inf, or a log or sqrt of a negative number that this state reaches, and its parameters"
         assert r.output == f"{first.format(seed=seed)}; {hint}\n{caret}\n"
+
+
+class _TextInfo(gym.Env):
+    """Episodes (5 steps) whose info holds text, a dictionary, and "late", a number that is
+    text from step 3 on."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,))
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(2, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        info = {"gauge": 1.0, "name": "abc", "stats": {"a": 1.0}, "late": 1.0 if self.t < 3 else "abc"}
+        return np.zeros(2, dtype=np.float32), 1.0, False, False, info
+
+
+gym.register("btc-test/TextInfo-v0", entry_point=_TextInfo, max_episode_steps=5)
+
+
+class _TextGauge(_TextInfo):
+    def step(self, action):
+        return np.zeros(2, dtype=np.float32), 1.0, False, False, {"gauge": "x"}
+
+
+gym.register("btc-test/TextGauge-v0", entry_point=_TextGauge, max_episode_steps=5)
+
+
+@pytest.mark.parametrize(("key", "holds"), [("name", "text ('abc')"), ("stats", "a dictionary")])
+def test_an_info_key_that_is_not_a_number_is_named_so(key, holds):
+    """Found by a probe: reading an info key whose value is text or a dictionary said
+    'info' had no such key, in a report and in a skill's reward alike."""
+    from btc.compiler import CompileError, load_text
+
+    report = f'task t {{\n    env     = gym("btc-test/TextInfo-v0")\n    input x = obs\n    report  g = info["{key}"]\n}}\n'
+    skill = f'skill s {{\n    env    = gym("btc-test/TextInfo-v0")\n    reward = info["{key}"]\n}}\n'
+    for text, line, col in ((report, 4, 22), (skill, 3, 19)):
+        with pytest.raises(CompileError) as e:
+            load_text(text, "info.bt")
+        source = text.split("\n")[line - 1]
+        assert e.value.report() == (
+            f"info.bt:{line}:{col}: error: key \"{key}\" of 'info' is {holds}, which btc cannot read:"
+            f' read one of its numeric keys instead, "gauge", "late"\n    {source}\n    {" " * (col - 1)}^{"~" * (len(key) + 1)}'
+        )
+
+
+def test_a_reports_info_key_that_turns_to_text_is_an_error_at_the_report(tmp_path):
+    """Its first step's info["late"] is a number (so the file checks), its last step's is
+    text: an error at the report, one episode at a time and side by side, and with --env."""
+    path = tmp_path / "late.bt"
+    path.write_text(
+        'task t {\n    env     = gym("btc-test/TextInfo-v0")\n    input x = obs\n    report  g = info["late"]\n}\ntree t { constant() }\n'
+    )
+    for episodes in ("1", "3"):
+        r = invoke("eval", str(path), "-n", episodes)
+        assert r.exit_code == 1
+        assert r.output == (
+            f"{path}:4:17: error: report 'g' reads info[\"late\"], which is text ('abc') at the last step (step 5) in the episode from"
+            " reset(seed = 0); btc reads info values that are numbers, vectors or matrices: read a key that holds one at every step\n"
+            '        report  g = info["late"]\n'
+            "                    ^~~~~~~~~~~~\n"
+        )
+    path.write_text(path.read_text().replace('info["late"]', 'info["gauge"]'))
+    r = invoke("eval", str(path), "-n", "1", "--env", "btc-test/TextGauge-v0")
+    assert r.exit_code == 1
+    assert r.output == "btc: error: btc-test/TextGauge-v0's info['gauge'] is text ('x'), which btc cannot read, but report 'g' reads it\n"
