@@ -278,6 +278,8 @@ def _non_finite_error(failure, path: str) -> CompileError:
     hint = "; check the node's body for a division, log, sqrt or exp that the states reach, or bound its parameters"
     if node is None:
         hint = "; check the task's inputs and the environment"
+        if failure.what.startswith("the environment returned"):
+            hint = "; its steps must return numbers: fix the environment"
     return CompileError(None if node is None else node.where, failure.message() + hint, path=path)
 
 

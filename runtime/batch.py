@@ -12,12 +12,13 @@ candidates: one structure, a parameter vector each), each row running its own tr
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .cycles import CycleWatch, watchable
-from .evaluate import Score, episodes_score
+from .evaluate import Score, episodes_score, reward_error
 from .task import RunError
 from .tick import BatchPolicy
 
@@ -50,7 +51,7 @@ def _run_jobs(
     without the simulator (runtime/cycles.py; ``cycles`` false plays every step); with ``count``, its played-out ticks count
     in ``policy.ticks`` but not in the nodes' counts, since they repeat ticks already
     counted (pruning asks only which nodes never ran); ``strict``: a NaN in a tick raises
-    (:class:`~.tick.BatchPolicy`), naming the episode and step."""
+    (:class:`~.tick.BatchPolicy`), naming the episode and step, and so does a NaN reward."""
     width = max(1, min(width, len(jobs)))
     policy = BatchPolicy(task, root, width, count=count, population=trees is not None, strict=strict)
     reports = getattr(task, "reports", ())
@@ -90,6 +91,8 @@ def _run_jobs(
             for slot, action in zip(rows.tolist(), actions):
                 r = results[int(job[slot])]
                 obs[slot], reward, terminated, truncated, info = envs[slot].step(int(action) if task.action.discrete else action)
+                if strict and math.isnan(reward):
+                    raise reward_error(jobs[int(job[slot])][1], r.length + 1)
                 r.total += float(reward)
                 r.length += 1
                 if watches is not None and not (terminated or truncated):

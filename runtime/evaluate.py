@@ -3,6 +3,7 @@ and the task's ``report`` metrics (each a real per episode, from its end)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,6 +72,12 @@ class Score:
         return ", ".join(f"{name} {m:.2f} ± {s:.2f}" for name in self.metrics for m, s in [self.metric(name)] if self.metrics[name])
 
 
+def reward_error(seed: int, step: int) -> RunError:
+    """A strict evaluation's NaN reward: every return it enters is NaN, and the score."""
+    what = "the environment returned a reward of nan"
+    return RunError(what, "its step must return a number: fix the environment's reward").during(seed, step)
+
+
 def pooled(runs: list) -> Score:
     """One Score of several Scores' episodes (their returns and lengths in order)."""
     returns = [r for run in runs for r in run.returns]
@@ -110,7 +117,8 @@ def run_episodes(
     comes back to an earlier state of a MiniGrid environment has entered a cycle: the rest
     is played out without the simulator, to the same return, length and reports
     (runtime/cycles.py; ``cycles`` false plays every step), and ``max_steps`` and
-    ``Score.steps`` count the steps simulated."""
+    ``Score.steps`` count the steps simulated.  A strict policy's evaluation stops at a
+    NaN reward (:func:`reward_error`)."""
     from .cycles import CycleWatch, watchable
     from .tick import TreePolicy, batchable
 
@@ -125,6 +133,7 @@ def run_episodes(
     reports = getattr(task, "reports", ())
     metrics: dict = {r.name: [] for r in reports}
     taken = cut = 0
+    strict = getattr(policy, "strict", False)
     try:
         for i in range(episodes):
             if max_steps is not None and taken >= max_steps:
@@ -143,6 +152,8 @@ def run_episodes(
                 except RunError as e:
                     raise e.during(seed + i, length + 1) from None
                 obs, reward, terminated, truncated, info = env.step(action)
+                if strict and math.isnan(reward):
+                    raise reward_error(seed + i, length + 1)
                 total += float(reward)
                 length += 1
                 taken += 1

@@ -423,3 +423,37 @@ def test_a_reports_info_key_that_turns_to_text_is_an_error_at_the_report(tmp_pat
     r = invoke("eval", str(path), "-n", "1", "--env", "btc-test/TextGauge-v0")
     assert r.exit_code == 1
     assert r.output == "btc: error: btc-test/TextGauge-v0's info['gauge'] is text ('x'), which btc cannot read, but report 'g' reads it\n"
+
+
+class _NaNReward(gym.Env):
+    """Episodes (5 steps) whose third step's reward is NaN where the seed is odd."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t, self.odd = 0, seed is not None and seed % 2 == 1
+        return np.zeros(2, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.zeros(2, dtype=np.float32), np.nan if self.odd and self.t == 3 else 1.0, False, False, {}
+
+
+gym.register("btc-test/NaNReward-v0", entry_point=_NaNReward, max_episode_steps=5)
+NAN_REWARD = 'task t {\n    env     = gym("btc-test/NaNReward-v0")\n    input x = obs\n}\n'
+
+
+@pytest.mark.parametrize("args", [["-n", "1", "--seed", "1"], ["-n", "3"]])  # one at a time, and side by side
+def test_a_nan_reward_stops_eval_naming_the_step_and_the_episode(tmp_path, args):
+    """Found by a probe: an environment's NaN reward made btc eval print a score of nan, exit 0."""
+    path = tmp_path / "nan.bt"
+    path.write_text(NAN_REWARD + "tree t { constant() }\n")
+    assert invoke("eval", str(path), "-n", "1").output.startswith("t on btc-test/NaNReward-v0: 5.00 ± 0.00 over 1 episodes")
+    r = invoke("eval", str(path), *args)
+    assert r.exit_code == 1
+    assert r.output == (
+        "btc: error: the environment returned a reward of nan at step 3 of the episode from reset(seed = 1);"
+        " its step must return a number: fix the environment's reward\n"
+    )

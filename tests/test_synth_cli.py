@@ -240,3 +240,16 @@ def test_a_node_that_goes_nan_stops_synth_with_a_located_error_and_keeps_the_bes
     text = (out / "cartpole.bt").read_text()
     assert "# Stopped: the search stopped at environment step 24: condition 'shaky' gave nan on these states." in text
     assert load(str(out / "cartpole.bt")).trees
+
+
+def test_a_nan_reward_stops_synth_with_an_error_that_blames_the_environment(tmp_path):
+    from test_cli import NAN_REWARD
+
+    source = tmp_path / "nan.bt"
+    source.write_text(NAN_REWARD + "grammar {\n    BT := constant()\n}\n")
+    r = CliRunner().invoke(main, ["synth", str(source), "-o", str(tmp_path / "out"), "--search", "2000", "--finetune", "0"])
+    assert r.exit_code == 1
+    assert r.stderr.endswith(
+        f"{source}: error: the search stopped at environment step 16: the environment returned nan in its reward;"
+        " its steps must return numbers: fix the environment\n"
+    )
