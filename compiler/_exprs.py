@@ -125,8 +125,10 @@ class Scope:
         library: Library | None = None,
         components: dict | None = None,
         constant: bool = False,
+        elsewhere: dict | None = None,
     ):
         self.values = values
+        self.elsewhere = elsewhere or {}  # a name other places read -> where, for the message
         self.components = components or {}  # an input's component name -> how to read it, e.g. "x[0]"
         self.what = what
         self.history = history  # are integral/prev allowed here?
@@ -202,6 +204,8 @@ class ExprChecker:
                 f"unknown name '{node.id}' in {self.scope.what}; it is the name printed trees give"
                 f" {self.scope.components[node.id]}: write {self.scope.components[node.id]}",
             )
+        if value is None and node.id in self.scope.elsewhere:
+            raise CompileError(node.span, f"'{node.id}' cannot be read in {self.scope.what}: {self.scope.elsewhere[node.id]}")
         if value is None:
             known = list(self.scope.values) + (list(self.scope.library.consts) if self.scope.functions else [])
             raise NameMistake(node.span, f"unknown name '{node.id}' in {self.scope.what}" + suggest(node.id, known))

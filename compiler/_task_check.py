@@ -351,6 +351,19 @@ def _subset(node: ast.Call, space, env_id: str) -> tuple:
     return tuple(names), tuple(actions)
 
 
+NOT_IN_INPUTS = {
+    name: f"an input reads the observation ('obs') and the inputs declared before it, each tick; {what} is read by {where}"
+    for name, what, where in (
+        ("info", "the step's info", "a task's report and a skill's reward"),
+        ("act", "the action", "a skill's reward"),
+        ("reward", "the environment's reward", "a skill's reward"),
+        ("next_obs", "the next observation", "a skill's reward"),
+        ("episode_return", "the episode's return", "a task's report and its success"),
+        ("episode_length", "the episode's length", "a task's report"),
+    )
+}
+
+
 def _inputs(block: ast.TaskBlock, obs_shape: tuple, fields: tuple = (), unreadable: dict | None = None) -> list:
     values: dict = {"obs": obs_value(obs_shape, fields, unreadable)}
     inputs = []
@@ -358,7 +371,7 @@ def _inputs(block: ast.TaskBlock, obs_shape: tuple, fields: tuple = (), unreadab
         name = decl.name.id
         if name in values:
             raise CompileError(decl.name.span, f"duplicate definition of input '{name}'")
-        expr = ExprChecker(Scope(dict(values), f"input '{name}'")).check(decl.expr)
+        expr = ExprChecker(Scope(dict(values), f"input '{name}'", elsewhere=NOT_IN_INPUTS)).check(decl.expr)
         if len(expr.shape) > 1:
             raise CompileError(decl.expr.span, f"an input is a real or a vector; this is {describe(expr.shape)}")
         components = ()
