@@ -92,10 +92,10 @@ def run(example: str, variant: str, seed: int, episodes: int, extra: dict) -> di
 def render(data: dict) -> str:
     rows = data["rows"]
     lines = [
-        f"Example settings, each row's machine in its column; Python 3.11.7; the last run {data['date']}; hard-tree episodes per seed: {data['episodes']}.",
+        f"Example settings, each row's machine in its column; Python 3.11.7; the last run {data['date']}.",
         "",
-        "| example | synth block | machine | seeds | score (pooled) | per-seed means |",
-        "|---|---|---|---:|---|---|",
+        "| example | synth block | machine | seeds | hard-tree episodes per seed | score (pooled) | per-seed means |",
+        "|---|---|---|---:|---:|---|---|",
     ]
     keys = sorted(
         {(r["example"], r["variant"], machine_of(r)) for r in rows}, key=lambda k: (EXAMPLES.index(k[0]), k[1] != "as written", k[1], k[2])
@@ -109,7 +109,8 @@ def render(data: dict) -> str:
         means = ", ".join(f"{r['mean']:.2f}" for r in mine)
         label = variant.replace("reduced", "budgets + depth only")
         where = machine.removesuffix(", 2 cores")
-        lines.append(f"| {example} | {label} | {where} | {len(mine)} | {pooled.mean():.2f} ± {pooled.std():.2f} | {means} |")
+        episodes = "/".join(sorted({str(r["episodes"]) for r in mine}))
+        lines.append(f"| {example} | {label} | {where} | {len(mine)} | {episodes} | {pooled.mean():.2f} ± {pooled.std():.2f} | {means} |")
     commands = sorted({r["command"] for r in rows})
     lines += ["", "Commands:", "", *[f"    {c}" for c in commands]]
     return "\n".join(lines) + "\n"
