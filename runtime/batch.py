@@ -91,8 +91,8 @@ def _run_jobs(
             for slot, action in zip(rows.tolist(), actions):
                 r = results[int(job[slot])]
                 obs[slot], reward, terminated, truncated, info = envs[slot].step(int(action) if task.action.discrete else action)
-                if strict and math.isnan(reward):
-                    raise reward_error(jobs[int(job[slot])][1], r.length + 1)
+                if strict and not math.isfinite(reward):
+                    raise reward_error(reward, jobs[int(job[slot])][1], r.length + 1)
                 r.total += float(reward)
                 r.length += 1
                 if watches is not None and not (terminated or truncated):

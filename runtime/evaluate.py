@@ -72,10 +72,11 @@ class Score:
         return ", ".join(f"{name} {m:.2f} ± {s:.2f}" for name in self.metrics for m, s in [self.metric(name)] if self.metrics[name])
 
 
-def reward_error(seed: int, step: int) -> RunError:
-    """A strict evaluation's NaN reward: every return it enters is NaN, and the score."""
-    what = "the environment returned a reward of nan"
-    return RunError(what, "its step must return a number: fix the environment's reward").during(seed, step)
+def reward_error(reward: float, seed: int, step: int) -> RunError:
+    """A strict evaluation's NaN or infinite reward: every return it enters is NaN or
+    infinite, and the score with it."""
+    what = f"the environment returned a reward of {float(reward)}"
+    return RunError(what, "its step must return a finite number: fix the environment's reward").during(seed, step)
 
 
 def pooled(runs: list) -> Score:
@@ -118,7 +119,7 @@ def run_episodes(
     is played out without the simulator, to the same return, length and reports
     (runtime/cycles.py; ``cycles`` false plays every step), and ``max_steps`` and
     ``Score.steps`` count the steps simulated.  A strict policy's evaluation stops at a
-    NaN reward (:func:`reward_error`)."""
+    NaN or infinite reward (:func:`reward_error`)."""
     from .cycles import CycleWatch, watchable
     from .tick import TreePolicy, batchable
 
@@ -152,8 +153,8 @@ def run_episodes(
                 except RunError as e:
                     raise e.during(seed + i, length + 1) from None
                 obs, reward, terminated, truncated, info = env.step(action)
-                if strict and math.isnan(reward):
-                    raise reward_error(seed + i, length + 1)
+                if strict and not math.isfinite(reward):
+                    raise reward_error(reward, seed + i, length + 1)
                 total += float(reward)
                 length += 1
                 taken += 1

@@ -426,7 +426,10 @@ def test_a_reports_info_key_that_turns_to_text_is_an_error_at_the_report(tmp_pat
 
 
 class _NaNReward(gym.Env):
-    """Episodes (5 steps) whose third step's reward is NaN where the seed is odd."""
+    """Episodes (5 steps) whose third step's reward is NaN where the seed is odd (infinite
+    where the class says so)."""
+
+    bad = np.nan
 
     observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
     action_space = gym.spaces.Discrete(2)
@@ -438,10 +441,15 @@ class _NaNReward(gym.Env):
 
     def step(self, action):
         self.t += 1
-        return np.zeros(2, dtype=np.float32), np.nan if self.odd and self.t == 3 else 1.0, False, False, {}
+        return np.zeros(2, dtype=np.float32), self.bad if self.odd and self.t == 3 else 1.0, False, False, {}
+
+
+class _InfReward(_NaNReward):
+    bad = -np.inf
 
 
 gym.register("btc-test/NaNReward-v0", entry_point=_NaNReward, max_episode_steps=5)
+gym.register("btc-test/InfReward-v0", entry_point=_InfReward, max_episode_steps=5)
 NAN_REWARD = 'task t {\n    env     = gym("btc-test/NaNReward-v0")\n    input x = obs\n}\n'
 
 
@@ -455,5 +463,8 @@ def test_a_nan_reward_stops_eval_naming_the_step_and_the_episode(tmp_path, args)
     assert r.exit_code == 1
     assert r.output == (
         "btc: error: the environment returned a reward of nan at step 3 of the episode from reset(seed = 1);"
-        " its step must return a number: fix the environment's reward\n"
+        " its step must return a finite number: fix the environment's reward\n"
     )
+    path.write_text(NAN_REWARD.replace("NaNReward", "InfReward") + "tree t { constant() }\n")
+    r = invoke("eval", str(path), *args)
+    assert r.exit_code == 1 and r.output.startswith("btc: error: the environment returned a reward of -inf at step 3 of")
