@@ -81,6 +81,18 @@ def info_value(info: dict) -> DictValue:
     return DictValue("info", keys, unreadable_info(info), readable="numeric")
 
 
+def unreadable_names(info: DictValue, taken) -> dict:
+    """For :class:`Scope`'s ``elsewhere``: the info keys read bare (``gauge`` for
+    ``info["gauge"]``) that hold what btc cannot read, with what they hold."""
+    listed = ", ".join(f'"{k}"' for k in info.fields)
+    instead = f"its numeric keys are {listed}" if listed else "it has no numeric key"
+    return {
+        key: f'the step\'s info key "{key}" is {what}, which btc cannot read; {instead}'
+        for key, what in info.unreadable.items()
+        if key.isidentifier() and key not in taken
+    }
+
+
 @dataclass(eq=False)
 class Library:
     """Named constants (``const``), functions (``function``) and skills (``skill``) of a

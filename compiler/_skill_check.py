@@ -18,7 +18,7 @@ from btc.runtime import expr as ir
 from btc.runtime.skills import SkillError, SkillSpec, numeric_info
 
 from . import ast
-from ._exprs import ExprChecker, Scope, constant, describe, info_value, suggest
+from ._exprs import ExprChecker, Scope, constant, describe, info_value, suggest, unreadable_names
 from ._source import CompileError, slice_text
 from ._task_check import _env
 
@@ -131,7 +131,7 @@ def _reward(node, name: str, obs_shape: tuple, n_act: int, info: dict) -> ir.Exp
     for key, ref in keys.items():
         if key.isidentifier() and key not in values:
             values[key] = ref
-    expr = ExprChecker(Scope(values, f"the reward of skill '{name}'")).check(node)
+    expr = ExprChecker(Scope(values, f"the reward of skill '{name}'", elsewhere=unreadable_names(read, values))).check(node)
     if expr.shape != ():
         raise CompileError(node.span, f"a reward is a real; this is {describe(expr.shape)}")
     return expr

@@ -8,7 +8,7 @@ from btc.runtime import expr as ir
 from btc.runtime.task import ActionSpace, Input, ObsField, Report, SuccessRule, Task, info_array, keyed
 
 from . import ast
-from ._exprs import DictValue, ExprChecker, Scope, component_reads, constant, describe, describe_obs, info_value, suggest
+from ._exprs import DictValue, ExprChecker, Scope, component_reads, constant, describe, describe_obs, info_value, suggest, unreadable_names
 from ._source import CompileError
 
 
@@ -107,7 +107,10 @@ def _reports(block: ast.TaskBlock, obs_shape: tuple, fields: tuple, inputs: list
         name = decl.name.id
         if any(r.name == name for r in reports):
             raise CompileError(decl.name.span, f"report '{name}' is declared twice")
-        expr = ExprChecker(Scope(dict(values), f"report '{name}'", components=component_reads(inputs))).check(decl.expr)
+        scope = Scope(
+            dict(values), f"report '{name}'", components=component_reads(inputs), elsewhere=unreadable_names(values["info"], values)
+        )
+        expr = ExprChecker(scope).check(decl.expr)
         if expr.shape != ():
             raise CompileError(decl.expr.span, f"a report is a real; this is {describe(expr.shape)}")
         read = sorted({n[len("info.") :] for kind, n in ir.refs(expr) if kind == "info"})

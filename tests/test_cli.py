@@ -386,21 +386,30 @@ gym.register("btc-test/TextGauge-v0", entry_point=_TextGauge, max_episode_steps=
 
 
 @pytest.mark.parametrize(("key", "holds"), [("name", "text ('abc')"), ("stats", "a dictionary")])
-def test_an_info_key_that_is_not_a_number_is_named_so(key, holds):
+@pytest.mark.parametrize("bare", [False, True])
+def test_an_info_key_that_is_not_a_number_is_named_so(key, holds, bare):
     """Found by a probe: reading an info key whose value is text or a dictionary said
-    'info' had no such key, in a report and in a skill's reward alike."""
+    'info' had no such key (or, read bare as ``name``, "unknown name"), in a report and
+    in a skill's reward alike."""
     from btc.compiler import CompileError, load_text
 
-    report = f'task t {{\n    env     = gym("btc-test/TextInfo-v0")\n    input x = obs\n    report  g = info["{key}"]\n}}\n'
-    skill = f'skill s {{\n    env    = gym("btc-test/TextInfo-v0")\n    reward = info["{key}"]\n}}\n'
-    for text, line, col in ((report, 4, 22), (skill, 3, 19)):
+    read = key if bare else f'info["{key}"]'
+    report = f'task t {{\n    env     = gym("btc-test/TextInfo-v0")\n    input x = obs\n    report  g = {read}\n}}\n'
+    skill = f'skill s {{\n    env    = gym("btc-test/TextInfo-v0")\n    reward = {read}\n}}\n'
+    for text, line, col, where in ((report, 4, 17, "report 'g'"), (skill, 3, 14, "the reward of skill 's'")):
         with pytest.raises(CompileError) as e:
             load_text(text, "info.bt")
         source = text.split("\n")[line - 1]
-        assert e.value.report() == (
-            f"info.bt:{line}:{col}: error: key \"{key}\" of 'info' is {holds}, which btc cannot read:"
-            f' read one of its numeric keys instead, "gauge", "late"\n    {source}\n    {" " * (col - 1)}^{"~" * (len(key) + 1)}'
-        )
+        if bare:
+            message = f"'{key}' cannot be read in {where}: the step's info key \"{key}\" is {holds}, which btc cannot read;"
+            message, caret = message + ' its numeric keys are "gauge", "late"', " " * (col - 1) + "^" + "~" * (len(key) - 1)
+        else:
+            message = (
+                f"key \"{key}\" of 'info' is {holds}, which btc cannot read:" + ' read one of its numeric keys instead, "gauge", "late"'
+            )
+            col += 5
+            caret = " " * (col - 1) + "^" + "~" * (len(key) + 1)
+        assert e.value.report() == f"info.bt:{line}:{col}: error: {message}\n    {source}\n    {caret}"
 
 
 def test_a_reports_info_key_that_turns_to_text_is_an_error_at_the_report(tmp_path):
