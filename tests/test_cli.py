@@ -238,41 +238,37 @@ def test_an_environment_that_raises_is_the_users_error_not_btcs(tmp_path):
     assert ", in step; BTC_DEBUG=1 shows the traceback)" in r.output
 
 
-class _DroppedInfo(gym.Env):
-    """Episodes (5 steps: registered so) whose info has "gauge" in their first two steps only."""
+class _Scripted(gym.Env):
+    """Episodes of zero observations whose step's reward and info the subclass scripts
+    (``self.t``: the step, from 1; ``self.seed``: the episode's reset seed)."""
 
     observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
     action_space = gym.spaces.Discrete(2)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        self.t = 0
-        return self.observation_space.sample(), {}
+        self.t, self.seed = 0, seed
+        return np.zeros(2, dtype=np.float32), {}
 
     def step(self, action):
         self.t += 1
-        return self.observation_space.sample(), 1.0, False, False, {"gauge": 1.0} if self.t < 3 else {}
+        return np.zeros(2, dtype=np.float32), self.reward(), False, False, self.info()
+
+    def reward(self) -> float:
+        return 1.0
+
+    def info(self) -> dict:
+        return {}
+
+
+class _DroppedInfo(_Scripted):
+    """Episodes (5 steps: registered so) whose info has "gauge" in their first two steps only."""
+
+    def info(self) -> dict:
+        return {"gauge": 1.0} if self.t < 3 else {}
 
 
 gym.register("btc-test/DroppedInfo-v0", entry_point=_DroppedInfo, max_episode_steps=5)
-
-
-@pytest.mark.parametrize("episodes", ["1", "3"])  # one at a time, and side by side (runtime/batch.py)
-def test_a_report_whose_info_key_a_later_step_drops_is_an_error_at_the_report(tmp_path, episodes):
-    """Found by a probe: a report reading an info key that the environment's first step
-    returns (so the file checks) but its last does not was an internal error (exit 3)."""
-    path = tmp_path / "gauge.bt"
-    path.write_text(
-        'task gauge {\n    env     = gym("btc-test/DroppedInfo-v0")\n    input x = obs\n    report  g = info["gauge"]\n}\ntree t { constant() }\n'
-    )
-    r = invoke("eval", str(path), "-n", episodes)
-    assert r.exit_code == 1
-    assert r.output == (
-        f"{path}:4:17: error: report 'g' reads info[\"gauge\"], which the last step (step 5) did not return in the episode from"
-        " reset(seed = 0); a report reads the info of its episode's last step: read a key the environment returns at every step\n"
-        '        report  g = info["gauge"]\n'
-        "                    ^~~~~~~~~~~~~\n"
-    )
 
 
 class _WrongShape(gym.Env):
@@ -356,32 +352,22 @@ def test_a_node_that_gives_nan_stops_eval_with_an_error_at_the_node(tmp_path, mo
         assert r.output == f"{first.format(seed=seed)}; {hint}\n{caret}\n"
 
 
-class _TextInfo(gym.Env):
+class _TextInfo(_Scripted):
     """Episodes (5 steps) whose info holds text, a dictionary, and "late", a number that is
     text from step 3 on."""
 
-    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
     action_space = gym.spaces.Box(-1.0, 1.0, (1,))
 
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.t = 0
-        return np.zeros(2, dtype=np.float32), {}
-
-    def step(self, action):
-        self.t += 1
-        info = {"gauge": 1.0, "name": "abc", "stats": {"a": 1.0}, "late": 1.0 if self.t < 3 else "abc"}
-        return np.zeros(2, dtype=np.float32), 1.0, False, False, info
-
-
-gym.register("btc-test/TextInfo-v0", entry_point=_TextInfo, max_episode_steps=5)
+    def info(self) -> dict:
+        return {"gauge": 1.0, "name": "abc", "stats": {"a": 1.0}, "late": 1.0 if self.t < 3 else "abc"}
 
 
 class _TextGauge(_TextInfo):
-    def step(self, action):
-        return np.zeros(2, dtype=np.float32), 1.0, False, False, {"gauge": "x"}
+    def info(self) -> dict:
+        return {"gauge": "x"}
 
 
+gym.register("btc-test/TextInfo-v0", entry_point=_TextInfo, max_episode_steps=5)
 gym.register("btc-test/TextGauge-v0", entry_point=_TextGauge, max_episode_steps=5)
 
 
@@ -412,45 +398,59 @@ def test_an_info_key_that_is_not_a_number_is_named_so(key, holds, bare):
         assert e.value.report() == f"info.bt:{line}:{col}: error: {message}\n    {source}\n    {caret}"
 
 
-def test_a_reports_info_key_that_turns_to_text_is_an_error_at_the_report(tmp_path):
-    """Its first step's info["late"] is a number (so the file checks), its last step's is
-    text: an error at the report, one episode at a time and side by side, and with --env."""
-    path = tmp_path / "late.bt"
+LAST_STEP = {
+    "dropped": (
+        "DroppedInfo",
+        "gauge",
+        "which the last step (step 5) did not return in the episode from reset(seed = 0); a report reads the"
+        " info of its episode's last step: read a key the environment returns at every step",
+    ),
+    "text": (
+        "TextInfo",
+        "late",
+        "which is text ('abc') at the last step (step 5) in the episode from reset(seed = 0); btc reads info"
+        " values that are numbers, vectors or matrices: read a key that holds one at every step",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(LAST_STEP))
+@pytest.mark.parametrize("episodes", ["1", "3"])  # one at a time, and side by side (runtime/batch.py)
+def test_a_reports_info_key_unreadable_at_the_last_step_is_an_error_at_the_report(tmp_path, case, episodes):
+    """Found by a probe: a report reading an info key that the environment's first step
+    returns as a number (so the file checks) but its last step drops, or returns as text,
+    was an internal error (exit 3)."""
+    env, key, why = LAST_STEP[case]
+    path = tmp_path / "last.bt"
+    read = f'info["{key}"]'
     path.write_text(
-        'task t {\n    env     = gym("btc-test/TextInfo-v0")\n    input x = obs\n    report  g = info["late"]\n}\ntree t { constant() }\n'
+        f'task t {{\n    env     = gym("btc-test/{env}-v0")\n    input x = obs\n    report  g = {read}\n}}\ntree t {{ constant() }}\n'
     )
-    for episodes in ("1", "3"):
-        r = invoke("eval", str(path), "-n", episodes)
-        assert r.exit_code == 1
-        assert r.output == (
-            f"{path}:4:17: error: report 'g' reads info[\"late\"], which is text ('abc') at the last step (step 5) in the episode from"
-            " reset(seed = 0); btc reads info values that are numbers, vectors or matrices: read a key that holds one at every step\n"
-            '        report  g = info["late"]\n'
-            "                    ^~~~~~~~~~~~\n"
-        )
-    path.write_text(path.read_text().replace('info["late"]', 'info["gauge"]'))
+    r = invoke("eval", str(path), "-n", episodes)
+    assert r.exit_code == 1
+    assert (
+        r.output == f"{path}:4:17: error: report 'g' reads {read}, {why}\n        report  g = {read}\n{' ' * 20}^{'~' * (len(read) - 1)}\n"
+    )
+
+
+def test_a_reports_info_key_that_is_text_in_another_environment_is_named_so(tmp_path):
+    path = tmp_path / "gauge.bt"
+    path.write_text(
+        'task t {\n    env     = gym("btc-test/TextInfo-v0")\n    input x = obs\n    report  g = info["gauge"]\n}\ntree t { constant() }\n'
+    )
     r = invoke("eval", str(path), "-n", "1", "--env", "btc-test/TextGauge-v0")
     assert r.exit_code == 1
     assert r.output == "btc: error: btc-test/TextGauge-v0's info['gauge'] is text ('x'), which btc cannot read, but report 'g' reads it\n"
 
 
-class _NaNReward(gym.Env):
+class _NaNReward(_Scripted):
     """Episodes (5 steps) whose third step's reward is NaN where the seed is odd (infinite
     where the class says so)."""
 
     bad = np.nan
 
-    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
-    action_space = gym.spaces.Discrete(2)
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.t, self.odd = 0, seed is not None and seed % 2 == 1
-        return np.zeros(2, dtype=np.float32), {}
-
-    def step(self, action):
-        self.t += 1
-        return np.zeros(2, dtype=np.float32), self.bad if self.odd and self.t == 3 else 1.0, False, False, {}
+    def reward(self) -> float:
+        return self.bad if self.seed is not None and self.seed % 2 == 1 and self.t == 3 else 1.0
 
 
 class _InfReward(_NaNReward):
