@@ -1,18 +1,19 @@
 """The ``synth`` block → a checked :class:`~btc.runtime.train.config.SynthConfig`.
 
 The settings themselves (type, default, range, doc) live in the config; this module
-reads the block's AST and turns a :class:`SettingError` into a located error."""
+reads the block's AST (each value a constant expression, as a ``const``'s) and turns a
+:class:`SettingError` into a located error."""
 
 from __future__ import annotations
 
 from btc.runtime.train.config import Extract, SettingError, SynthConfig, check_setting, spec
 
 from . import ast
-from ._exprs import constant
+from ._exprs import Library, constant
 from ._source import CompileError
 
 
-def check_synth(block: ast.SynthBlock | None) -> SynthConfig:
+def check_synth(block: ast.SynthBlock | None, library: Library) -> SynthConfig:
     if block is None:
         return SynthConfig()
     values: dict = {}
@@ -25,9 +26,9 @@ def check_synth(block: ast.SynthBlock | None) -> SynthConfig:
         if name in values:
             raise CompileError(item.name.span, f"synth setting '{name}' is set twice")
         if s.type is Extract:
-            values[name] = check_extract(item.value)
+            values[name] = check_extract(item.value, library)
             continue
-        value = constant(item.value, f"synth setting '{name}'")
+        value = constant(item.value, f"synth setting '{name}'", library)
         if value.shape != ():
             raise CompileError(item.value.span, f"synth setting '{name}' takes a number")
         try:
@@ -42,7 +43,7 @@ def setting_spans(block: ast.SynthBlock | None) -> dict:
     return {} if block is None else {item.name.id: item.value.span for item in block.settings}
 
 
-def check_extract(node) -> Extract:
+def check_extract(node, library: Library) -> Extract:
     if not isinstance(node, ast.Call) or node.func.id not in ("fallback", "greedy"):
         raise CompileError(node.span, "extract takes fallback(threshold = 0.1) or greedy()")
     if node.args:
@@ -55,7 +56,7 @@ def check_extract(node) -> Extract:
     spans: dict = {}
     for kw in node.keywords:
         if kw.name.id == "threshold":
-            values["threshold"] = float(constant(kw.value, "threshold"))
+            values["threshold"] = float(constant(kw.value, "threshold", library))
         elif kw.name.id == "order":
             values["order"] = kw.value.id if isinstance(kw.value, ast.Name) else ""  # not a name: Extract refuses it
         else:

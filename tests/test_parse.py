@@ -101,6 +101,15 @@ def test_numbers_with_underscores_and_exponents():
     assert program.synth.lr == 3e-4
 
 
+def test_synth_settings_are_constant_expressions():
+    """Found by a probe: ``search = STEPS`` after ``const STEPS = 1000`` said "unknown
+    name 'STEPS'"; a setting's value is a constant expression, as a `const`'s."""
+    text = "const STEPS = 1000\nconst T = 0.2\n" + TASK + "synth { search = STEPS\n finetune = 2 * STEPS\n lr = exp(-3)\n"
+    program = load_text(text + " extract = fallback(threshold = T / 2) }\n")
+    assert (program.synth.search, program.synth.finetune, program.synth.lr) == (1000, 2000, np.exp(-3))
+    assert program.synth.extract.threshold == 0.1
+
+
 def test_input_expressions():
     text = """task p {
         env     = gym("Pendulum-v1")
