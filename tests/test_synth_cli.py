@@ -6,11 +6,13 @@ import csv
 import re
 from pathlib import Path
 
+import gymnasium as gym
 import pytest
 import torch
 from click.testing import CliRunner
 from conftest import EXAMPLES
 from strategies import TASKS
+from test_cli import _Scripted
 
 import btc
 from btc.compiler import load
@@ -132,6 +134,38 @@ def test_ctrl_c_keeps_the_best_tree_so_far(tmp_path):
     assert load(str(tmp_path / "cartpole.bt")).trees
 
 
+class _CtrlC(_Scripted):
+    """Ctrl-C at the fifth step of the episode from reset(seed = 0): inside the first
+    rollout of a PPO stage (its environments' seeds are 0–7), not in a selection episode."""
+
+    def reward(self) -> float:
+        if self.seed == 0 and self.t == 5:
+            raise KeyboardInterrupt
+        return 1.0
+
+
+gym.register("btc-test/CtrlC-v0", entry_point=_CtrlC, max_episode_steps=100)
+
+
+@pytest.mark.parametrize(
+    ("budgets", "trained", "stages"),
+    [
+        (["--search", "2000", "--finetune", "0"], 32, "search 32, extraction 0, fine-tuning 0"),
+        (["--search", "0", "--finetune", "5000"], 1032, "search 0, extraction 0, fine-tuning 1,032"),  # 1,000 selection steps
+    ],
+)
+def test_ctrl_c_inside_a_rollout_counts_the_steps_it_took(tmp_path, budgets, trained, stages):
+    """Found by a probe: a search or fine-tuning stopped inside its first rollout (Ctrl-C,
+    a NaN) counted none of its steps ("trained 0 environment steps"), though its 8
+    environments had taken 4 steps each."""
+    source = tmp_path / "ctrl_c.bt"
+    source.write_text('task t {\n    env     = gym("btc-test/CtrlC-v0")\n    input x = obs\n}\ngrammar {\n    BT := constant()\n}\n')
+    r = CliRunner().invoke(main, ["synth", str(source), "-o", str(tmp_path / "out"), *budgets])
+    assert r.exit_code == 130, r.output
+    assert f"trained {trained:,} environment steps in " in r.stdout and f"({stages}, polishing 0)" in r.stdout
+    assert f"# {trained} environment steps of training.\n" in (tmp_path / "out" / "t.bt").read_text()
+
+
 @pytest.mark.parametrize(("sig", "status"), [("SIGTERM", 143), ("SIGINT", 130)])
 def test_a_signal_ends_the_running_stage_and_writes_the_best_tree(tmp_path, sig, status):
     """SIGTERM (a scheduler's stop, ``kill``) is taken as Ctrl-C is: the search ends, the
@@ -237,6 +271,7 @@ def test_a_node_that_goes_nan_stops_synth_with_a_located_error_and_keeps_the_bes
     )
     assert "  search: no training episode ended — stopped at step 24: condition 'shaky' gave nan on these states\n" in r.stderr
     assert r.stdout.startswith("stopped during the search: kept the best tree found so far\n")
+    assert "trained 24 environment steps in " in r.stdout  # those the search took before the NaN
     text = (out / "cartpole.bt").read_text()
     assert "# Stopped: the search stopped at environment step 24: condition 'shaky' gave nan on these states." in text
     assert load(str(out / "cartpole.bt")).trees

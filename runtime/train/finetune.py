@@ -232,6 +232,8 @@ def finetune(
     except NonFinite as e:
         e.stage, e.step = "fine-tuning", e.step + selection
         interrupted, failure = True, e
+    if interrupted:
+        steps = max(steps, trainer.steps)  # a stop inside a rollout: its steps too
     finished = saved is not None and saved["trainer"] is None  # resumed after it had ended: its choice is saved
     if judged and not finished:
         group = finalists()

@@ -176,6 +176,7 @@ def search(
     except NonFinite as e:
         e.stage = "the search"
         result.interrupted, result.failure = True, e
+    result.env_steps = trainer.steps  # after a stop inside a rollout, more than the last update's
     result.informed = trainer.informed
     result.rollouts = trainer.rollouts()
     result.states["final"] = {k: v.detach().clone() for k, v in trainer.model.state_dict().items()}

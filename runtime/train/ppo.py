@@ -183,11 +183,17 @@ class PPOTrainer:
         self.informed = False  # has any step told actions apart: a termination, or a reward unlike the first?
         self.first_reward: float | None = None
         self._at: tuple | None = None  # (update, envs' state, seconds) between two updates of run()
+        self._state: _EnvState | None = None  # the envs' state in run()
         self.recent: list[Rollouts] = []  # the last rollouts, oldest first, holding ≥ config.keep_states states
 
     # ---- the policy on a batch ------------------------------------------------------
     def _value(self, obs: torch.Tensor, hist: dict) -> torch.Tensor:
         return self.model(self.task.input_values(obs, torch_ops()), hist)
+
+    @property
+    def steps(self) -> int:
+        """Valid environment steps so far, those of a rollout that a stop cut short included."""
+        return 0 if self._state is None else self._state.steps
 
     @property
     def n_updates(self) -> int:
@@ -204,7 +210,7 @@ class PPOTrainer:
         envs = make_envs(self.task, cfg.envs)
         dtype = torch.get_default_dtype()
         try:
-            state = self.start(envs) if resume is None else self._restore(envs, resume)
+            state = self._state = self.start(envs) if resume is None else self._restore(envs, resume)
             first = 1 if resume is None else resume["update"] + 1
             start = time.time() - (0.0 if resume is None else resume["seconds"])
             reported = len(self.returns)  # episodes already reported in an Update
