@@ -148,22 +148,46 @@ gym.register("btc-test/CtrlC-v0", entry_point=_CtrlC, max_episode_steps=100)
 
 
 @pytest.mark.parametrize(
-    ("budgets", "trained", "stages"),
+    ("budgets", "trained", "stages", "line"),
     [
-        (["--search", "2000", "--finetune", "0"], 32, "search 32, extraction 0, fine-tuning 0"),
-        (["--search", "0", "--finetune", "5000"], 1032, "search 0, extraction 0, fine-tuning 1,032"),  # 1,000 selection steps
+        (
+            ["--search", "2000", "--finetune", "0"],
+            32,
+            "search 32, extraction 0, fine-tuning 0",
+            "  search: no training episode ended — interrupted",
+        ),
+        (
+            ["--search", "0", "--finetune", "5000"],
+            1032,  # 1,000 selection steps
+            "search 0, extraction 0, fine-tuning 1,032",
+            "finetune: hard tree 100.00 ± 0.00 over 10 episodes — kept the extracted tree: interrupted before its first update",
+        ),
     ],
 )
-def test_ctrl_c_inside_a_rollout_counts_the_steps_it_took(tmp_path, budgets, trained, stages):
+def test_ctrl_c_inside_a_rollout_counts_the_steps_it_took(tmp_path, budgets, trained, stages, line):
     """Found by a probe: a search or fine-tuning stopped inside its first rollout (Ctrl-C,
     a NaN) counted none of its steps ("trained 0 environment steps"), though its 8
-    environments had taken 4 steps each."""
+    environments had taken 4 steps each; and fine-tuning's stage line blamed the budget
+    ("the budget held no update and its evaluation") where Ctrl-C had stopped it."""
     source = tmp_path / "ctrl_c.bt"
     source.write_text('task t {\n    env     = gym("btc-test/CtrlC-v0")\n    input x = obs\n}\ngrammar {\n    BT := constant()\n}\n')
     r = CliRunner().invoke(main, ["synth", str(source), "-o", str(tmp_path / "out"), *budgets])
     assert r.exit_code == 130, r.output
     assert f"trained {trained:,} environment steps in " in r.stdout and f"({stages}, polishing 0)" in r.stdout
     assert f"# {trained} environment steps of training.\n" in (tmp_path / "out" / "t.bt").read_text()
+    assert f"\n{line}\n" in r.stderr
+
+
+def test_a_nan_before_fine_tunings_first_update_is_what_its_stage_line_blames(tmp_path):
+    """Found by a probe: it said "the budget held no update and its evaluation"."""
+    from test_ppo import SHAKY
+
+    source = tmp_path / "shaky.bt"
+    source.write_text(SHAKY + "grammar {\n    BT := seq(Cond, BT) | Act\n    Cond := shaky(x)\n    Act := constant()\n}\n")
+    budgets = ["--search", "0", "--finetune", "1000", "--set", "extract=fallback:0"]  # threshold 0 keeps shaky
+    r = CliRunner().invoke(main, ["synth", str(source), "-o", str(tmp_path / "out"), *budgets])
+    assert r.exit_code == 1, r.output
+    assert "— kept the extracted tree: stopped at step 116: condition 'shaky' gave nan on these states\n" in r.stderr
 
 
 @pytest.mark.parametrize(("sig", "status"), [("SIGTERM", 143), ("SIGINT", 130)])

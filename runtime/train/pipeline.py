@@ -522,7 +522,9 @@ def finetune_note(tuned: FinetuneResult, extracted: Tree) -> str:
     stopped, or that its finalists were scored again."""
     n = len(tuned.finalists)
     if not tuned.history:
-        return "kept the extracted tree: the budget held no update and its evaluation"
+        why = stop_note(tuned)
+        why = "interrupted before its first update" if why == "interrupted" else why
+        return f"kept the extracted tree: {why or 'the budget held no update and its evaluation'}"
     if tuned.root is extracted.root:
         return (
             f"kept the extracted tree: it stayed best when the best {n} were scored again"
