@@ -438,19 +438,31 @@ class Policy:
     step.  Like the exported Python module's ``Policy``, ``act`` takes the observation as
     the environment gives it (a dictionary, a Discrete's integer, a tuple, a Box's array;
     the flat vector is accepted too) and returns the environment's own action: a task
-    that acts through ``subset(...)`` of a discrete space gets the environment's index."""
+    that acts through ``subset(...)`` of a discrete space gets the environment's index.
 
-    def __init__(self, obj: Treelike, tree: str | None = None):
+    As :func:`evaluate` does, ``act`` raises :class:`CompileError` at the node's call in
+    the tree where a condition it ticks or the action it takes is NaN (saying whether the
+    observation held the NaN, and the step since ``reset()``); ``strict=False`` ticks on
+    as training does, a NaN condition failing."""
+
+    def __init__(self, obj: Treelike, tree: str | None = None, *, strict: bool = True):
         self.program, self.tree = resolve(obj, tree)
-        self._policy = TreePolicy(self.program.task, self.tree.root)
+        self._policy = TreePolicy(self.program.task, self.tree.root, strict=strict)
+        self._steps = 0  # act() calls since reset()
 
     def reset(self) -> None:
         self._policy.reset()
+        self._steps = 0
 
     def act(self, obs: Any) -> Any:
         task = self.program.task
         assert task is not None  # a program with a tree has a task
-        action = self._policy.act(_flat_observation(task, obs))
+        self._steps += 1
+        try:
+            action = self._policy.act(_flat_observation(task, obs))
+        except RunError as e:
+            e.when = e.when or f" at step {self._steps:,} since reset()"
+            raise located(e) from None
         return task.action.env_action(action) if task.action.discrete else action
 
     def make_env(self, **kwargs: Any) -> Any:

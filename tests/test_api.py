@@ -7,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from conftest import EXAMPLES, ROOT
+from test_cli import _Scripted
 
 import btc
 
@@ -148,6 +149,53 @@ def test_policy_takes_the_environments_own_observations_and_returns_its_actions(
         assert returns[0] > -200  # it swings up: go_right reached the environment as 2, not 1 ("no push")
         assert policy.act(np.array([-0.5, 0.01])) == 2
     assert policy.make_env().spec.id == env_id
+
+
+class _NaNObservation(_Scripted):
+    """Episodes (5 steps) whose second step's observation is NaN."""
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        obs[0] = np.nan if self.t == 2 else 0.0
+        return obs, reward, terminated, truncated, info
+
+
+gym.register("btc-test/NaNObservation-v0", entry_point=_NaNObservation, max_episode_steps=5)
+
+NAN_OBSERVATION = """task t {
+    env     = gym("btc-test/NaNObservation-v0")
+    input x = obs
+}
+tree t {
+    fallback {
+        affine(x, w = [1, 0], b = -1)
+        constant(a = [1, 0])
+    }
+}
+"""
+
+
+def test_policy_stops_at_a_nan_with_the_error_evaluate_gives():
+    """Found by a probe: ``btc.Policy`` ticked a NaN observation on (the condition failed
+    and the next branch acted) where ``btc.evaluate`` stops at the node; it is strict as
+    evaluate is, and ``strict=False`` ticks on as training does."""
+    program = btc.loads(NAN_OBSERVATION, "t.bt")
+    with pytest.raises(btc.CompileError) as evaluated:
+        btc.evaluate(program, episodes=1)
+    policy = btc.Policy(program)
+    env = policy.make_env()
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    for _ in range(2):
+        obs, *_ = env.step(policy.act(obs))
+    with pytest.raises(btc.CompileError) as acted:
+        policy.act(obs)  # the third step's: the NaN
+    hint = "; the observation holds nan: check the environment and the task's inputs"
+    assert evaluated.value.message == "condition 'affine' got nan in its argument 'x' at step 3 of the episode from reset(seed = 0)" + hint
+    assert acted.value.message == "condition 'affine' got nan in its argument 'x' at step 3 since reset()" + hint
+    assert (acted.value.file, acted.value.line, acted.value.col) == (evaluated.value.file, evaluated.value.line, evaluated.value.col)
+    assert (acted.value.file, acted.value.line, acted.value.col) == ("t.bt", 7, 9)  # the call in the tree
+    assert play(btc.Policy(program, strict=False), env, [0]) == [5.0]
 
 
 def test_export_returns_the_files_and_writes_them_when_asked(tmp_path):
