@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .cycles import CycleWatch, watchable
-from .evaluate import Score, episodes_score, reward_error
+from .evaluate import Score, episodes_score, quiet_numpy, reward_error
 from .task import RunError
 from .tick import BatchPolicy
 
@@ -149,6 +149,7 @@ def run_batch(
     return _score(task, runs, seed, env_id), policy
 
 
+@quiet_numpy
 def run_population(task, trees: list, episodes: int, seed: int, width: int = WIDTH) -> list:
     """Each of ``trees`` (one shape, parameters of their own) over episodes ``seed …
     seed + episodes - 1``: one Score per tree, as ``run_episodes`` gives it for that tree."""

@@ -3,6 +3,7 @@ and the task's ``report`` metrics (each a real per episode, from its end)."""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -97,6 +98,21 @@ def pooled(runs: list) -> Score:
     )
 
 
+def quiet_numpy(run):
+    """``run`` with numpy's floating-point warnings off: a node body's NaN or infinity (the
+    square root of a negative, a division by zero) is btc's to report — a strict
+    evaluation stops at it with the node's location, training's conditions fail on it —
+    not numpy's to print as a RuntimeWarning from btc's own source."""
+
+    @functools.wraps(run)
+    def quiet(*args, **kwargs):
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            return run(*args, **kwargs)
+
+    return quiet
+
+
+@quiet_numpy
 def run_episodes(
     policy,
     task,

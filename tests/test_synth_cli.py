@@ -4,6 +4,7 @@ gives the same file; Ctrl-C keeps the best tree so far.  Budget: about 45 s."""
 
 import csv
 import re
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
@@ -179,13 +180,17 @@ def test_ctrl_c_inside_a_rollout_counts_the_steps_it_took(tmp_path, budgets, tra
 
 
 def test_a_nan_before_fine_tunings_first_update_is_what_its_stage_line_blames(tmp_path):
-    """Found by a probe: it said "the budget held no update and its evaluation"."""
+    """Found by a probe: it said "the budget held no update and its evaluation"; and the
+    extract stage's evaluation printed numpy's "invalid value encountered in sqrt" from
+    btc's source, which is an internal error here."""
     from test_ppo import SHAKY
 
     source = tmp_path / "shaky.bt"
     source.write_text(SHAKY + "grammar {\n    BT := seq(Cond, BT) | Act\n    Cond := shaky(x)\n    Act := constant()\n}\n")
     budgets = ["--search", "0", "--finetune", "1000", "--set", "extract=fallback:0"]  # threshold 0 keeps shaky
-    r = CliRunner().invoke(main, ["synth", str(source), "-o", str(tmp_path / "out"), *budgets])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        r = CliRunner().invoke(main, ["synth", str(source), "-o", str(tmp_path / "out"), *budgets])
     assert r.exit_code == 1, r.output
     assert "— kept the extracted tree: stopped at step 116: condition 'shaky' gave nan on these states\n" in r.stderr
 
