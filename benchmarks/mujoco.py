@@ -312,7 +312,8 @@ def skills_cell(rows: list) -> str:
 
 def row_head(method: str, group: list, episodes: int) -> str:
     """A table row's first five cells: method, seeds, episodes, env steps, the skills' steps."""
-    return f"| {LABELS[method]} | {len(group)} | {episodes} | {group[0]['budget']:,} | {skills_cell(group)} |"
+    label = LABELS[base_method(method)] + method[len(base_method(method)) :]
+    return f"| {label} | {len(group)} | {episodes} | {group[0]['budget']:,} | {skills_cell(group)} |"
 
 
 def train_cell(group: list) -> str:
@@ -328,8 +329,15 @@ def params_cell(rows: list) -> str:
     return "–".join(f"{c:,}" for c in (counts[0], counts[-1])[: len(counts)]) + (f" (+ skills' {skills:,})" if skills else "")
 
 
+def base_method(method: str) -> str:
+    """``ours`` of ``ours, log_std = 0.0`` (a run with ``--set``)."""
+    return method.split(",")[0]
+
+
 def groups(rows: list, task: str) -> list:
-    methods = [m for m in RUNNERS if any(r["task"] == task and r["method"] == m for r in rows)]
+    """(method, rows) in RUNNERS' order, each method's ``--set`` variants after it."""
+    present = {r["method"] for r in rows if r["task"] == task}
+    methods = sorted(present, key=lambda m: (list(RUNNERS).index(base_method(m)), m != base_method(m), m))
     return [(m, [r for r in rows if r["task"] == task and r["method"] == m]) for m in methods]
 
 
@@ -429,6 +437,15 @@ def render(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def setting(text: str) -> tuple:
+    """``KEY=VALUE`` of ``--set``: a numeric synth setting and its value."""
+    key, _, value = text.partition("=")
+    kind = type(getattr(btc.SynthConfig(), key, None))
+    if kind not in (int, float):
+        sys.exit(f"--set {key}: not a numeric synth setting (see `btc settings`)")
+    return key, kind(float(value)) if kind is int else float(value)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument(
@@ -443,6 +460,13 @@ def main(argv=None) -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=EPISODES)
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a synth setting for ours and greedy (repeatable); the rows' method names it: 'ours, log_std = 0.0'",
+    )
     ap.add_argument("--out", type=Path, default=None, help="result file; rows are added to it (same task, method and seed replaced)")
     ap.add_argument("--render", type=Path, default=None, help="print the README table of a result file and exit")
     ap.add_argument("--merge", type=Path, action="append", default=[], help="add a result file's rows to --out and exit (repeatable)")
@@ -453,6 +477,10 @@ def main(argv=None) -> None:
     unknown = (set(args.tasks) - set(TASKS)) | (set(args.methods) - set(RUNNERS))
     if unknown:
         sys.exit(f"unknown task(s) or method(s): {', '.join(sorted(unknown))}")
+    settings = dict(setting(text) for text in args.set)
+    if settings and set(args.methods) - {"ours", "greedy"}:
+        sys.exit("--set applies to the methods ours and greedy only")
+    suffix = "".join(f", {k} = {v}" for k, v in sorted(settings.items()))
     data = {"rows": []}
     if args.out and args.out.exists():
         data = json.loads(args.out.read_text())
@@ -480,8 +508,8 @@ def main(argv=None) -> None:
                 continue
             seeds = [0] if method in ("paper", "zero", "hand") else range(args.first_seed, args.first_seed + args.seeds)
             for seed in seeds:
-                row = RUNNERS[method](task, seed, args.episodes)
-                row.update(command=command, machine=machine, date=today)
+                row = RUNNERS[method](task, seed, args.episodes, settings)
+                row.update(method=row["method"] + suffix, command=command, machine=machine, date=today)
                 data["rows"] = with_rows(data["rows"], [row], task_method_seed)
                 summary = ", ".join(
                     f"{c}: " + (f"distance {np.mean(v['final_distance']):.3f}" if "final_distance" in v else f"success {v['success']:.2f}")

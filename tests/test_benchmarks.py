@@ -158,6 +158,15 @@ def test_mujoco_benchmark_runs_ours_and_ppo_on_pusher_and_renders_them():
     assert "| ours (btc.synthesize) | 1 | 2 |" in table and "| SB3 PPO (defaults) | 1 | 2 |" in table
 
 
+def test_mujoco_set_variants_render_after_their_method_with_the_setting_named():
+    bench = load_script("mujoco", "mujoco_bench")
+    rows = [{"task": "hurdle", "method": m, "seed": 0} for m in ("ours, log_std = 0.0", "ppo", "ours", "greedy, lr = 0.1", "paper")]
+    assert [m for m, _ in bench.groups(rows, "hurdle")] == ["ours", "ours, log_std = 0.0", "greedy, lr = 0.1", "ppo", "paper"]
+    head = bench.row_head("ours, log_std = 0.0", [{"budget": 10, "skills": {}}], 5)
+    assert head == "| ours (btc.synthesize), log_std = 0.0 | 1 | 5 | 10 | none |"
+    assert bench.setting("log_std=0") == ("log_std", 0.0) and bench.setting("search=1e3") == ("search", 1000)
+
+
 def test_the_readmes_mujoco_table_is_the_result_file_rendered():
     import json
 
