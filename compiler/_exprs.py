@@ -536,8 +536,10 @@ def _matmul_shape(a: tuple, b: tuple):
 
 
 def constant(node, what: str, library: Library | None = None) -> np.ndarray:
-    """A constant written in the source: a number or a (nested) vector of numbers (with
-    a ``library``, also expressions over its named constants and functions)."""
+    """A constant written in the source: a number or a (nested) vector of numbers, or an
+    expression over the named constants and functions of ``library`` (default: the
+    program being checked, where there is one)."""
+    library = library if library is not None else LIBRARY.get()
     value = ExprChecker(Scope({}, what, functions=library is not None, library=library, constant=True)).check(node)
     if not isinstance(value, ir.Const):
         raise CompileError(node.span, f"{what} must be a constant")

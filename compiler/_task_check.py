@@ -8,7 +8,20 @@ from btc.runtime import expr as ir
 from btc.runtime.task import ActionSpace, Input, ObsField, Report, SuccessRule, Task, info_array, keyed
 
 from . import ast
-from ._exprs import DictValue, ExprChecker, Scope, component_reads, constant, describe, describe_obs, info_value, suggest, unreadable_names
+from ._exprs import (
+    LIBRARY,
+    DictValue,
+    ExprChecker,
+    Library,
+    Scope,
+    component_reads,
+    constant,
+    describe,
+    describe_obs,
+    info_value,
+    suggest,
+    unreadable_names,
+)
 from ._source import CompileError
 
 
@@ -205,6 +218,12 @@ def _env(node):
         env = gym.make(env_id, **kwargs)
     except Exception as e:  # gymnasium raises many kinds for bad keyword arguments
         span = node.keywords[0].span if node.keywords else node.span
+        floats = [kw for kw in node.keywords if isinstance(kwargs[kw.name.id], float)]
+        if floats and "int" in str(e).lower():
+            span = floats[0].span if len(floats) == 1 else span
+            names = ", ".join(f"{kw.name.id} = {kwargs[kw.name.id]!r}" for kw in floats)
+            hint = f" ({names} {'is a float' if len(floats) == 1 else 'are floats'}: a whole number is written with whole-number literals, constants of whole values and + - * on them)"
+            raise CompileError(span, make_failed(env_id, e) + hint) from None
         raise CompileError(span, make_failed(env_id, e)) from None
     if node.keywords:
         _step_once(env, env_id, node)
@@ -244,8 +263,13 @@ def _literal(node):
 
 
 def _integral(node) -> bool:
-    """Is a constant written with whole-number literals only (no ``.`` or exponent), and
-    ``+ - *`` and lists of them?  ``size = 4 + 4`` is the int 8, ``scale = 8 / 2`` the float 4.0."""
+    """Is a constant written with whole-number literals and named constants of whole
+    values only (no ``.`` or exponent), and ``+ - *`` and lists of them?  ``size = 4 + 4``
+    is the int 8, ``size = 2 * N`` an int where ``const N = 50``, ``scale = 8 / 2`` the
+    float 4.0."""
+    if isinstance(node, ast.Name):
+        known = (LIBRARY.get() or Library()).consts.get(node.id)
+        return known is not None and bool(np.all(np.mod(np.asarray(known.value), 1) == 0))
     if isinstance(node, ast.Number):
         return "." not in node.text and "e" not in node.text.lower() and float(node.value).is_integer()
     if isinstance(node, ast.Neg):

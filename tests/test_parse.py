@@ -110,6 +110,21 @@ def test_synth_settings_are_constant_expressions():
     assert program.synth.extract.threshold == 0.1
 
 
+def test_env_arguments_and_the_success_threshold_read_the_programs_constants():
+    """Found by a probe: ``gym("CartPole-v1", max_episode_steps = 2 * N)`` said "unknown
+    name 'N'"; whole-number expressions stay ints (gymnasium tests for int), others are floats."""
+    text = """const N = 100
+    const G = 9.81 / 2
+    task t {
+        env     = gym("Pendulum-v1", max_episode_steps = 2 * N, g = G)
+        input s = obs
+        success = episode_return >= -N
+    }"""
+    task = load_text(text).task
+    assert task.env_kwargs == {"max_episode_steps": 200, "g": 4.905} and isinstance(task.env_kwargs["max_episode_steps"], int)
+    assert task.success.threshold == -100
+
+
 def test_input_expressions():
     text = """task p {
         env     = gym("Pendulum-v1")
