@@ -22,7 +22,9 @@ manifests under examples/skills/).
   manhattan`` (along x to the goal's x, then along y), and both tables give each tree's
   parameter count beside the PPO network's.
 
-``--methods zero`` (Pusher) acts with zeros throughout: the object's starting distance, for
+``--methods sac`` trains stable-baselines3 SAC with its defaults on the same budget (a
+gradient step per environment step: fits in time on Pusher and the hurdles, not on the Ant's
+500,000 steps).  ``--methods zero`` (Pusher) acts with zeros throughout: the object's starting distance, for
 reference.  ``--methods ppo_skills`` trains PPO for the synth budget plus the skills' own
 training steps: what the whole pipeline spent.
 
@@ -186,8 +188,8 @@ def run_paper(task: str, seed: int, episodes: int, settings: dict | None = None,
     )
 
 
-def ppo_episodes(model, make, episodes: int) -> tuple:
-    """The trained PPO's deterministic episodes: their returns, last observations and infos."""
+def sb3_episodes(model, make, episodes: int) -> tuple:
+    """The trained PPO's or SAC's deterministic episodes: their returns, last observations and infos."""
     returns, last_obs, last_info = [], [], []
     env = make()
     for i in range(episodes):
@@ -206,35 +208,51 @@ def ppo_episodes(model, make, episodes: int) -> tuple:
 
 
 def run_ppo(task: str, seed: int, episodes: int, settings: dict | None = None, steps: int | None = None) -> dict:
+    return run_sb3(task, seed, episodes, steps, "ppo")
+
+
+def run_sac(task: str, seed: int, episodes: int, settings: dict | None = None) -> dict:
+    """SB3 SAC with its defaults on the synth budget (a gradient step per environment step)."""
+    return run_sb3(task, seed, episodes, None, "sac")
+
+
+def run_sb3(task: str, seed: int, episodes: int, steps: int | None, algorithm: str) -> dict:
+    """stable-baselines3's PPO or SAC, defaults and ``MlpPolicy``, trained for ``steps``
+    (default: the example's synth budget) on the example's environment, then scored by its
+    deterministic policy."""
     import gymnasium as gym
-    from stable_baselines3 import PPO
+    from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.env_util import make_vec_env
 
     program = btc.load(TASKS[task])
     budget = steps if steps is not None else program.synth.total_steps
     env = make_vec_env(lambda: program.make_env(), n_envs=1, seed=seed)
     start = time.perf_counter()
-    model = PPO("MlpPolicy", env, seed=seed, verbose=0, device="cpu")
+    model = (PPO if algorithm == "ppo" else SAC)("MlpPolicy", env, seed=seed, verbose=0, device="cpu")
     model.learn(total_timesteps=budget)
     wall = time.perf_counter() - start
     start = time.perf_counter()
     if task == "pusher":
-        returns, last_obs, _ = ppo_episodes(model, program.make_env, episodes)
+        returns, last_obs, _ = sb3_episodes(model, program.make_env, episodes)
         cells = {"pusher": dict(final_distance=[final_distance(o) for o in last_obs], returns=returns)}
     else:
         cells = {}
         for label, cell in task_cells(task):
             kwargs = cell_kwargs(task, cell)
-            returns, last_obs, infos = ppo_episodes(model, lambda kw=kwargs: gym.make(ENV_IDS[task], **kw), episodes)
+            returns, last_obs, infos = sb3_episodes(model, lambda kw=kwargs: gym.make(ENV_IDS[task], **kw), episodes)
             cells[label] = dict(success=float(np.mean([bool(i.get("success", 0)) for i in infos])), returns=returns)
             if task in ANT:  # the examples' reports, from the last step's info and observation
                 cells[label]["final_distance"] = [float(i["distance"]) for i in infos]
                 cells[label]["normalised_distance"] = [float(i["distance"] / np.linalg.norm(o[29:31])) for i, o in zip(infos, last_obs)]
-    actor = [model.policy.mlp_extractor.policy_net, model.policy.action_net]
+    if algorithm == "ppo":
+        actor = [model.policy.mlp_extractor.policy_net, model.policy.action_net]
+        params = sum(p.numel() for m in actor for p in m.parameters()) + model.policy.log_std.numel()
+    else:  # the actor network (its mean and log-std heads), not the critics
+        params = sum(p.numel() for p in model.policy.actor.parameters())
     return dict(
         task=task,
-        method="ppo",
-        params=sum(p.numel() for m in actor for p in m.parameters()) + model.policy.log_std.numel(),
+        method=algorithm,
+        params=params,
         seed=seed,
         budget=budget,
         env_steps=int(model.num_timesteps),
@@ -280,6 +298,7 @@ RUNNERS = {
     "ours": run_ours,
     "greedy": run_greedy,
     "ppo": run_ppo,
+    "sac": run_sac,
     "ppo_skills": run_ppo_skills,
     "paper": run_paper,
     "hand": run_hand,
@@ -288,6 +307,7 @@ RUNNERS = {
 LABELS = {
     "ours": "ours (btc.synthesize)",
     "ppo": "SB3 PPO (defaults)",
+    "sac": "SB3 SAC (defaults)",
     "ppo_skills": "SB3 PPO (defaults), on the synth and the skills' steps",
     "greedy": "ours, greedy extraction",
     "paper": "the paper's tree",
@@ -455,7 +475,7 @@ def main(argv=None) -> None:
         "--methods",
         type=lambda s: s.split(","),
         default=["ours", "ppo"],
-        help="comma-separated: ours, greedy, ppo, ppo_skills, paper, hand, zero",
+        help="comma-separated: ours, greedy, ppo, sac, ppo_skills, paper, hand, zero",
     )
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--first-seed", type=int, default=0)

@@ -149,13 +149,15 @@ def test_mujoco_benchmark_runs_ours_and_ppo_on_pusher_and_renders_them():
     bench = load_script("mujoco", "mujoco_bench")  # not "mujoco": that is the package gymnasium imports
     ours = bench.run_ours("pusher", 0, 2, {"search": 256})
     ppo = bench.run_ppo("pusher", 0, 2, steps=128)
-    for row in (ours, ppo):
+    sac = bench.run_sb3("pusher", 0, 2, 128, "sac")
+    for row in (ours, ppo, sac):
         cell = row["cells"]["pusher"]
         assert len(cell["final_distance"]) == len(cell["returns"]) == 2
         assert all(0 < d < 1.5 for d in cell["final_distance"])
     assert ours["skills"].keys() == {"push_down", "push_left"} and ppo["env_steps"] >= 128
-    table = bench.render({"machine": "here", "date": "today", "rows": [ours, ppo]})
+    table = bench.render({"machine": "here", "date": "today", "rows": [ours, ppo, sac]})
     assert "| ours (btc.synthesize) | 1 | 2 |" in table and "| SB3 PPO (defaults) | 1 | 2 |" in table
+    assert "| SB3 SAC (defaults) | 1 | 2 | 128 |" in table and sac["params"] > 0
 
 
 def test_mujoco_set_variants_render_after_their_method_with_the_setting_named():
