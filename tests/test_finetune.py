@@ -176,3 +176,16 @@ def test_fine_tuning_never_passes_its_budget():
         result = finetune(HAND.task, mistuned(), config, evaluations=3, eval_episodes=10)
         assert result.env_steps <= budget, (budget, result.env_steps)
         assert all(row["step"] <= budget for row in result.history)
+
+
+def test_fine_tunings_note_says_it_was_stopped_where_it_kept_the_extracted_tree():
+    """Found by a probe: stopped after some updates with the extracted tree still best, the
+    stage line said only "kept the extracted tree: no evaluation beat it"."""
+    from btc.runtime.train.finetune import FinetuneResult
+    from btc.runtime.train.pipeline import finetune_note
+
+    tree = compiler.load(EXAMPLES / "cartpole_hand.bt").trees[0]
+    stopped = FinetuneResult(tree.root, None, None, 0, history=[{}, {}], interrupted=True)
+    assert finetune_note(stopped, tree) == "interrupted after 2 updates; kept the extracted tree: no evaluation beat it"
+    ran = dataclasses.replace(stopped, interrupted=False)
+    assert finetune_note(ran, tree) == "kept the extracted tree: no evaluation beat it"

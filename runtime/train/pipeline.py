@@ -526,11 +526,13 @@ def finetune_note(tuned: FinetuneResult, extracted: Tree) -> str:
         why = "interrupted before its first update" if why == "interrupted" else why
         return f"kept the extracted tree: {why or 'the budget held no update and its evaluation'}"
     if tuned.root is extracted.root:
-        return (
+        kept = (
             f"kept the extracted tree: it stayed best when the best {n} were scored again"
             if n
             else "kept the extracted tree: no evaluation beat it"
         )
+        stopped = stop_note(tuned)
+        return f"{stopped} after {len(tuned.history)} update{'s' * (len(tuned.history) != 1)}; {kept}" if stopped else kept
     again = f"the best of {n}, each scored again on {tuned.finalists[0].episodes // 2} fresh episodes" if n else ""
     return stop_note(tuned) or again
 
