@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -29,9 +30,12 @@ def register_btc() -> None:
 
 def register(env_id: str) -> None:
     """Import the package that registers ``env_id`` (MiniGrid's ids need ``import minigrid``;
-    btc's own ``btc/…`` ids are registered here)."""
+    btc's own ``btc/…`` ids are registered here).  A MuJoCo environment's deprecation
+    warning from gymnasium's own model files is silenced first (:func:`quiet_mujoco`)."""
     register_btc()
     if env_id in gym.registry:
+        if "mujoco" in str(gym.registry[env_id].entry_point):
+            quiet_mujoco()
         return
     for prefix, module in PACKAGES.items():
         if env_id.startswith(prefix):
@@ -39,6 +43,26 @@ def register(env_id: str) -> None:
                 importlib.import_module(module)
             except ImportError:
                 pass
+
+
+# MuJoCo 4 deprecates the <compiler settotalmass> that gymnasium's half_cheetah.xml (and so
+# btc/HalfCheetahHurdle-v0's model) uses; it printed this on stderr at every model compile,
+# each environment of a vector env and of every evaluation.
+KNOWN_MUJOCO_WARNINGS = ("compiler attribute 'settotalmass' is deprecated",)
+
+
+def quiet_mujoco() -> None:
+    """Install a MuJoCo warning handler that drops :data:`KNOWN_MUJOCO_WARNINGS` and prints
+    every other warning as MuJoCo's default handler does ("WARNING: …" on stderr)."""
+    import mujoco
+
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_mujoco_warning)
+
+
+def _mujoco_warning(message: str) -> None:
+    if not any(known in message for known in KNOWN_MUJOCO_WARNINGS):
+        print(f"WARNING: {message}\n", file=sys.stderr, flush=True)
 
 
 def make_env(adapter: str, env_id: str, kwargs: dict, obs_fields: tuple = (), env_actions: tuple = ()):

@@ -26,6 +26,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from .envs import register
 from .expr import NUMPY, Expr, evaluate
 from .task import info_array
 
@@ -120,6 +121,7 @@ class SkillSpec:
 
     def make_env(self) -> gym.Env:
         """The skill's environment, rewarding the declared reward."""
+        register(self.env_id)
         return DeclaredReward(gym.make(self.env_id, **self.env_kwargs), self)
 
 

@@ -223,3 +223,15 @@ def test_the_example_checks_with_its_shipped_skills():
     assert {s.node.name for s in btc.derivation_graph(program).sites} == {"affine", "mix"}
     score = btc.evaluate(program, episodes=1, tree="paper")  # the skills run, in numpy, in the hurdle environment
     assert score.episodes == 1 and list(score.metrics) == ["final_x", "hurdles_cleared"]
+
+
+def test_checking_the_hurdle_example_prints_no_mujoco_deprecation(capfd):
+    """MuJoCo 4 deprecates gymnasium's <compiler settotalmass>: every model compile printed
+    "WARNING: compiler attribute 'settotalmass' is deprecated …" on stderr."""
+    from btc.runtime.envs import _mujoco_warning
+
+    btc.load(EXAMPLE).make_env().close()
+    gym.make("HalfCheetah-v5").close()  # gymnasium's own id, once btc has made an env
+    assert "settotalmass" not in capfd.readouterr().err
+    _mujoco_warning("another warning")
+    assert capfd.readouterr().err == "WARNING: another warning\n\n"
