@@ -2,7 +2,8 @@
 synth block reduced to budgets and depth (search, finetune, polish, depth; every other
 setting at btc's default), on the same seeds, each final tree scored by the hard tree.
 The variant ``each`` synthesizes the example once per setting it keeps, with only that one
-back at its default ("without gamma"): what each setting buys on its own.
+back at its default ("without gamma"): what each setting buys on its own; "without
+precondition+normalize" puts several back at once.
 
 A setting an example keeps must say in a comment what it buys; this is the measurement
 those comments quote.  ``--set KEY=VALUE`` applies to the reduced block only (a candidate
@@ -62,16 +63,21 @@ def parse_value(key: str, text: str):
     raise SystemExit(f"--set {key}: not a numeric setting (see `btc settings`)")
 
 
+def variant_settings(program, variant: str, extra: dict) -> dict:
+    """The keyword settings a variant synthesizes the example with: "as written" none,
+    "reduced" every setting but budgets and depth at its default, "without gamma" that one
+    at its default, "without precondition+normalize" each of them."""
+    if variant == "reduced":
+        return reduced(program, extra)
+    if variant.startswith("without "):
+        return {key: getattr(btc.SynthConfig(), key) for key in variant.removeprefix("without ").split("+")}
+    return {}
+
+
 def run(example: str, variant: str, seed: int, episodes: int, extra: dict) -> dict:
     path = ROOT / "examples" / f"{example}.bt"
     program = btc.load(path)
-    if variant == "reduced":
-        settings = reduced(program, extra)
-    elif variant.startswith("without "):
-        key = variant.removeprefix("without ")
-        settings = {key: getattr(btc.SynthConfig(), key)}
-    else:
-        settings = {}
+    settings = variant_settings(program, variant, extra)
     result = btc.synthesize(program, seed=seed, eval_episodes=episodes, **settings)
     return dict(
         example=example,
@@ -151,7 +157,7 @@ def main(argv=None) -> None:
         return
     unknown = set(args.examples) - set(EXAMPLES)
     if unknown or not all(v in ("as written", "reduced", "each") or v.startswith("without ") for v in args.variants):
-        raise SystemExit(f"examples: {', '.join(EXAMPLES)}; variants: as written, reduced, each, without SETTING")
+        raise SystemExit(f"examples: {', '.join(EXAMPLES)}; variants: as written, reduced, each, without SETTING, without SETTING+SETTING")
     extra = {k: parse_value(k, v) for k, v in (kv.split("=", 1) for kv in args.set)}
     command = " ".join(["python benchmarks/example_settings.py", *(sys.argv[1:] if argv is None else argv)])
     data = {"machine": f"{cpu()}, Python {platform.python_version()}", "episodes": args.episodes, "rows": []}

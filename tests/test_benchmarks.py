@@ -62,6 +62,16 @@ def test_example_settings_reduces_a_block_to_budgets_and_depth():
     assert config.search == program.synth.search and config.depth == program.synth.depth
 
 
+def test_example_settings_variants_put_one_or_several_settings_back_at_their_defaults():
+    import btc
+
+    bench = load_script("example_settings")
+    program = btc.load(ROOT / "examples" / "mountaincar_continuous.bt")
+    assert bench.variant_settings(program, "without gamma", {}) == {"gamma": 0.98}
+    assert bench.variant_settings(program, "without precondition+normalize", {}) == {"precondition": 1, "normalize": 1}
+    assert bench.variant_settings(program, "as written", {}) == {}
+
+
 def test_rows_of_two_machines_stand_side_by_side():
     """The same task, method and seed on another kind of CPU trains another tree: a new row
     replaces only its own machine's, and the table shows each machine's rows apart (rows
