@@ -659,7 +659,7 @@ def _targets():
     "-o",
     "out",
     default=None,
-    help="Output directory (or file, for the one-file targets python and dot); default: stdout for one file, else the current directory.",
+    help="Output directory (or file, for the one-file targets python and dot); default (or -): stdout for one file, else the current directory.",
 )
 @click.option("--force", is_flag=True, help="Overwrite files that exist.")
 @click.option("--tree", "tree_name", default=None, help="Which tree of the file (default: the first).")
@@ -680,11 +680,16 @@ def export_(file, target, out, force, tree_name, name):
     from btc._api import export_files
 
     program = _load(file)
-    if out is None:
+    if out is None or out == "-":  # "-o -": standard output, as for the one-file targets by default
         files = btc.export(program, target, name=name, tree=tree_name)
         if len(files) == 1:
             click.echo(next(iter(files.values())), nl=False)
             return
+        if out == "-":
+            raise click.BadParameter(
+                f"'-' (standard output) takes one file, and --target {target} writes {len(files)} ({', '.join(files)}): give a directory",
+                param_hint="'-o'",
+            )
         out = "."
     files = export_files(program, target, out, name=name, tree=tree_name, force=force, words=("--force", "-o"))
     for path in files.paths:

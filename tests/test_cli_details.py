@@ -68,6 +68,18 @@ def test_export_refuses_one_of_several_existing_files(tmp_path):
     assert (tmp_path / "cartpole.c").read_text() == "mine"
 
 
+def test_export_to_dash_is_standard_output(tmp_path, monkeypatch):
+    """Found by a probe: ``-o -`` wrote a file named '-'; it is standard output, as for a
+    one-file target without -o, and a two-file target says to give a directory."""
+    monkeypatch.chdir(tmp_path)
+    result = invoke("export", HAND, "--target", "python", "-o", "-")
+    assert result.exit_code == 0 and result.stdout == invoke("export", HAND, "--target", "python").stdout
+    assert "def act" in result.stdout and list(tmp_path.iterdir()) == []
+    result = invoke("export", HAND, "--target", "c", "-o", "-")
+    assert result.exit_code == 2 and list(tmp_path.iterdir()) == []
+    assert "'-' (standard output) takes one file, and --target c writes 2 (cartpole.h, cartpole.c): give a directory" in result.stderr
+
+
 def test_export_c_to_a_file_name_says_o_is_a_directory(tmp_path):
     target = tmp_path / "x.c"
     result = invoke("export", HAND, "--target", "c", "-o", str(target))
