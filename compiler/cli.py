@@ -266,8 +266,21 @@ def _reproducible_command(argv: list) -> str:
 
 CHECKPOINT = "checkpoint.pt"  # in btc synth's output directory
 
+
+def _directory(ctx, param, value):
+    """``-o -`` is standard output elsewhere; here it would make a directory named '-'."""
+    if value == "-":
+        raise click.BadParameter("'-' is standard output, but this command writes a directory of files: give the directory's name")
+    return value
+
+
 out_option = click.option(
-    "-o", "out", required=True, type=click.Path(file_okay=False), help="Output directory (refused if it holds files, unless --force)."
+    "-o",
+    "out",
+    required=True,
+    type=click.Path(file_okay=False),
+    callback=_directory,
+    help="Output directory (refused if it holds files, unless --force).",
 )  # btc synth's and btc sweep's
 
 
@@ -418,6 +431,7 @@ def _finite_json(value):
     "out",
     default=None,
     type=click.Path(file_okay=False),
+    callback=_directory,
     help="Write the weights here (default: each skill's dir, skills/ beside FILE).",
 )
 @click.option("--skill", "names", multiple=True, metavar="NAME", help="Train only this skill (repeatable).")

@@ -80,6 +80,14 @@ def test_export_to_dash_is_standard_output(tmp_path, monkeypatch):
     assert "'-' (standard output) takes one file, and --target c writes 2 (cartpole.h, cartpole.c): give a directory" in result.stderr
 
 
+@pytest.mark.parametrize("command", ["synth", "sweep", "skills"])
+def test_a_directory_output_refuses_dash(tmp_path, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)
+    result = invoke(command, CARTPOLE, "-o", "-", *(["--seeds", "0"] if command == "sweep" else []))
+    assert result.exit_code == 2 and list(tmp_path.iterdir()) == []
+    assert "'-' is standard output, but this command writes a directory of files: give the directory's name" in result.stderr
+
+
 def test_export_c_to_a_file_name_says_o_is_a_directory(tmp_path):
     target = tmp_path / "x.c"
     result = invoke("export", HAND, "--target", "c", "-o", str(target))
