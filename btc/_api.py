@@ -500,7 +500,10 @@ def _flat_observation(task: Any, obs: Any) -> Any:
         if entries and (not isinstance(obs, (tuple, list)) or len(obs) != len(entries)):
             raise ValueError(f"{task.name}'s observation is a tuple of {len(entries)} entries, not {obs!r}")
         obs = flatten_obs(task.obs_fields, obs)  # a Discrete's integer, or a tuple as gymnasium gives it
-    flat = np.asarray(obs, dtype=np.float64)
+    try:
+        flat = np.asarray(obs, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"one observation of {task.name} is {tuple(task.obs_shape)} numbers, not {obs!r}") from None
     if flat.shape != tuple(task.obs_shape):
         raise ValueError(f"one observation of {task.name} has shape {tuple(task.obs_shape)}, not {flat.shape}")
     return flat

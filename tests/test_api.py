@@ -391,3 +391,11 @@ def test_a_temperature_too_small_for_float32_is_a_setting_error():
     for name in ("temperature", "finetune_temperature", "search_anneal"):
         with pytest.raises(btc.CompileError, match=f"synth setting '{name}' must be (>= 1e-06|between 1e-06 and 1)"):
             btc.configure(EXAMPLES / "cartpole.bt", **{name: 1e-320})
+
+
+def test_policy_says_what_an_observation_of_the_wrong_shape_or_kind_should_be():
+    policy = btc.Policy(EXAMPLES / "cartpole_hand.bt")
+    with pytest.raises(ValueError, match=r"^one observation of cartpole has shape \(4,\), not \(3,\)$"):
+        policy.act([1, 2, 3])
+    with pytest.raises(ValueError, match=r"^one observation of cartpole is \(4,\) numbers, not 'abc'$"):
+        policy.act("abc")
