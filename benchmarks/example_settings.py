@@ -29,6 +29,7 @@ import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and mi
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
 from _results import machine_of, with_rows  # benchmarks/_results.py
+from _settings import setting  # benchmarks/_settings.py
 
 import btc
 
@@ -52,15 +53,6 @@ def reduced(program, extra: dict) -> dict:
 def kept_settings(program) -> list:
     """The settings an example's synth block sets beyond budgets and depth, in SynthConfig's order."""
     return list(reduced(program, {}))
-
-
-def parse_value(key: str, text: str):
-    kind = type(getattr(btc.SynthConfig(), key, None))
-    if kind is int:
-        return int(float(text))
-    if kind is float:
-        return float(text)
-    raise SystemExit(f"--set {key}: not a numeric setting (see `btc settings`)")
 
 
 def variant_settings(program, variant: str, extra: dict) -> dict:
@@ -158,7 +150,7 @@ def main(argv=None) -> None:
     unknown = set(args.examples) - set(EXAMPLES)
     if unknown or not all(v in ("as written", "reduced", "each") or v.startswith("without ") for v in args.variants):
         raise SystemExit(f"examples: {', '.join(EXAMPLES)}; variants: as written, reduced, each, without SETTING, without SETTING+SETTING")
-    extra = {k: parse_value(k, v) for k, v in (kv.split("=", 1) for kv in args.set)}
+    extra = dict(setting(kv) for kv in args.set)
     command = " ".join(["python benchmarks/example_settings.py", *(sys.argv[1:] if argv is None else argv)])
     data = {"machine": f"{cpu()}, Python {platform.python_version()}", "episodes": args.episodes, "rows": []}
     if args.out and args.out.exists():

@@ -54,6 +54,7 @@ import _packages  # noqa: F401  (benchmarks/_packages.py: mujoco itself, not thi
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
 from _results import task_method_seed, with_rows  # benchmarks/_results.py
+from _settings import setting  # benchmarks/_settings.py
 
 import btc
 
@@ -455,15 +456,6 @@ def render(data: dict) -> str:
     commands = sorted({r["command"] for r in rows if r.get("command")})
     lines += ["", "Commands (each row records its own):", "", *[f"    {c}" for c in commands]]
     return "\n".join(lines) + "\n"
-
-
-def setting(text: str) -> tuple:
-    """``KEY=VALUE`` of ``--set``: a numeric synth setting and its value."""
-    key, _, value = text.partition("=")
-    kind = type(getattr(btc.SynthConfig(), key, None))
-    if kind not in (int, float):
-        sys.exit(f"--set {key}: not a numeric synth setting (see `btc settings`)")
-    return key, kind(float(value)) if kind is int else float(value)
 
 
 def main(argv=None) -> None:

@@ -158,7 +158,7 @@ class Checker:
         task_block = blocks.get(ast.TaskBlock)
         task = check_task(task_block, self.templates) if task_block else None
         synth_block = blocks.get(ast.SynthBlock)
-        synth = check_synth(synth_block, self.library)
+        synth = check_synth(synth_block)
         grammar_block = blocks.get(ast.GrammarBlock)
         grammar = None
         if grammar_block is not None:

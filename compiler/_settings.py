@@ -9,11 +9,11 @@ from __future__ import annotations
 from btc.runtime.train.config import Extract, SettingError, SynthConfig, check_setting, spec
 
 from . import ast
-from ._exprs import Library, constant
+from ._exprs import constant
 from ._source import CompileError
 
 
-def check_synth(block: ast.SynthBlock | None, library: Library) -> SynthConfig:
+def check_synth(block: ast.SynthBlock | None) -> SynthConfig:
     if block is None:
         return SynthConfig()
     values: dict = {}
@@ -26,9 +26,9 @@ def check_synth(block: ast.SynthBlock | None, library: Library) -> SynthConfig:
         if name in values:
             raise CompileError(item.name.span, f"synth setting '{name}' is set twice")
         if s.type is Extract:
-            values[name] = check_extract(item.value, library)
+            values[name] = check_extract(item.value)
             continue
-        value = constant(item.value, f"synth setting '{name}'", library)
+        value = constant(item.value, f"synth setting '{name}'")
         if value.shape != ():
             raise CompileError(item.value.span, f"synth setting '{name}' takes a number")
         try:
@@ -43,7 +43,7 @@ def setting_spans(block: ast.SynthBlock | None) -> dict:
     return {} if block is None else {item.name.id: item.value.span for item in block.settings}
 
 
-def check_extract(node, library: Library) -> Extract:
+def check_extract(node) -> Extract:
     if not isinstance(node, ast.Call) or node.func.id not in ("fallback", "greedy"):
         raise CompileError(node.span, "extract takes fallback(threshold = 0.1) or greedy()")
     if node.args:
@@ -56,7 +56,7 @@ def check_extract(node, library: Library) -> Extract:
     spans: dict = {}
     for kw in node.keywords:
         if kw.name.id == "threshold":
-            values["threshold"] = float(constant(kw.value, "threshold", library))
+            values["threshold"] = float(constant(kw.value, "threshold"))
         elif kw.name.id == "order":
             values["order"] = kw.value.id if isinstance(kw.value, ast.Name) else ""  # not a name: Extract refuses it
         else:

@@ -176,7 +176,8 @@ def test_mujoco_set_variants_render_after_their_method_with_the_setting_named():
     assert [m for m, _ in bench.groups(rows, "hurdle")] == ["ours", "ours, log_std = 0.0", "greedy, lr = 0.1", "ppo", "paper"]
     head = bench.row_head("ours, log_std = 0.0", [{"budget": 10, "skills": {}}], 5)
     assert head == "| ours (btc.synthesize), log_std = 0.0 | 1 | 5 | 10 | none |"
-    assert bench.setting("log_std=0") == ("log_std", 0.0) and bench.setting("search=1e3") == ("search", 1000)
+    settings = load_script("_settings")
+    assert settings.setting("log_std=0") == ("log_std", 0.0) and settings.setting("search=1e3") == ("search", 1000)
 
 
 def test_the_readmes_mujoco_table_is_the_result_file_rendered():
