@@ -374,7 +374,7 @@ def test_anytime_snapshots_are_programs_of_each_stage_and_leave_the_run_as_it_wa
         assert isinstance(program, btc.Program) and len(program.trees) == 1
         seen.append((stage, row["step"], btc.show(program), btc.evaluate(program, episodes=2).mean))
 
-    settings = dict(search=3000, finetune=3000, polish=3000, eval_episodes=5)
+    settings = dict(search=3000, finetune=3000, polish=10_000, eval_episodes=5)
     watched = btc.synthesize(EXAMPLES / "cartpole.bt", anytime=anytime, **settings)
     plain = btc.synthesize(EXAMPLES / "cartpole.bt", **settings)
     assert btc.show(watched) == btc.show(plain)

@@ -10,7 +10,7 @@ from btc import compiler
 from btc.runtime.simplify import simplify
 from btc.runtime.tick import Tick, TreePolicy, tick
 from btc.runtime.train.config import Extract
-from btc.runtime.train.extract import catch_all, choices, extract, never_fails, search_catch_all_tree
+from btc.runtime.train.extract import catch_all, choices, extract, has_condition, never_fails, search_catch_all_tree
 from btc.runtime.tree import Fallback, Leaf, Sequence, Tree, leaves, structure
 
 CARTPOLE = compiler.load(str(EXAMPLES / "cartpole.bt"))
@@ -134,6 +134,73 @@ def test_candidates_that_never_fail_go_behind_those_that_can():
     root = extract(graph, omega, theta, CARTPOLE.task, Extract("fallback", 0.1, "descending"))
     tick_order = [never_fails(c) for c in root.children]
     assert tick_order == sorted(tick_order) and tick_order[-1]  # every candidate can run
+
+
+def near_tie_search(act: float, fallback: float, seed: int = 1):
+    """A CartPole SearchResult whose root is a near-tie of Act and fallback(Cond, BT, BT)
+    (its BTs Act, so it never fails), every other position Act; θ drawn from ``seed``."""
+    import btc
+    from btc.runtime.train.pipeline import SearchResult
+
+    model = btc.soft_model(EXAMPLES / "cartpole.bt", depth=3)
+    rng = np.random.default_rng(seed)
+    omega, labels = tie_at_root(model.graph, gap=0.05)
+    probs = {"seq(Cond, BT)": 1 - act - fallback, "Act": act, "fallback(Cond, BT, BT)": fallback}
+    omega[0] = np.log([probs[label] for label in labels])
+    with torch.no_grad():
+        for site in model.graph.sites:
+            group, row = model.site_row[site.index]
+            for value in model.theta[f"g{group}"].values():
+                value[row] = torch.as_tensor(rng.normal(size=value[row].shape), dtype=value.dtype)
+        for index, logits in omega.items():
+            model.omega[model.omega_slice[index]] = torch.as_tensor(logits, dtype=model.omega.dtype)
+    return SearchResult(model.graph, model)
+
+
+def test_a_near_tie_that_runs_no_condition_is_scored_against_greedy_extraction():
+    """In ascending order the Act (0.45) comes before the fallback (0.54) and ends every
+    tick: the extracted tree is a constant policy, so greedy extraction's tree, which acts
+    on its condition, is scored against it on the selection episodes and the better kept."""
+    from btc.runtime.train.config import SynthConfig
+    from btc.runtime.train.pipeline import checked_extraction, extract_tree
+
+    config = SynthConfig()
+    labels = ["fallback(threshold = 0.1, order = ascending), which runs no condition", "greedy()"]
+    notes = []
+    for seed, scores, structured in ((1, [9.2, 21.3], True), (7, [9.4, 9.2], False)):  # greedy better; worse
+        result = near_tie_search(act=0.45, fallback=0.54, seed=seed)
+        assert not has_condition(extract_tree(CARTPOLE.task, config, result).root)
+        out = checked_extraction(CARTPOLE.task, config, result, 20_000, 4_000)
+        assert [label for label, _ in out.candidates] == labels
+        assert [round(s.mean, 2) for _, s in out.candidates] == scores
+        assert has_condition(out.tree.root) == structured and out.score is out.candidates[structured][1]
+        notes.append(out.note)
+        # with no stage after extraction to pay for the episodes, the extracted tree stays
+        kept = checked_extraction(CARTPOLE.task, config, result, 0, 0)
+        assert not has_condition(kept.tree.root) and kept.candidates == []
+    assert notes == [
+        "greedy(): fallback(threshold = 0.1, order = ascending) ran no condition, and greedy()'s tree was ahead of it"
+        " by +12.10 ± 1.00 over 10 paired episodes",
+        "fallback(threshold = 0.1, order = ascending), which runs no condition: greedy()'s tree -0.20 ± 0.44 over 10"
+        " paired episodes, not two standard errors ahead",
+    ]
+
+
+def test_a_tree_with_conditions_or_a_constant_likeliest_architecture_is_not_scored():
+    from btc.runtime.train.config import SynthConfig
+    from btc.runtime.train.pipeline import checked_extraction
+
+    for act, fallback in ((0.54, 0.45), (0.94, 0.05)):  # the fallback first; Act alone
+        out = checked_extraction(CARTPOLE.task, SynthConfig(), near_tie_search(act, fallback), 20_000, 4_000)
+        assert out.candidates == [] and out.env_steps == 0
+
+
+def test_has_condition_counts_the_conditions_a_tick_can_reach():
+    program = compiler.load(str(EXAMPLES / "cartpole_hand.bt"))
+    cond, push_right, push_left = leaves(program.trees[0].root)
+    assert has_condition(cond) and not has_condition(push_left)
+    assert has_condition(Sequence([push_right, cond])) and has_condition(Fallback([cond, push_left]))
+    assert not has_condition(Fallback([push_left, Sequence([cond, push_right])]))  # behind an action: never ticked
 
 
 def test_the_catch_all_changes_no_action():

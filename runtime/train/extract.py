@@ -135,6 +135,18 @@ def build(graph: DerivationGraph, theta: dict, kept, body):
     return Sequence(children) if body.kind == "seq" else Fallback(children)
 
 
+def has_condition(node) -> bool:
+    """Whether a tick can reach a condition: one left of every child that never fails."""
+    if isinstance(node, (Sequence, Fallback)):
+        for child in node.children:
+            if has_condition(child):
+                return True
+            if isinstance(node, Fallback) and never_fails(child):
+                return False
+        return False
+    return node.kind == "condition"
+
+
 def never_fails(node) -> bool:
     """Whether a subtree succeeds on every tick (it runs an action on every path that
     does not fail first).  Under an unconditioned Fallback such a candidate ends the tick

@@ -36,7 +36,7 @@ from ..tree import Tree, structure
 from .checkpoint import Checkpoint
 from .config import Extract, SynthConfig
 from .distill import Distilled, distill
-from .extract import extract, weights_of
+from .extract import extract, has_condition, weights_of
 from .finetune import FINAL_TEMPERATURE, FinetuneResult, finetune
 from .finite import NonFinite
 from .polish import PolishResult, polish
@@ -256,7 +256,7 @@ def distilled(task: Task, config: SynthConfig, result: SearchResult, extraction:
     fit.scores = [score for _, score in chosen.candidates]
     fit.kept = chosen.tree is fit.tree
     score = chosen.score if chosen.candidates else extraction.score
-    return Extraction(chosen.tree, score, spent + chosen.env_steps, extraction.candidates, fit)
+    return Extraction(chosen.tree, score, spent + chosen.env_steps, extraction.candidates, fit, extraction.note)
 
 
 ANNEAL_FROM = 0.5  # the search's first half learns at the starting temperatures
@@ -294,6 +294,33 @@ def extract_tree(task: Task, config: SynthConfig, result: SearchResult, search_c
     """The discrete tree the trained graph stands for, by the ``extract`` setting."""
     omega, theta = weights_of(result.model)
     return Tree(task.name, extract(result.graph, omega, theta, task, config.extract, search_catch_all))
+
+
+def checked_extraction(task: Task, config: SynthConfig, result: SearchResult, budget: int, extra: int) -> Extraction:
+    """The ``extract`` tree; where it is a constant policy (no tick reaches a condition)
+    and greedy extraction's tree is not, greedy's challenges it on paired selection
+    episodes (:func:`paired_challenge`) and replaces it only where ahead beyond their
+    noise.  Algorithm 1 can drop the search's structure: in ascending order a near-tie of
+    one action (the less likely) and a structure that never fails puts the action first,
+    where it ends every tick; but a constant policy can be the better one too, so the hard
+    tree decides.  With no stage after extraction to pay for the episodes, the
+    ``extract`` tree stays."""
+    plain = extract_tree(task, config, result)
+    if config.extract.method == "greedy" or budget <= 0 or result.interrupted or has_condition(plain.root):
+        return Extraction(plain)
+    omega, theta = weights_of(result.model)
+    greedy = Tree(task.name, extract(result.graph, omega, theta, task, Extract("greedy")))
+    if not has_condition(greedy.root):
+        return Extraction(plain)
+    return paired_challenge(
+        task,
+        (f"{config.extract}, which runs no condition", plain),
+        ("greedy()", greedy),
+        budget,
+        extra,
+        won=f"greedy(): {config.extract} ran no condition, and greedy()'s tree was ahead of it by {{margin}}",
+        lost=f"{config.extract}, which runs no condition: greedy()'s tree {{margin}}, not two standard errors ahead",
+    )
 
 
 def choose_catch_all(task: Task, config: SynthConfig, result: SearchResult, budget: int, extra: int) -> Extraction:
@@ -401,10 +428,35 @@ def challenge_final(task: Task, config: SynthConfig, result: SearchResult, budge
     result.model.load_state_dict(result.states["best"], strict=False)
     if structure(challenger.root) == structure(incumbent.root):
         return Extraction(incumbent)
+    out = paired_challenge(
+        task,
+        ("the search's best parameters", incumbent),
+        ("its final parameters", challenger),
+        budget,
+        extra,
+        won=f"{config.extract} on the search's final parameters: ahead of its best parameters' tree by {{margin}}",
+        lost=f"{config.extract} on the search's best parameters: the final parameters' tree {{margin}}, not two standard errors ahead",
+    )
+    if out.tree is challenger:
+        result.model.load_state_dict(result.states["final"], strict=False)
+    return out
+
+
+def paired_challenge(task: Task, first: tuple, second: tuple, budget: int, extra: int, won: str, lost: str) -> Extraction:
+    """The challenger ``second`` = (label, tree) against the incumbent ``first`` on the
+    same selection episodes, 10 a round for up to :data:`CHALLENGE_ROUNDS` rounds (another
+    only while the challenger is ahead); it replaces the incumbent only where the mean of
+    the paired differences is above :data:`CHALLENGE_Z` standard errors.  The incumbent's
+    first ten episodes are its score (fine-tuning's evaluation of its input); the rest may
+    take ``extra`` steps, and all of it no more than ``budget``.  The candidates are both
+    trees' first rounds, where one was played, and the note ``won`` or ``lost`` with
+    ``{margin}`` filled in."""
+    (first_label, incumbent), (second_label, challenger) = first, second
     policies = (TreePolicy(task, incumbent.root), TreePolicy(task, challenger.root))
     out = Extraction(incumbent)
     firsts: list = []
     returns: tuple = ([], [])
+    ahead = error = 0.0
     limit, round_steps = budget, 0
     for r in range(CHALLENGE_ROUNDS):
         if out.env_steps + round_steps > limit:  # the next round would likely end unfinished
@@ -430,18 +482,13 @@ def challenge_final(task: Task, config: SynthConfig, result: SearchResult, budge
         ahead, error = float(diff.mean()), float(diff.std(ddof=1) / np.sqrt(len(diff)))
         if ahead > CHALLENGE_Z * error:
             out.tree, out.score = challenger, firsts[1]
-            result.model.load_state_dict(result.states["final"], strict=False)
             break
         if ahead <= 0:
             break
     if firsts:
-        out.candidates = [("the search's best parameters", firsts[0]), ("its final parameters", firsts[1])]
+        out.candidates = [(first_label, firsts[0]), (second_label, firsts[1])]
         margin = f"{ahead:+.2f} ± {error:.2f} over {len(returns[0])} paired episodes"
-        out.note = (
-            f"{config.extract} on the search's final parameters: ahead of its best parameters' tree by {margin}"
-            if out.tree is challenger
-            else f"{config.extract} on the search's best parameters: the final parameters' tree {margin}, not two standard errors ahead"
-        )
+        out.note = (won if out.tree is challenger else lost).format(margin=margin)
     return out
 
 
@@ -597,7 +644,7 @@ def run(
     elif config.extract_final and after > 0 and not result.interrupted:
         extraction = challenge_final(task, config, result, after, after // SELECTION_SHARE)
     else:
-        extraction = Extraction(extract_tree(task, config, result))
+        extraction = checked_extraction(task, config, result, after, after // SELECTION_SHARE)
     extraction = distilled(task, config, result, extraction, after, after // SELECTION_SHARE)
     extracted = extraction.tree
     out = Run(task, config, result, extracted, extracted, extraction)
