@@ -305,10 +305,10 @@ def checked_extraction(task: Task, config: SynthConfig, result: SearchResult, bu
     where it ends every tick; but a constant policy can be the better one too, so the hard
     tree decides.  With no stage after extraction to pay for the episodes, the
     ``extract`` tree stays."""
-    plain = extract_tree(task, config, result)
+    omega, theta = weights_of(result.model)
+    plain = Tree(task.name, extract(result.graph, omega, theta, task, config.extract))
     if config.extract.method == "greedy" or budget <= 0 or result.interrupted or has_condition(plain.root):
         return Extraction(plain)
-    omega, theta = weights_of(result.model)
     greedy = Tree(task.name, extract(result.graph, omega, theta, task, Extract("greedy")))
     if not has_condition(greedy.root):
         return Extraction(plain)
@@ -456,7 +456,6 @@ def paired_challenge(task: Task, first: tuple, second: tuple, budget: int, extra
     out = Extraction(incumbent)
     firsts: list = []
     returns: tuple = ([], [])
-    ahead = error = 0.0
     limit, round_steps = budget, 0
     for r in range(CHALLENGE_ROUNDS):
         if out.env_steps + round_steps > limit:  # the next round would likely end unfinished
