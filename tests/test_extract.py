@@ -10,7 +10,16 @@ from btc import compiler
 from btc.runtime.simplify import simplify
 from btc.runtime.tick import Tick, TreePolicy, tick
 from btc.runtime.train.config import Extract
-from btc.runtime.train.extract import catch_all, choices, extract, has_condition, never_fails, search_catch_all_tree
+from btc.runtime.train.extract import (
+    catch_all,
+    choices,
+    extract,
+    greedy_with_condition,
+    has_condition,
+    never_fails,
+    reads_input,
+    search_catch_all_tree,
+)
 from btc.runtime.tree import Fallback, Leaf, Sequence, Tree, leaves, structure
 
 CARTPOLE = compiler.load(str(EXAMPLES / "cartpole.bt"))
@@ -136,17 +145,21 @@ def test_candidates_that_never_fail_go_behind_those_that_can():
     assert tick_order == sorted(tick_order) and tick_order[-1]  # every candidate can run
 
 
-def near_tie_search(act: float, fallback: float, seed: int = 1):
-    """A CartPole SearchResult whose root is a near-tie of Act and fallback(Cond, BT, BT)
-    (its BTs Act, so it never fails), every other position Act; θ drawn from ``seed``."""
+def near_tie_search(act: float, fallback: float, seed: int = 1, program=None, action: str | None = None):
+    """A SearchResult of ``program`` (default: CartPole) whose root is a near-tie of Act
+    and fallback(Cond, BT, BT) (its BTs Act, so it never fails), every other position Act
+    (and the production labelled ``action`` at Act's positions); θ drawn from ``seed``."""
     import btc
     from btc.runtime.train.pipeline import SearchResult
 
-    model = btc.soft_model(EXAMPLES / "cartpole.bt", depth=3)
+    model = btc.soft_model(program or EXAMPLES / "cartpole.bt", depth=3)
     rng = np.random.default_rng(seed)
     omega, labels = tie_at_root(model.graph, gap=0.05)
     probs = {"seq(Cond, BT)": 1 - act - fallback, "Act": act, "fallback(Cond, BT, BT)": fallback}
     omega[0] = np.log([probs[label] for label in labels])
+    for pos in model.graph.positions:
+        if action is not None and pos.nonterminal == "Act":
+            omega[pos.index] = np.array([10.0 if p.label == action else -10.0 for p in pos.productions])
     with torch.no_grad():
         for site in model.graph.sites:
             group, row = model.site_row[site.index]
@@ -179,20 +192,60 @@ def test_a_near_tie_that_runs_no_condition_is_scored_against_greedy_extraction()
         kept = checked_extraction(CARTPOLE.task, config, result, 0, 0)
         assert not has_condition(kept.tree.root) and kept.candidates == []
     assert notes == [
-        "greedy(): fallback(threshold = 0.1, order = ascending) ran no condition, and greedy()'s tree was ahead of it"
+        "greedy(): fallback(threshold = 0.1, order = ascending) ran no condition, and this tree was ahead of it"
         " by +12.10 ± 1.00 over 10 paired episodes",
         "fallback(threshold = 0.1, order = ascending), which runs no condition: greedy()'s tree -0.20 ± 0.44 over 10"
         " paired episodes, not two standard errors ahead",
     ]
 
 
-def test_a_tree_with_conditions_or_a_constant_likeliest_architecture_is_not_scored():
+def test_a_constant_likeliest_architecture_is_challenged_by_the_likeliest_structure():
+    """Act at 0.94, the fallback at 0.05: both extractions keep only the Act, so greedy
+    extraction's tree under the root's fallback challenges it."""
     from btc.runtime.train.config import SynthConfig
     from btc.runtime.train.pipeline import checked_extraction
 
-    for act, fallback in ((0.54, 0.45), (0.94, 0.05)):  # the fallback first; Act alone
-        out = checked_extraction(CARTPOLE.task, SynthConfig(), near_tie_search(act, fallback), 20_000, 4_000)
-        assert out.candidates == [] and out.env_steps == 0
+    out = checked_extraction(CARTPOLE.task, SynthConfig(), near_tie_search(act=0.94, fallback=0.05), 20_000, 4_000)
+    challenger = "greedy() under the root's fallback(Cond, BT, BT) (0.05)"
+    assert [label for label, _ in out.candidates] == ["fallback(threshold = 0.1, order = ascending), which runs no condition", challenger]
+    assert [round(s.mean, 2) for _, s in out.candidates] == [9.2, 21.3] and has_condition(out.tree.root)
+    assert out.note == (
+        f"{challenger}: fallback(threshold = 0.1, order = ascending) ran no condition, and this tree was ahead of it"
+        " by +12.10 ± 1.00 over 10 paired episodes"
+    )
+
+
+def test_a_tree_with_conditions_a_closed_loop_one_or_a_grammar_without_conditions_is_not_scored():
+    from btc.runtime.train.config import SynthConfig
+    from btc.runtime.train.pipeline import checked_extraction, extract_tree
+
+    out = checked_extraction(CARTPOLE.task, SynthConfig(), near_tie_search(act=0.54, fallback=0.45), 20_000, 4_000)
+    assert has_condition(out.tree.root) and out.candidates == [] and out.env_steps == 0
+    # Act likeliest by far: a pid action reads the inputs and stays; a constant one is challenged
+    pendulum = compiler.load_text(PID_PROGRAM)
+    for action, challenged in (("pid(s, [1, 0, 0])", False), ("constant()", True)):
+        result = near_tie_search(act=0.94, fallback=0.05, program=pendulum, action=action)
+        out = checked_extraction(pendulum.task, SynthConfig(), result, 20_000, 4_000)
+        plain = extract_tree(pendulum.task, SynthConfig(), result).root
+        assert not has_condition(plain) and reads_input(plain) != challenged
+        assert [label for label, _ in out.candidates][1:] == (
+            ["greedy() under the root's fallback(Cond, BT, BT) (0.05)"] if challenged else []
+        )
+    graph, theta = graph_and_theta(compiler.load_text(NO_CONDITIONS), 3)
+    assert greedy_with_condition(graph, dominant_omega(graph), theta) is None
+
+
+NO_CONDITIONS = """
+task cartpole {
+    env     = gym("CartPole-v1")
+    input x = obs
+}
+grammar {
+    BT  := seq(Act, BT) | Act
+    Act := constant()
+}
+synth { depth = 3 }
+"""
 
 
 def test_has_condition_counts_the_conditions_a_tick_can_reach():

@@ -42,6 +42,7 @@ which provably leaves the hard semantics unchanged.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,16 +136,40 @@ def build(graph: DerivationGraph, theta: dict, kept, body):
     return Sequence(children) if body.kind == "seq" else Fallback(children)
 
 
+def greedy_with_condition(graph: DerivationGraph, omega: dict, theta: dict) -> tuple | None:
+    """(root production index, tree): greedy extraction's tree under the root's likeliest
+    production whose tree, greedy below it, reaches a condition — greedy extraction's own
+    tree where that one does; None where no root production's does."""
+    probs = probabilities(graph, omega, 0)
+    greedy = lambda index: identify(probabilities(graph, omega, index), Extract("greedy"))  # noqa: E731
+    for k in sorted(range(len(probs)), key=lambda i: (-probs[i], i)):
+        tree = simplify(build(graph, theta, greedy, graph.positions[0].productions[k].body))
+        if has_condition(tree):
+            return k, tree
+    return None
+
+
 def has_condition(node) -> bool:
-    """Whether a tick can reach a condition: one left of every child that never fails."""
+    """Whether a tick can reach a condition."""
+    return reaches(node, lambda leaf: leaf.kind == "condition")
+
+
+def reads_input(node) -> bool:
+    """Whether a tick can reach a node that reads the task's inputs (through call
+    arguments or history features): a tree whose ticks reach none is an open-loop policy."""
+    return reaches(node, lambda leaf: bool(leaf.args or leaf.node.histories))
+
+
+def reaches(node, wanted: Callable[[Leaf], bool]) -> bool:
+    """Whether a tick can reach a ``wanted`` leaf: one left of every child that never fails."""
     if isinstance(node, (Sequence, Fallback)):
         for child in node.children:
-            if has_condition(child):
+            if reaches(child, wanted):
                 return True
             if isinstance(node, Fallback) and never_fails(child):
                 return False
         return False
-    return node.kind == "condition"
+    return wanted(node)
 
 
 def never_fails(node) -> bool:

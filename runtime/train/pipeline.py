@@ -36,7 +36,7 @@ from ..tree import Tree, structure
 from .checkpoint import Checkpoint
 from .config import Extract, SynthConfig
 from .distill import Distilled, distill
-from .extract import extract, has_condition, weights_of
+from .extract import extract, greedy_with_condition, has_condition, probabilities, reads_input, weights_of
 from .finetune import FINAL_TEMPERATURE, FinetuneResult, finetune
 from .finite import NonFinite
 from .polish import PolishResult, polish
@@ -297,29 +297,36 @@ def extract_tree(task: Task, config: SynthConfig, result: SearchResult, search_c
 
 
 def checked_extraction(task: Task, config: SynthConfig, result: SearchResult, budget: int, extra: int) -> Extraction:
-    """The ``extract`` tree; where it is a constant policy (no tick reaches a condition)
-    and greedy extraction's tree is not, greedy's challenges it on paired selection
-    episodes (:func:`paired_challenge`) and replaces it only where ahead beyond their
-    noise.  Algorithm 1 can drop the search's structure: in ascending order a near-tie of
-    one action (the less likely) and a structure that never fails puts the action first,
-    where it ends every tick; but a constant policy can be the better one too, so the hard
+    """The ``extract`` tree; where no tick of it reaches a condition, a tree that does
+    challenges it on paired selection episodes (:func:`paired_challenge`) and replaces it
+    only where ahead beyond their noise: greedy extraction's tree where it has conditions
+    (Algorithm 1 can drop the search's structure: in ascending order a near-tie of one
+    action, the less likely, and a structure that never fails puts the action first,
+    where it ends every tick); else, where the ``extract`` tree reads no input at all (an
+    open-loop policy, though the soft policy was a blend of it and the structures), the
+    greedy tree under the root's likeliest production that reaches a condition
+    (:func:`~.extract.greedy_with_condition`).  Either may be the better one, so the hard
     tree decides.  With no stage after extraction to pay for the episodes, the
     ``extract`` tree stays."""
     omega, theta = weights_of(result.model)
     plain = Tree(task.name, extract(result.graph, omega, theta, task, config.extract))
     if config.extract.method == "greedy" or budget <= 0 or result.interrupted or has_condition(plain.root):
         return Extraction(plain)
-    greedy = Tree(task.name, extract(result.graph, omega, theta, task, Extract("greedy")))
-    if not has_condition(greedy.root):
+    found = greedy_with_condition(result.graph, omega, theta)
+    probs = probabilities(result.graph, omega, 0)
+    likeliest = found is not None and found[0] == int(np.argmax(probs))
+    if found is None or (not likeliest and reads_input(plain.root)):
         return Extraction(plain)
+    k, root = found
+    label = "greedy()" if likeliest else f"greedy() under the root's {result.graph.root.productions[k].label} ({probs[k]:.2f})"
     return paired_challenge(
         task,
         (f"{config.extract}, which runs no condition", plain),
-        ("greedy()", greedy),
+        (label, Tree(task.name, root)),
         budget,
         extra,
-        won=f"greedy(): {config.extract} ran no condition, and greedy()'s tree was ahead of it by {{margin}}",
-        lost=f"{config.extract}, which runs no condition: greedy()'s tree {{margin}}, not two standard errors ahead",
+        won=f"{label}: {config.extract} ran no condition, and this tree was ahead of it by {{margin}}",
+        lost=f"{config.extract}, which runs no condition: {label}'s tree {{margin}}, not two standard errors ahead",
     )
 
 
