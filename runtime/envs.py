@@ -141,6 +141,8 @@ class Adapted(gym.Wrapper):
     def step(self, action):
         if self.env_actions:
             action = self.env_actions[int(action)]
+        elif isinstance(self.env.action_space, gym.spaces.Discrete):
+            action = int(np.asarray(action).item())  # toy_text envs index tables with it: a 0-d array is unhashable
         obs, reward, terminated, truncated, info = self.env.step(action)
         return self._obs(obs), reward, terminated, truncated, info
 

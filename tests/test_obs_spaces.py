@@ -304,3 +304,12 @@ def test_a_dictionary_key_of_another_shape_than_its_space_is_the_environments_er
         "btc: error: the environment returned an observation whose key 'pos' has shape (3,) from reset(), where its observation_space"
         " says (2,); fix the environment's observations or its observation_space"
     )
+
+
+def test_the_tasks_env_takes_an_action_as_a_0_d_array(frozenlake):
+    """What stable-baselines3's ``predict`` returns for one observation: FrozenLake indexes
+    its transition table with the action, and a 0-d array is unhashable."""
+    env = frozenlake.make_env()
+    env.reset(seed=0)
+    obs, *_ = env.step(np.array(1))  # down, from cell 0 of the non-slippery lake
+    assert obs.tolist() == [4.0]
