@@ -517,3 +517,17 @@ def test_the_lean_adam_step_and_clipping_are_torchs_bit_for_bit():
         sa, sb = opt_ours.state[a], opt_theirs.state[b]
         assert sa.keys() == sb.keys() and all(torch.equal(sa[k], sb[k]) and sa[k].dtype == sb[k].dtype for k in sa)
     assert float(clip_grad_norm([nn.Parameter(torch.zeros(2))], 0.5)) == 0.0  # no gradient at all
+
+
+def test_the_log_std_steps_at_its_own_rate():
+    """θ steps at ``lr``; the Gaussian's log-std at ``log_std_lr`` (0: it stays where it starts)."""
+    moved = {}
+    for rate in (0.0, 0.001, 0.01):
+        _, tr = trainer(PENDULUM, envs=2, rollout=50, steps=2 * 2 * 50, epochs=5, seed=0, log_std_lr=rate, anneal=0)
+        start = tr.model.log_std.detach().clone()
+        theta = [p.detach().clone() for p in tr.model.node_parameters()[:-1]]
+        list(tr.run())
+        moved[rate] = float((tr.model.log_std.detach() - start).abs().max())
+        assert any(not torch.equal(a, b) for a, b in zip(theta, tr.model.node_parameters()[:-1]))
+    # 10 minibatch steps at most, each an Adam step of at most about 3.2 learning rates
+    assert moved[0.0] == 0.0 and 0.0 < moved[0.001] <= 10 * 3.2 * 0.001 and moved[0.001] < moved[0.01]

@@ -165,6 +165,12 @@ class SynthConfig:
     envs: int = setting(8, "parallel environments", 1)
     rollout: int = setting(32, "steps per environment per PPO update", 1)
     lr: float = setting(0.01, "learning rate of the node parameters θ", 0)
+    log_std_lr: float = setting(
+        0.001,
+        "learning rate of the Gaussian policy's log-std (continuous actions): a tenth of θ's, so that exploration"
+        " narrows over the search rather than within its first updates",
+        0,
+    )
     arch_lr: float = setting(0.01, "learning rate of the architecture weights ω", 0)
     critic_lr: float = setting(0.001, "learning rate of the critic", 0)
     gamma: float = setting(0.98, "discount factor", 0, 1)

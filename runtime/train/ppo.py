@@ -68,7 +68,8 @@ class PPOConfig:
     seed: int
     envs: int
     rollout: int  # steps per env per update
-    lr: float  # θ (and log-std)
+    lr: float  # θ
+    log_std_lr: float
     arch_lr: float  # ω
     critic_lr: float
     gamma: float
@@ -169,7 +170,11 @@ class PPOTrainer:
         self.model.temperature = config.temperature
         self.critic = make_critic(int(np.prod(task.obs_shape)), config.critic_hidden)
         adam = lambda params, lr: torch.optim.Adam(params, lr=lr, eps=1e-5, foreach=True)  # noqa: E731
-        self.opt_theta = adam(self.model.node_parameters(), config.lr)
+        theta = self.model.node_parameters()
+        if self.model.log_std.numel():  # the Gaussian's log-std steps at its own rate
+            self.opt_theta = adam([{"params": theta[:-1]}, {"params": theta[-1:], "lr": config.log_std_lr}], config.lr)
+        else:
+            self.opt_theta = adam(theta, config.lr)
         self.opt_omega = adam(self.model.arch_parameters(), config.arch_lr)
         self.opt_critic = adam(self.critic.parameters(), config.critic_lr)
         self.features = HistoryFeatures([(s.node, s.args) for s in graph.sites])
@@ -217,8 +222,13 @@ class PPOTrainer:
             for update in range(first, n_updates + 1):
                 if cfg.anneal:
                     frac = 1.0 - (update - 1) / n_updates
-                    for opt, lr in ((self.opt_theta, cfg.lr), (self.opt_omega, cfg.arch_lr), (self.opt_critic, cfg.critic_lr)):
-                        opt.param_groups[0]["lr"] = frac * lr
+                    for opt, rates in (
+                        (self.opt_theta, (cfg.lr, cfg.log_std_lr)),
+                        (self.opt_omega, (cfg.arch_lr,)),
+                        (self.opt_critic, (cfg.critic_lr,)),
+                    ):
+                        for group, lr in zip(opt.param_groups, rates):
+                            group["lr"] = frac * lr
                 buf = self.collect(envs, state)
                 if cfg.normalize:
                     self._normalize(buf, state)
