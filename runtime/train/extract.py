@@ -136,12 +136,17 @@ def build(graph: DerivationGraph, theta: dict, kept, body):
     return Sequence(children) if body.kind == "seq" else Fallback(children)
 
 
+def greedy_choice(graph: DerivationGraph, omega: dict) -> Callable[[int], tuple]:
+    """``kept`` for :func:`build`: the likeliest production at every position."""
+    return lambda index: identify(probabilities(graph, omega, index), Extract("greedy"))
+
+
 def greedy_with_condition(graph: DerivationGraph, omega: dict, theta: dict) -> tuple | None:
     """(root production index, tree): greedy extraction's tree under the root's likeliest
     production whose tree, greedy below it, reaches a condition — greedy extraction's own
     tree where that one does; None where no root production's does."""
     probs = probabilities(graph, omega, 0)
-    greedy = lambda index: identify(probabilities(graph, omega, index), Extract("greedy"))  # noqa: E731
+    greedy = greedy_choice(graph, omega)
     for k in sorted(range(len(probs)), key=lambda i: (-probs[i], i)):
         tree = simplify(build(graph, theta, greedy, graph.positions[0].productions[k].body))
         if has_condition(tree):
@@ -208,7 +213,7 @@ def search_catch_all_tree(graph: DerivationGraph, omega: dict, theta: dict, kept
     its conditions were trained as part of a blend (measured on Reacher: a greedy
     ``fallback(Cond, BT, BT)`` behind the tree scored −13.94 where the default scored −7.91)."""
     probs = probabilities(graph, omega, 0)
-    greedy = lambda index: identify(probabilities(graph, omega, index), Extract("greedy"))  # noqa: E731
+    greedy = greedy_choice(graph, omega)
     for k in sorted(range(len(probs)), key=lambda i: (-probs[i], i)):
         if k in kept:
             continue
