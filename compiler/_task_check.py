@@ -462,7 +462,12 @@ def make_failed(env_id: str, error: Exception) -> str:
     ``map_name = "5x5"`` raises KeyError('5x5')) says what it is."""
     if isinstance(error, LookupError):
         return f"gym.make('{env_id}') failed: {type(error).__name__} {error} (a keyword argument names something the environment does not have)"
-    return f"gym.make('{env_id}') failed: {error or type(error).__name__ + ' (it gave no message: a keyword argument out of its range?)'}"
+    message = (
+        f"gym.make('{env_id}') failed: {error or type(error).__name__ + ' (it gave no message: a keyword argument out of its range?)'}"
+    )
+    if type(error).__name__ == "DependencyNotInstalled" and "Box2D" in str(error):
+        message += "; btc's extra installs it from a wheel, without swig: pip install 'btc[box2d]'"
+    return message
 
 
 def check_env_override(task: Task, env: str) -> Task:

@@ -49,3 +49,22 @@ def test_an_uncalled_definition_is_not_held_to_sample_sizes():
         "condition far(x: vec) { return x[5] - 1 }\naction steer(x: vec, m: mat) { return m @ x }\nfunction pick(v) { return v[3] }\n",
         "library.bt",
     )
+
+
+def test_a_missing_box2d_names_btcs_extra(tmp_path):
+    """gymnasium's own advice for Box2D builds it from source with swig; btc's extra
+    installs a wheel.  Run where Box2D cannot be imported (a fresh process, the module
+    blocked), the report says both."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "lander.bt"
+    path.write_text('task t {\n    env = gym("LunarLander-v3")\n}\n')
+    code = "import sys; sys.modules['Box2D'] = None\nfrom btc.compiler.cli import main\nmain(['check', sys.argv[1]])"
+    run = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True)
+    assert run.returncode == 1
+    first, source, caret = (run.stderr + run.stdout).rstrip("\n").split("\n")
+    # gymnasium's own sentence sits between them: its wording is gymnasium's to change
+    assert first.startswith(f"{path}:2:11: error: gym.make('LunarLander-v3') failed: Box2D is not installed")
+    assert first.endswith("; btc's extra installs it from a wheel, without swig: pip install 'btc[box2d]'")
+    assert (source, caret) == ('        env = gym("LunarLander-v3")', "              ^~~~~~~~~~~~~~~~~~~~~")
