@@ -309,3 +309,47 @@ def test_the_search_anneals_both_temperatures_in_its_second_half():
     assert len(result.history) == 16
     assert result.model.temperature == pytest.approx(0.2)
     assert float(result.states["final"]["arch_temperature"]) == pytest.approx(0.1)
+
+
+def test_the_action_temperature_sharpens_discrete_actions_and_keeps_their_argmax():
+    """Discrete actions: the policy value is the logits ÷ τ (softmax(logits / τ) is what is
+    sampled), so the hard tree's action, their argmax, is the same at every τ; a
+    continuous action's mean is not touched (its log-std is what explores)."""
+    rng = np.random.default_rng(0)
+    for name, obs_dim in (("cartpole", 4), ("pendulum", 3)):
+        prog = load_text(TASKS[name] + GRAMMARS[name].replace("pid(s, goal = [1, 0, 0])", "linear(s)"), "t.bt")
+        model = SoftGraph(lower(prog.grammar, 2), prog.task, temperature=1.0, seed=0)
+        inputs = prog.task.input_values(torch.as_tensor(rng.normal(size=(64, obs_dim))), torch_ops())
+        with torch.no_grad():
+            plain = model(inputs)
+            model.action_temperature = 0.1
+            sharp = model(inputs)
+        if prog.task.action.discrete:
+            torch.testing.assert_close(sharp, plain / 0.1)
+            assert (sharp.argmax(-1) == plain.argmax(-1)).all()
+        else:
+            assert torch.equal(sharp, plain)
+
+
+def test_the_search_anneals_the_action_temperature_and_fine_tuning_trains_at_its_end(monkeypatch):
+    import btc.runtime.train.finetune as finetune_module
+    from btc.runtime.evaluate import Score
+    from btc.runtime.train.config import SynthConfig
+    from btc.runtime.train.pipeline import finetune_tree, search
+    from btc.runtime.tree import Tree
+
+    prog = load_text(TASKS["cartpole"] + GRAMMARS["cartpole"], "t.bt")
+    config = SynthConfig(search=2048, finetune=1024, action_anneal=0.2, envs=2, rollout=64)
+    result = search(lower(prog.grammar, 3), prog.task, config)
+    assert result.model.action_temperature == pytest.approx(0.2)
+    seen = []
+
+    class Watched(finetune_module.PPOTrainer):
+        def collect(self, envs, state):
+            seen.append(self.model.action_temperature)
+            return super().collect(envs, state)
+
+    monkeypatch.setattr(finetune_module, "PPOTrainer", Watched)
+    known = Score(0.0, 0.0, 10, 0.0, None, [0.0] * 10)  # the input tree's selection score, so the budget is all PPO's
+    finetune_tree(prog.task, config, Tree(prog.task.name, tree_of(result.graph, result.model)), initial=known)
+    assert seen and set(seen) == {0.2}

@@ -162,6 +162,14 @@ class SynthConfig:
         MIN_TEMPERATURE,
         1,
     )
+    action_anneal: float = setting(
+        1.0,
+        "discrete actions: the search samples from softmax(logits / τ), τ annealed geometrically from 1 at its start to"
+        " this at its end, and fine-tuning trains at that τ, so that the policy being trained ends as one that acts well"
+        " on its likeliest action, as the hard tree does, not by its own randomness (1: none)",
+        MIN_TEMPERATURE,
+        1,
+    )
     envs: int = setting(8, "parallel environments", 1)
     rollout: int = setting(32, "steps per environment per PPO update", 1)
     lr: float = setting(0.01, "learning rate of the node parameters θ", 0)

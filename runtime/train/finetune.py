@@ -86,6 +86,7 @@ def finetune(
     eval_episodes: int = 10,
     eval_seed: int = 1_000_000,
     default_scale: float = 1.0,
+    action_temperature: float = 1.0,
     progress=None,
     initial: Score | None = None,
     checkpoint: Checkpoint | None = None,
@@ -94,10 +95,12 @@ def finetune(
     ``progress(row, now)`` is called after every update with that update's history row;
     ``now()`` is the tree with the parameters as they are.
     ``initial``: the input tree's score on the selection episodes, where the caller has
-    it already (its steps are then not this stage's)."""
+    it already (its steps are then not this stage's).  ``action_temperature``: discrete
+    actions are sampled from softmax(logits / it) throughout (the search's last)."""
     graph = graph_from_tree(root)
     config = dataclasses.replace(config, alternate=0)
     model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
+    model.action_temperature = action_temperature
     trainer = PPOTrainer(graph, task, config, model=model)
     n_updates = max(1, config.steps // (config.envs * config.rollout))
     eval_every = max(1, n_updates // (evaluations or AUTO_EVALUATIONS))

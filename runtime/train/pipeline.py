@@ -37,7 +37,7 @@ from .checkpoint import Checkpoint
 from .config import Extract, SynthConfig
 from .distill import Distilled, distill
 from .extract import extract, greedy_with_condition, has_condition, probabilities, reads_input, weights_of
-from .finetune import FINAL_TEMPERATURE, FinetuneResult, finetune
+from .finetune import FINAL_TEMPERATURE, FinetuneResult, finetune, temperature_at
 from .finite import NonFinite
 from .polish import PolishResult, polish
 from .ppo import PPOConfig, PPOTrainer, Rollouts
@@ -167,6 +167,7 @@ def search(
             fraction = anneal_fraction(config.search_anneal, update.update / updates)
             model.arch_temperature.fill_(fraction)
             model.temperature = config.temperature * fraction
+            model.action_temperature = temperature_at(update.update / updates, 1.0, config.action_anneal)
             if progress is not None:
                 progress(row, lambda: extract_tree(task, config, result).root)
             if checkpoint is not None and checkpoint.due(update.update):
@@ -524,6 +525,7 @@ def finetune_tree(
         eval_episodes=SELECTION_EPISODES,
         eval_seed=SELECTION_SEED,
         default_scale=config.default_scale,
+        action_temperature=config.action_anneal,
         progress=progress,
         initial=initial,
         checkpoint=checkpoint,

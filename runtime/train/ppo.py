@@ -283,6 +283,7 @@ class PPOTrainer:
             "seconds": seconds,
             "model": self.model.state_dict(),
             "temperature": self.model.temperature,
+            "action_temperature": self.model.action_temperature,
             "critic": self.critic.state_dict(),
             "opt_theta": self.opt_theta.state_dict(),
             "opt_omega": self.opt_omega.state_dict(),
@@ -304,6 +305,7 @@ class PPOTrainer:
     def _restore(self, envs, saved: dict) -> _EnvState:
         self.model.load_state_dict(saved["model"])
         self.model.temperature = saved["temperature"]
+        self.model.action_temperature = saved["action_temperature"]
         self.critic.load_state_dict(saved["critic"])
         for opt, key in ((self.opt_theta, "opt_theta"), (self.opt_omega, "opt_omega"), (self.opt_critic, "opt_critic")):
             opt.load_state_dict(saved[key])

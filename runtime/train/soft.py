@@ -65,6 +65,8 @@ class SoftGraph(nn.Module):
         super().__init__()
         dtype = dtype or torch.get_default_dtype()
         self.graph, self.task, self.temperature = graph, task, float(temperature)
+        # discrete actions: the policy samples from softmax(value / action_temperature)
+        self.action_temperature = 1.0
         self.n_act = task.action.n
         rng = np.random.default_rng(seed)
         # default_scale > 0 sharpens the default logits (a discrete tick that runs no action)
@@ -198,7 +200,8 @@ class SoftGraph(nn.Module):
     # ---- the forward pass -----------------------------------------------------------
     def forward(self, inputs: dict, history: dict | None = None) -> torch.Tensor:
         """``inputs``: {input name: [B, ...]} from ``task.input_values(obs, torch_ops())``;
-        ``history``: {(site, slot): [B, ...]}.  Returns the policy value [B, act_n]."""
+        ``history``: {(site, slot): [B, ...]}.  Returns the policy value [B, act_n]
+        (discrete actions: the logits, divided by ``action_temperature``)."""
         history = history or {}
         batch = _batch_size(inputs)
         chunks = [self._site_outcomes(g, sites, inputs, history, batch) for g, sites in enumerate(self.site_groups)]
@@ -219,7 +222,10 @@ class SoftGraph(nn.Module):
         store = torch.cat(chunks, 0) if len(chunks) > 1 else chunks[0]
         root = store[self.root_row]
         ran = root[:, SA] + root[:, FA]
-        return root[:, N_STATUS:] + (1.0 - ran)[:, None] * self.default
+        value = root[:, N_STATUS:] + (1.0 - ran)[:, None] * self.default
+        if self.action_temperature != 1.0 and self.task.action.discrete:
+            value = value / self.action_temperature  # the argmax, hence the hard tree, is unchanged
+        return value
 
     def site_value(self, g: int, inputs: dict, history: dict, params: dict | None = None) -> torch.Tensor:
         """Site group ``g``'s node outputs [S, B] (conditions' scores) or [S, B, act_n]
