@@ -11,12 +11,14 @@ from btc.runtime.simplify import simplify
 from btc.runtime.tick import Tick, TreePolicy, tick
 from btc.runtime.train.config import Extract
 from btc.runtime.train.extract import (
+    acts_one_way,
     catch_all,
     choices,
     extract,
     greedy_with_condition,
     has_condition,
     never_fails,
+    outcomes,
     reads_input,
     search_catch_all_tree,
 )
@@ -180,7 +182,8 @@ def test_a_near_tie_that_runs_no_condition_is_scored_against_greedy_extraction()
     config = SynthConfig()
     labels = ["fallback(threshold = 0.1, order = ascending), which runs no condition", "greedy()"]
     notes = []
-    for seed, scores, structured in ((1, [9.2, 21.3], True), (7, [9.4, 9.2], False)):  # greedy better; worse
+    # greedy better; worse (seed 7's greedy tree takes one action on every tick: it is not a challenger)
+    for seed, scores, structured in ((1, [9.2, 21.3], True), (9, [9.4, 9.2], False)):
         result = near_tie_search(act=0.45, fallback=0.54, seed=seed)
         assert not has_condition(extract_tree(CARTPOLE.task, config, result).root)
         out = checked_extraction(CARTPOLE.task, config, result, 20_000, 4_000)
@@ -558,3 +561,59 @@ def test_final_parameters_replace_the_best_only_where_ahead_beyond_noise():
     result.states.update(final=trained)
     same = challenge_final(program.task, config, result, budget=100_000, extra=100_000)
     assert same.candidates == [] and same.env_steps == 0 and same.score is None
+
+
+def cartpole_leaf(kind: str, value) -> Leaf:
+    """A CartPole condition with bias ``value`` (its weights 0) or a constant action ``value``."""
+    graph = compiler.lower(CARTPOLE.grammar, 2)
+    site = next(s for s in graph.sites if s.node.kind == kind)
+    params = {"w": np.zeros(4), "b": np.array(float(value))} if kind == "condition" else {"a": np.array(value, dtype=float)}
+    return Leaf(site.node, dict(site.args), params)
+
+
+def test_a_tree_whose_every_tick_takes_one_action_acts_one_way():
+    """Conditions route it, but every action a tick reaches, and the default where a tick
+    can run none, have the same argmax: an open-loop policy."""
+    cond = cartpole_leaf("condition", 1.0)
+    left, left_too, right = (cartpole_leaf("action", a) for a in ([2.0, 1.0], [0.5, -3.0], [0.0, 1.0]))
+    task = CARTPOLE.task  # its default action, where a tick runs none, is push_left
+    assert acts_one_way(Fallback([Sequence([cond, left]), left_too]), task)
+    assert not acts_one_way(Fallback([Sequence([cond, left]), right]), task)
+    assert acts_one_way(Sequence([cond, left]), task)  # a failing cond runs none: the default, push_left too
+    assert not acts_one_way(Sequence([cond, right]), task)
+    assert not acts_one_way(Fallback([cond, right]), task)  # a cond that holds ends the tick with no action
+    assert acts_one_way(Fallback([right, cond]), task)  # ... unless it is never reached
+    assert outcomes(Fallback([Sequence([cond, left]), right])) == {"SA"}
+    assert outcomes(Sequence([cond, Fallback([cond, left])])) == {"F0", "S0", "SA"}
+    reads = compiler.lower(compiler.load_text(PID_PROGRAM).grammar, 2).sites
+    pid = next(Leaf(s.node, dict(s.args), s.initial_params(np.random.default_rng(0))) for s in reads if s.node.name == "pid")
+    assert not acts_one_way(Fallback([Sequence([cond, pid]), left]), task)
+
+
+def test_an_extracted_tree_that_takes_one_action_on_every_tick_is_challenged():
+    """The root a three-way tie (seq 0.31, Act 0.33, fallback 0.36): in ascending order the
+    Act, which never fails, ends every tick the seq's subtree leaves, so where both take
+    the same action the tree takes one action on every tick though it reaches conditions;
+    greedy extraction's tree, which acts on its condition, challenges it (and where it too
+    takes one action, nothing does)."""
+    from btc.runtime.train.config import SynthConfig
+    from btc.runtime.train.extract import weights_of
+    from btc.runtime.train.pipeline import checked_extraction, extract_tree
+
+    config = SynthConfig()
+    challenged = []
+    for seed in range(1, 14):
+        result = near_tie_search(act=0.33, fallback=0.36, seed=seed)
+        plain = extract_tree(CARTPOLE.task, config, result).root
+        greedy = greedy_with_condition(result.graph, *weights_of(result.model))[1]
+        out = checked_extraction(CARTPOLE.task, config, result, 20_000, 4_000)
+        assert has_condition(plain)
+        if acts_one_way(plain, CARTPOLE.task) and not acts_one_way(greedy, CARTPOLE.task):
+            assert [label for label, _ in out.candidates] == [
+                "fallback(threshold = 0.1, order = ascending), which takes one action on every tick",
+                "greedy()",
+            ]
+            challenged.append(seed)
+        else:
+            assert out.candidates == []
+    assert challenged == [9, 10, 12, 13]

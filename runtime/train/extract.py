@@ -42,7 +42,7 @@ which provably leaves the hard semantics unchanged.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -166,15 +166,52 @@ def reads_input(node) -> bool:
 
 
 def reaches(node, wanted: Callable[[Leaf], bool]) -> bool:
-    """Whether a tick can reach a ``wanted`` leaf: one left of every child that never fails."""
+    """Whether a tick can reach a ``wanted`` leaf."""
+    return any(wanted(leaf) for leaf in reachable(node))
+
+
+def reachable(node) -> Iterator[Leaf]:
+    """The leaves a tick can reach: those left of every Fallback child that never fails."""
     if isinstance(node, (Sequence, Fallback)):
         for child in node.children:
-            if reaches(child, wanted):
-                return True
+            yield from reachable(child)
             if isinstance(node, Fallback) and never_fails(child):
-                return False
+                return
+    else:
+        yield node
+
+
+def acts_one_way(node, task) -> bool:
+    """Discrete actions: whether every tick takes the same action whatever the inputs —
+    each action a tick can reach is a constant with the same argmax, and so is the
+    default where a tick can run none.  Such a tree is an open-loop policy, however its
+    conditions route the ticks."""
+    if not task.action.discrete:
         return False
-    return wanted(node)
+    taken = set()
+    for leaf in reachable(node):
+        if leaf.kind != "action":
+            continue
+        if leaf.args or leaf.node.histories:
+            return False
+        taken.add(int(np.argmax(leaf.node.evaluate({}, leaf.params, {}))))
+    if {"S0", "F0"} & outcomes(node):
+        taken.add(int(np.argmax(task.action.default_value())))
+    return len(taken) <= 1
+
+
+def outcomes(node) -> set:
+    """The outcomes a tick of ``node`` can have, each condition free to hold or not: "SA",
+    "S0", "FA", "F0" — success or failure, an action run or none (the soft semantics'
+    channels)."""
+    if not isinstance(node, (Sequence, Fallback)):
+        return {"SA"} if node.kind == "action" else {"S0", "F0"}
+    go_on = "S" if isinstance(node, Sequence) else "F"  # the status on which the next child runs
+    acc = outcomes(node.children[0])
+    for child in node.children[1:]:
+        after = outcomes(child)
+        acc = {a for a in acc if a[0] != go_on} | {c if a[1] == "0" else c[0] + "A" for a in acc if a[0] == go_on for c in after}
+    return acc
 
 
 def never_fails(node) -> bool:

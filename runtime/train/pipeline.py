@@ -36,7 +36,7 @@ from ..tree import Tree, structure
 from .checkpoint import Checkpoint
 from .config import Extract, SynthConfig
 from .distill import Distilled, distill
-from .extract import extract, greedy_with_condition, has_condition, probabilities, reads_input, weights_of
+from .extract import acts_one_way, extract, greedy_with_condition, has_condition, probabilities, reads_input, weights_of
 from .finetune import FINAL_TEMPERATURE, FinetuneResult, finetune, temperature_at
 from .finite import NonFinite
 from .polish import PolishResult, polish
@@ -298,36 +298,41 @@ def extract_tree(task: Task, config: SynthConfig, result: SearchResult, search_c
 
 
 def checked_extraction(task: Task, config: SynthConfig, result: SearchResult, budget: int, extra: int) -> Extraction:
-    """The ``extract`` tree; where no tick of it reaches a condition, a tree that does
-    challenges it on paired selection episodes (:func:`paired_challenge`) and replaces it
-    only where ahead beyond their noise: greedy extraction's tree where it has conditions
+    """The ``extract`` tree; where no tick of it reaches a condition, or (discrete
+    actions) its conditions route every tick to the same action
+    (:func:`~.extract.acts_one_way`), a tree that does neither challenges it on paired
+    selection episodes (:func:`paired_challenge`) and replaces it only where ahead beyond
+    their noise: greedy extraction's tree where it has conditions
     (Algorithm 1 can drop the search's structure: in ascending order a near-tie of one
     action, the less likely, and a structure that never fails puts the action first,
-    where it ends every tick); else, where the ``extract`` tree reads no input at all (an
-    open-loop policy, though the soft policy was a blend of it and the structures), the
+    where it ends every tick); else, where the ``extract`` tree reads no input at all or
+    takes one action on every tick (an open-loop policy, though the soft policy was a
+    blend of it and the structures), the
     greedy tree under the root's likeliest production that reaches a condition
     (:func:`~.extract.greedy_with_condition`).  Either may be the better one, so the hard
     tree decides.  With no stage after extraction to pay for the episodes, the
     ``extract`` tree stays."""
     omega, theta = weights_of(result.model)
     plain = Tree(task.name, extract(result.graph, omega, theta, task, config.extract))
-    if config.extract.method == "greedy" or budget <= 0 or result.interrupted or has_condition(plain.root):
+    one_way = acts_one_way(plain.root, task)
+    if config.extract.method == "greedy" or budget <= 0 or result.interrupted or (has_condition(plain.root) and not one_way):
         return Extraction(plain)
     found = greedy_with_condition(result.graph, omega, theta)
     probs = probabilities(result.graph, omega, 0)
     likeliest = found is not None and found[0] == int(np.argmax(probs))
-    if found is None or (not likeliest and reads_input(plain.root)):
+    if found is None or (not likeliest and reads_input(plain.root) and not one_way) or acts_one_way(found[1], task):
         return Extraction(plain)
     k, root = found
     label = "greedy()" if likeliest else f"greedy() under the root's {result.graph.root.productions[k].label} ({probs[k]:.2f})"
+    flaw, flawed = ("takes one action on every tick", "took") if has_condition(plain.root) else ("runs no condition", "ran")
     return paired_challenge(
         task,
-        (f"{config.extract}, which runs no condition", plain),
+        (f"{config.extract}, which {flaw}", plain),
         (label, Tree(task.name, root)),
         budget,
         extra,
-        won=f"{label}: {config.extract} ran no condition, and this tree was ahead of it by {{margin}}",
-        lost=f"{config.extract}, which runs no condition: {label}'s tree {{margin}}, not two standard errors ahead",
+        won=f"{label}: {config.extract} {flawed} {flaw.split(' ', 1)[1]}, and this tree was ahead of it by {{margin}}",
+        lost=f"{config.extract}, which {flaw}: {label}'s tree {{margin}}, not two standard errors ahead",
     )
 
 
