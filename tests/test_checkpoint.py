@@ -90,16 +90,22 @@ def stop_at(stage: str, update: int):
     return progress
 
 
-@pytest.mark.parametrize("stage, at", [("search", 5), ("finetune", 5), ("polish", 0)])
-def test_a_run_stopped_by_ctrl_c_resumes_to_the_tree_of_a_run_that_never_stopped(tmp_path, stage, at):
+# the annealed action temperature is the trainer's state too: a resumed search's next update samples at the saved one
+@pytest.mark.parametrize(
+    "stage, at, settings",
+    [("search", 5, {}), ("finetune", 5, {}), ("polish", 0, {}), ("search", 5, {"action_anneal": 0.3})],
+    ids=["search", "finetune", "polish", "search, annealed actions"],
+)
+def test_a_run_stopped_by_ctrl_c_resumes_to_the_tree_of_a_run_that_never_stopped(tmp_path, stage, at, settings):
     program = btc.load(EXAMPLES / "cartpole.bt")
-    whole = btc.synthesize(program, **SMALL)
+    small = {**SMALL, **settings}
+    whole = btc.synthesize(program, **small)
     path = tmp_path / "checkpoint.pt"
-    stopped = btc.synthesize(program, progress=stop_at(stage, at), checkpoint=path, **SMALL)
+    stopped = btc.synthesize(program, progress=stop_at(stage, at), checkpoint=path, **small)
     assert stopped.interrupted and path.exists()
     seen = []
     resumed = btc.synthesize(
-        program, progress=lambda name, row: seen.append((name, row.get("update"))), checkpoint=path, resume=True, **SMALL
+        program, progress=lambda name, row: seen.append((name, row.get("update"))), checkpoint=path, resume=True, **small
     )
     assert not resumed.interrupted
     if stage == "polish":  # polishing has no checkpoint of its own: it starts again from fine-tuning's tree
