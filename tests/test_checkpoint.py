@@ -185,3 +185,21 @@ def test_resume_without_a_checkpoint_says_so(tmp_path):
     r = subprocess.run(synth_command(tmp_path / "empty", "--resume"), capture_output=True, text=True)
     assert r.returncode == 1
     assert r.stderr.strip().endswith("a run writes one every checkpoint_every updates and removes it when it ends")
+
+
+def test_a_stop_while_a_resumed_run_replays_its_environments_keeps_the_steps_it_resumed_from(tmp_path, monkeypatch):
+    """Ctrl-C while the environments are replayed to where the checkpoint left them: the
+    run has trained what the checkpoint holds, and says so (it said 0 steps)."""
+    from btc.runtime.train import ppo
+
+    program = btc.load(EXAMPLES / "cartpole.bt")
+    path = tmp_path / "checkpoint.pt"
+    btc.synthesize(program, progress=stop_at("search", 5), checkpoint=path, **SMALL)
+    saved = torch.load(path, weights_only=False)["saved"]["search"]["trainer"]["envs"]["steps"]
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ppo._EnvState, "restore", staticmethod(interrupted))
+    resumed = btc.synthesize(program, checkpoint=path, resume=True, **SMALL)
+    assert resumed.interrupted and saved > 0 and resumed.run.search.env_steps == saved

@@ -189,6 +189,7 @@ class PPOTrainer:
         self.first_reward: float | None = None
         self._at: tuple | None = None  # (update, envs' state, seconds) between two updates of run()
         self._state: _EnvState | None = None  # the envs' state in run()
+        self._resumed_steps = 0  # the steps of the run resumed from, until its envs are replayed
         self.recent: list[Rollouts] = []  # the last rollouts, oldest first, holding ≥ config.keep_states states
 
     # ---- the policy on a batch ------------------------------------------------------
@@ -197,8 +198,9 @@ class PPOTrainer:
 
     @property
     def steps(self) -> int:
-        """Valid environment steps so far, those of a rollout that a stop cut short included."""
-        return 0 if self._state is None else self._state.steps
+        """Valid environment steps so far, those of a rollout that a stop cut short included
+        (and those of the run resumed from, where a stop came while its envs replayed)."""
+        return self._resumed_steps if self._state is None else self._state.steps
 
     @property
     def n_updates(self) -> int:
@@ -215,6 +217,7 @@ class PPOTrainer:
         envs = make_envs(self.task, cfg.envs)
         dtype = torch.get_default_dtype()
         try:
+            self._resumed_steps = 0 if resume is None else int(resume["envs"]["steps"])
             state = self._state = self.start(envs) if resume is None else self._restore(envs, resume)
             first = 1 if resume is None else resume["update"] + 1
             start = time.time() - (0.0 if resume is None else resume["seconds"])
