@@ -12,7 +12,7 @@ between the soft return and the hard score is what extraction and fine-tuning lo
     python benchmarks/new_tasks.py --seeds 3 --out benchmarks/results/new_tasks.json
     python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json
 
-Needs the ``baselines`` and ``mujoco`` extras (``pip install -e '.[baselines,mujoco]'``).
+Needs the ``baselines``, ``mujoco`` and ``box2d`` extras (``pip install -e '.[baselines,mujoco,box2d]'``).
 """
 
 from __future__ import annotations
