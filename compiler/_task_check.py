@@ -459,13 +459,16 @@ def unknown_env(env_id: str) -> str | None:
 
 def make_failed(env_id: str, error: Exception) -> str:
     """The message for a ``gym.make`` that raised: a lookup's bare key (FrozenLake's
-    ``map_name = "5x5"`` raises KeyError('5x5')) says what it is."""
+    ``map_name = "5x5"`` raises KeyError('5x5')) says what it is; a missing Box2D, btc's
+    extra that installs it."""
+    from gymnasium.error import DependencyNotInstalled
+
     if isinstance(error, LookupError):
         return f"gym.make('{env_id}') failed: {type(error).__name__} {error} (a keyword argument names something the environment does not have)"
     message = (
         f"gym.make('{env_id}') failed: {error or type(error).__name__ + ' (it gave no message: a keyword argument out of its range?)'}"
     )
-    if type(error).__name__ == "DependencyNotInstalled" and "Box2D" in str(error):
+    if isinstance(error, DependencyNotInstalled) and "Box2D" in str(error):
         message += "; btc's extra installs it from a wheel, without swig: pip install 'btc[box2d]'"
     return message
 

@@ -585,9 +585,10 @@ def test_a_tree_whose_every_tick_takes_one_action_acts_one_way():
     assert acts_one_way(Fallback([right, cond]), task)  # ... unless it is never reached
     assert outcomes(Fallback([Sequence([cond, left]), right])) == {"SA"}
     assert outcomes(Sequence([cond, Fallback([cond, left])])) == {"F0", "S0", "SA"}
-    reads = compiler.lower(compiler.load_text(PID_PROGRAM).grammar, 2).sites
-    pid = next(Leaf(s.node, dict(s.args), s.initial_params(np.random.default_rng(0))) for s in reads if s.node.name == "pid")
-    assert not acts_one_way(Fallback([Sequence([cond, pid]), left]), task)
+    linear = compiler.load_text(CARTPOLE.source.text.replace("Act  := constant()", "Act  := linear(x)"))
+    site = next(s for s in compiler.lower(linear.grammar, 2).sites if s.node.name == "linear")
+    reads_x = Leaf(site.node, dict(site.args), site.initial_params(np.random.default_rng(0)))  # an action that reads x
+    assert not acts_one_way(Fallback([Sequence([cond, reads_x]), left]), task)
 
 
 def test_an_extracted_tree_that_takes_one_action_on_every_tick_is_challenged():

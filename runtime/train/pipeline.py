@@ -317,21 +317,26 @@ def checked_extraction(task: Task, config: SynthConfig, result: SearchResult, bu
     one_way = acts_one_way(plain.root, task)
     if config.extract.method == "greedy" or budget <= 0 or result.interrupted or (has_condition(plain.root) and not one_way):
         return Extraction(plain)
+    open_loop = one_way or not reads_input(plain.root)
     found = greedy_with_condition(result.graph, omega, theta)
     probs = probabilities(result.graph, omega, 0)
     likeliest = found is not None and found[0] == int(np.argmax(probs))
-    if found is None or (not likeliest and reads_input(plain.root) and not one_way) or acts_one_way(found[1], task):
+    if found is None or (not likeliest and not open_loop) or acts_one_way(found[1], task):
         return Extraction(plain)
     k, root = found
     label = "greedy()" if likeliest else f"greedy() under the root's {result.graph.root.productions[k].label} ({probs[k]:.2f})"
-    flaw, flawed = ("takes one action on every tick", "took") if has_condition(plain.root) else ("runs no condition", "ran")
+    flaw, was = (
+        ("takes one action on every tick", "took one action on every tick")
+        if has_condition(plain.root)
+        else ("runs no condition", "ran no condition")
+    )
     return paired_challenge(
         task,
         (f"{config.extract}, which {flaw}", plain),
         (label, Tree(task.name, root)),
         budget,
         extra,
-        won=f"{label}: {config.extract} {flawed} {flaw.split(' ', 1)[1]}, and this tree was ahead of it by {{margin}}",
+        won=f"{label}: {config.extract} {was}, and this tree was ahead of it by {{margin}}",
         lost=f"{config.extract}, which {flaw}: {label}'s tree {{margin}}, not two standard errors ahead",
     )
 
