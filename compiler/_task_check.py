@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from btc.runtime import expr as ir
+from btc.runtime.envs import declared_step_limit
 from btc.runtime.task import ActionSpace, Input, ObsField, Report, SuccessRule, Task, info_array, keyed
 
 from . import ast
@@ -70,17 +71,6 @@ def check_task(block: ast.TaskBlock, templates: dict) -> Task:
         reports=reports,
         step_limit=step_limit,
     )
-
-
-def declared_step_limit(env) -> int | None:
-    """The most steps an episode of ``env`` takes, where the environment says: gymnasium's
-    ``max_episode_steps`` (its TimeLimit), or an episode limit of the environment's own
-    (MiniGrid's ``max_steps``)."""
-    limit = env.spec.max_episode_steps if env.spec is not None else None
-    own = getattr(env.unwrapped, "max_steps", None)
-    if limit is None and isinstance(own, int):
-        limit = own
-    return int(limit) if limit else None
 
 
 EPISODE_VALUES = ("episode_return", "episode_length")  # what a report reads besides obs, the inputs and info

@@ -8,6 +8,7 @@ those of the file's own settings.
 
 from __future__ import annotations
 
+from btc.runtime.envs import DEFAULT_STEP_LIMIT
 from btc.runtime.train.config import SynthConfig
 
 from ._grammar_check import Grammar, PCall, PControl, PSymbol, least_fixed_point, min_heights, tree_height
@@ -32,13 +33,13 @@ def program_warnings(program, config: SynthConfig | None = None) -> list:
 
 def step_limit_warning(task, span, path: str) -> CompileWarning:
     """An environment that declares no step limit ends an episode only when it ends it
-    itself: a tree that never reaches the goal (a deterministic one walking into a wall)
-    would tick for ever in ``btc eval`` and in synthesis's evaluations."""
+    itself, and a tree that never reaches the goal (a deterministic one walking into a
+    wall) would tick for ever: btc ends its episodes at a limit of its own
+    (:data:`~btc.runtime.envs.DEFAULT_STEP_LIMIT`), which the task may not mean."""
     return CompileWarning(
         span,
-        f"{task.env_id} declares no step limit, so an episode ends only when the environment ends it: a tree that never "
-        f"reaches the end would tick for ever in btc eval and in synthesis's evaluations; add max_episode_steps = N to gym(...) "
-        f"(gymnasium's TimeLimit)",
+        f"{task.env_id} declares no step limit, so btc ends its episodes after {DEFAULT_STEP_LIMIT:,} steps (a tree that never "
+        f"reaches the end would tick for ever): add max_episode_steps = N to gym(...) to choose the limit",
         path,
     )
 

@@ -65,14 +65,34 @@ def _mujoco_warning(message: str) -> None:
         print(f"WARNING: {message}\n", file=sys.stderr, flush=True)
 
 
+DEFAULT_STEP_LIMIT = 1000  # where an environment declares no step limit, its episodes end here
+
+
+def declared_step_limit(env) -> int | None:
+    """The most steps an episode of ``env`` takes, where the environment says: gymnasium's
+    ``max_episode_steps`` (its TimeLimit), or an episode limit of the environment's own
+    (MiniGrid's ``max_steps``)."""
+    limit = env.spec.max_episode_steps if env.spec is not None else None
+    own = getattr(env.unwrapped, "max_steps", None)
+    if limit is None and isinstance(own, int):
+        limit = own
+    return int(limit) if limit else None
+
+
 def make_env(adapter: str, env_id: str, kwargs: dict, obs_fields: tuple = (), env_actions: tuple = ()):
     """The task's environment as the runtime sees it: a dictionary observation becomes
     one flat float vector (``obs_fields``, runtime/task.py), and with ``env_actions`` the
-    action space is the task's subset, action i being the environment's ``env_actions[i]``."""
+    action space is the task's subset, action i being the environment's ``env_actions[i]``.
+    An environment that declares no step limit (CliffWalking: a tree that walks into the
+    cliff's edge for ever) gets gymnasium's TimeLimit at :data:`DEFAULT_STEP_LIMIT`, so
+    that every episode of synthesis and of ``btc eval`` ends."""
     if adapter != "gym":
         raise ValueError(f"unknown environment adapter {adapter!r}")
     register(env_id)
-    env: gym.Env = ShapeChecked(gym.make(env_id, **kwargs), tuple(obs_fields))
+    made = gym.make(env_id, **kwargs)
+    if declared_step_limit(made) is None:
+        made = gym.wrappers.TimeLimit(made, DEFAULT_STEP_LIMIT)
+    env: gym.Env = ShapeChecked(made, tuple(obs_fields))
     if obs_fields or env_actions:
         env = Adapted(env, tuple(obs_fields), tuple(env_actions))
     return env

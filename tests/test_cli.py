@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import EXAMPLES
+from conftest import EXAMPLES, GOLDEN
 
 from btc.compiler.cli import main
 
@@ -207,11 +207,26 @@ def test_eval_warns_where_the_episodes_may_never_end(tmp_path):
     path.write_text((EXAMPLES / "cartpole_hand.bt").read_text().split("tree ")[0] + "tree falls { constant(a = [1, 0]) }\n")
     unlimited = 'gym("CartPole-v1", max_episode_steps = -1)'
     r = invoke("eval", str(path), "-n", "2", "--env", unlimited)
-    assert r.exit_code == 0 and r.output.startswith("--env: warning: CartPole-v1 declares no step limit, so an episode ends only when")
+    assert r.exit_code == 0 and r.output.startswith("--env: warning: CartPole-v1 declares no step limit, so btc ends its episodes after")
     path.write_text(path.read_text().replace('gym("CartPole-v1")', unlimited))
     r = invoke("eval", str(path), "-n", "2")
     assert r.exit_code == 0 and "falls.bt:3:15: warning: CartPole-v1 declares no step limit" in r.output
     assert "falls on CartPole-v1: " in invoke("eval", str(path), "-n", "2", "--env", "CartPole-v1").output.splitlines()[0]
+
+
+def test_episodes_of_an_environment_without_a_step_limit_end_at_btcs_own():
+    """Found by a probe on a task no example covers: CliffWalking declares no step limit,
+    and a synthesized tree that walked into the fence ticked for ever in synthesis's final
+    evaluation.  btc ends such episodes after DEFAULT_STEP_LIMIT steps (truncated, as
+    gymnasium's TimeLimit does), and the warning says so."""
+    import btc
+    from btc.runtime.envs import DEFAULT_STEP_LIMIT
+
+    path = GOLDEN / "warnings" / "no_step_limit.bt"
+    tree = "tree fence { constant(a = [1, 0, 0, 0]) }\n"  # up, from the start: into the fence for ever
+    program = btc.loads(path.read_text() + tree, name=str(path))
+    score = btc.evaluate(program, episodes=2)
+    assert score.lengths == [DEFAULT_STEP_LIMIT, DEFAULT_STEP_LIMIT] and score.mean == -DEFAULT_STEP_LIMIT
 
 
 class _Exploding(gym.Env):
