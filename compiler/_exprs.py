@@ -401,6 +401,10 @@ class ExprChecker:
         elif fn in ir.REDUCTIONS:
             self._parameter_free(node, f"'{fn}'", *args)
             shape = ()
+        elif fn in ("sum", "mean") and len(shapes[0]) > 1:  # every element, read row-major as one vector
+            flat = (int(np.prod(shapes[0])),)
+            args = [ir.Const(flat, np.ravel(args[0].value)) if isinstance(args[0], ir.Const) else ir.Reshape(flat, args[0])]
+            shape = ()
         elif fn in ("norm", "sum", "mean", "softmax"):
             if len(shapes[0]) != 1:
                 raise CompileError(node.args[0].span, f"'{fn}' needs a vector, not {describe(shapes[0])}")

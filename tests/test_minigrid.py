@@ -727,3 +727,95 @@ def test_pruning_counts_the_same_nodes_and_ticks_with_cycles_played_out():
     assert set(played.counts) == set(short.counts) and short.counts == batched.counts
     assert played.ticks == short.ticks == batched.ticks == sum(score.lengths)
     assert sum(short.counts.values()) < sum(played.counts.values())
+
+
+CARTPOLE = """task t {
+    env     = gym("CartPole-v1")
+    input x = obs
+}
+grammar {
+    BT  := Act
+    Act := constant()
+}
+"""
+
+ARRAYS = """import "std/minigrid.bt"
+
+# sum and mean of a matrix or an image read every element (row-major), as of a vector.
+task walls {
+    env     = gym("MiniGrid-SimpleCrossingS9N1-v0")
+    input x = [sum(obs["image"][:, :, 0] == wall) / 49, mean(obs["image"][2:5, 4:7, 0]), sum(obs["image"] > 1),
+               obs["direction"] == 0]
+        as [wall_share, near_mean, above_one, east]
+    actions = subset(left = 0, right = 1, forward = 2)
+    default = forward
+}
+
+tree walls {
+    fallback {
+        seq {
+            affine(x, w = [1, 0, 0, 0], b = -0.25)
+            constant(a = [1, 0, 0])
+        }
+        seq {
+            affine(x, w = [0, 1, -0.01, 1], b = -1.8)
+            constant(a = [0, 1, 0])
+        }
+        constant(a = [0, 0, 1])
+    }
+}
+"""
+
+
+def test_sum_and_mean_read_every_element_of_a_matrix_or_an_image():
+    """Found writing a pixel task (CarRacing, `mean(obs[60:84, 40:56, 1])`): sum and mean
+    took vectors only.  The soft semantics computes the interpreter's values."""
+    task = load_text(ARRAYS).task
+    seen = set()
+    for obs in observations("MiniGrid-SimpleCrossingS9N1-v0", 3, 40):
+        flat = flatten_obs(task.obs_fields, obs)
+        x = task.input_values(flat)["x"]
+        img = obs["image"].astype(float)
+        expected = [np.sum(img[:, :, 0] == 2) / 49, np.mean(img[2:5, 4:7, 0]), np.sum(img > 1), obs["direction"] == 0]
+        np.testing.assert_array_equal(x, np.array(expected, dtype=float))
+        soft = task.input_values(torch.as_tensor(flat[None], dtype=torch.float64), torch_ops())["x"]
+        np.testing.assert_allclose(soft.numpy()[0], x, rtol=1e-6)
+        seen.add(tuple(x))
+    assert len(seen) > 10
+    folded = "const c = sum([[1, 2], [3, 4]]) + mean([[1, 2], [3, 5]])\n" + CARTPOLE + "synth {\n    search = c * 4\n}\n"
+    assert load_text(folded).synth.search == 51  # a constant's sum and mean fold: (10 + 2.75) · 4
+    with pytest.raises(CompileError, match="'norm' needs a vector, not mat"):
+        load_text(ARRAYS.replace("mean(obs", "norm(obs", 1))
+
+
+@es.needs_gcc
+def test_sum_and_mean_of_an_image_in_the_c_and_python_exports_match_the_interpreter(tmp_path):
+    program = load_text(ARRAYS)
+    steps = es.interpreter_actions(program, "MiniGrid-SimpleCrossingS9N1-v0", 3)
+    assert len({a for _, a in steps}) > 1  # the image's sums and means steered it
+    files = export(program, program.trees[0], "c", name="walls")
+    for name, text in files.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-shared", "-fPIC"]
+    lib_path = tmp_path / "libwalls.so"
+    subprocess.run(["gcc", *flags, "-o", str(lib_path), str(tmp_path / "walls.c"), "-lm"], check=True, capture_output=True)
+    lib = ctypes.CDLL(str(lib_path))
+    lib.walls_act.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_ubyte)]
+    lib.walls_act.restype = ctypes.c_int
+    state = ctypes.create_string_buffer(4096)
+    lib.walls_reset(state)
+    images = [np.ascontiguousarray(obs["image"], dtype=np.uint8) for obs, _ in steps]
+    got = [
+        lib.walls_act(state, int(obs["direction"]), im.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte)))
+        for (obs, _), im in zip(steps, images)
+    ]
+    assert got == [a for _, a in steps]
+    files = export(program, program.trees[0], "python", name="walls_policy")
+    (tmp_path / "walls_policy.py").write_text(files["walls_policy.py"], encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("walls_policy", tmp_path / "walls_policy.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    policy = module.Policy()
+    policy.reset()
+    assert [policy.act(obs) for obs, _ in steps] == [a for _, a in steps]

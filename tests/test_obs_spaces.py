@@ -313,3 +313,26 @@ def test_the_tasks_env_takes_an_action_as_a_0_d_array(frozenlake):
     env.reset(seed=0)
     obs, *_ = env.step(np.array(1))  # down, from cell 0 of the non-slippery lake
     assert obs.tolist() == [4.0]
+
+
+def test_synthesis_trains_on_an_image_observation():
+    """Found writing a pixel task: the critic, an MLP over the raw observation, was fed
+    CarRacing's 96 × 96 × 3 frames unflattened (an internal error at the first update);
+    it reads each frame row-major as one vector now.  The tree reads features of the
+    frame: sums and means of patches (`sum` and `mean` take any array)."""
+    pytest.importorskip("Box2D")
+    program = btc.loads(
+        """task car {
+    env     = gym("CarRacing-v3", continuous = false)
+    input x = [mean(obs[66:77, 44:52, 1]) / 255, sum(obs[60:84, 40:56, 0] > 200) / 384] as [green, red]
+}
+grammar {
+    BT   := fallback(Cond, BT, BT) | Act
+    Cond := affine(x)
+    Act  := constant()
+}
+"""
+    )
+    assert program.task.obs_shape == (96, 96, 3)
+    result = btc.synthesize(program, depth=2, search=128, finetune=0, eval_episodes=1, envs=2, rollout=64)
+    assert result.env_steps == 128 and np.isfinite(result.score.mean)

@@ -491,11 +491,13 @@ class PPOTrainer:
         return stats
 
     def _critic(self, obs: torch.Tensor) -> torch.Tensor:
-        """The critic's value of raw observations (standardised first with ``normalize``)."""
+        """The critic's value of raw observations (standardised first with ``normalize``),
+        each read row-major as one vector (an image's pixels)."""
         if self.cfg.normalize and self.obs_stats.count:
             mean, std = self.obs_stats.mean_std(0)
             obs = ((obs - mean) / std).clamp(-10.0, 10.0)
-        return self.critic(obs)
+        rank = len(self.task.obs_shape)
+        return self.critic(obs.flatten(-rank) if rank > 1 else obs)
 
     def _normalize(self, buf: _Buffer, state: _EnvState) -> None:
         """Update the running statistics with this rollout and rescale its rewards by the
