@@ -8,6 +8,8 @@ from btc.runtime.tree import CONTROL, Leaf, Tree, control_name
 from ._format import exact, exact_array
 
 INDENT = "    "
+LONG = 1000  # a leaf whose call is longer prints one parameter a line, ...
+WIDTH = 100  # ... its numbers wrapped at this width
 
 
 def tree_text(tree: Tree) -> str:
@@ -25,7 +27,37 @@ def _node(node, level: int, lines: list) -> None:
             _node(child, level + 1, lines)
         lines.append(pad + "}")
     else:
-        lines.append(pad + call_text(node))
+        text = call_text(node)
+        lines.extend([pad + text] if len(pad + text) <= LONG else _long_call(node, pad))
+
+
+def _long_call(leaf: Leaf, pad: str) -> list[str]:
+    """A call too long for one line (a ``linear(x)`` over hundreds of inputs prints a
+    matrix of thousands of numbers, and the parser takes lines of 10,000 characters at
+    most): its arguments on the first line, then each parameter, its numbers wrapped
+    at the commas between them (whitespace inside brackets means nothing)."""
+    values = [(p.name, leaf.params[p.name]) for p in leaf.node.params if p.name in leaf.params]
+    args = ", ".join(expr_text(e) for e in leaf.args.values())
+    if not values:
+        return [f"{pad}{leaf.node.name}({args})"]
+    lines = [f"{pad}{leaf.node.name}({args}," if args else f"{pad}{leaf.node.name}("]
+    for i, (name, value) in enumerate(values):
+        lines += _wrapped(f"{name} = {exact_array(value)}" + (")" if i == len(values) - 1 else ","), pad + INDENT)
+    return lines
+
+
+def _wrapped(text: str, pad: str) -> list[str]:
+    """``text`` (numbers, brackets and commas) broken after commas into lines of at most
+    :data:`WIDTH` characters where its numbers allow, the later ones indented once more."""
+    lines, line = [], pad
+    pieces = text.split(", ")
+    for i, piece in enumerate(pieces):
+        piece = piece + ("," if i < len(pieces) - 1 else "")
+        if line.strip() and len(line) + 1 + len(piece) > WIDTH:
+            lines.append(line)
+            line = pad + INDENT
+        line += (" " if line.strip() else "") + piece
+    return lines + [line]
 
 
 def call_text(leaf: Leaf, number=exact_array) -> str:
