@@ -149,6 +149,7 @@ class _Numpy:
 
     stack = staticmethod(lambda items, axis: np.stack(np.broadcast_arrays(*items), axis=axis))
     matmul = staticmethod(np.matmul)
+    matvec = staticmethod(lambda a, b: np.matmul(a, b[..., None])[..., 0])  # matrices (…, O, I) times vectors (…, I)
     sum = staticmethod(lambda v, axis: np.sum(v, axis=axis))
     atan2 = staticmethod(np.arctan2)
     minimum = staticmethod(np.minimum)
@@ -300,7 +301,7 @@ def _compare(xp, op: str, a, b):
 
 def _matmul(xp, a, b, ra, rb):
     if ra == 2 and rb == 1:
-        return xp.matmul(a, b[..., None])[..., 0]
+        return xp.matvec(a, b)
     if ra == 1 and rb == 2:
         return xp.matmul(a[..., None, :], b)[..., 0, :]
     if ra == 1 and rb == 1:

@@ -353,3 +353,22 @@ def test_the_search_anneals_the_action_temperature_and_fine_tuning_trains_at_its
     known = Score(0.0, 0.0, 10, 0.0, None, [0.0] * 10)  # the input tree's selection score, so the budget is all PPO's
     finetune_tree(prog.task, config, Tree(prog.task.name, tree_of(result.graph, result.model)), initial=known)
     assert seen and set(seen) == {0.2}
+
+
+@pytest.mark.parametrize("outputs, inputs", [(1, 9), (17, 348)])
+def test_a_batch_of_matrix_vector_products_is_the_interpreters(outputs, inputs):
+    """`W @ x` in a node body over stacked sites and a batch of states: small matrices
+    keep matmul's rounding (every recorded figure's), large ones run as one einsum (a
+    Humanoid `linear(x)` forward pass 41 ms → 0.65 ms); both compute the interpreter's
+    values."""
+    from btc.runtime.expr import BinOp, Ref
+    from btc.runtime.train.torch_ops import EINSUM_FROM
+
+    rng = np.random.default_rng(0)
+    w, x = rng.standard_normal((9, outputs, inputs)), rng.standard_normal((256, 9, inputs))
+    expr = BinOp((outputs,), "@", Ref((outputs, inputs), "W", "param"), Ref((inputs,), "x", "input"))
+    hard = evaluate(expr, {"W": w, "x": x})
+    soft = evaluate(expr, {"W": torch.as_tensor(w), "x": torch.as_tensor(x)}, torch_ops())
+    np.testing.assert_allclose(soft.numpy(), hard, rtol=1e-12, atol=1e-12)
+    if outputs * inputs < EINSUM_FROM:
+        assert torch.equal(soft, torch.matmul(torch.as_tensor(w), torch.as_tensor(x)[..., None])[..., 0])

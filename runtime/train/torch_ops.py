@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+EINSUM_FROM = 256  # matrix elements (outputs × inputs) from which a batch of matrix–vector products is one einsum
+
 
 class _Torch:
     """Array operations for torch tensors (imported only when the soft model is used)."""
@@ -22,6 +24,18 @@ class _Torch:
         return torch.stack(torch.broadcast_tensors(*items), dim=axis)
 
     matmul = staticmethod(torch.matmul)
+
+    @staticmethod
+    def matvec(a, b):
+        """Matrices (…, O, I) times vectors (…, I).  torch runs a batch of them as as many
+        small products: a `linear(x)` over Humanoid's 348 inputs (17 outputs, 9 sites, 256
+        states) took 41 ms a forward pass, against 0.65 ms as one einsum.  Below
+        :data:`EINSUM_FROM` elements a matrix keeps matmul, whose rounding every recorded
+        figure has."""
+        if a.shape[-1] * a.shape[-2] >= EINSUM_FROM:
+            return torch.einsum("...oi,...i->...o", a, b)
+        return torch.matmul(a, b[..., None])[..., 0]
+
     sum = staticmethod(lambda v, axis: torch.sum(v, dim=axis))
     atan2 = staticmethod(torch.atan2)
     minimum = staticmethod(torch.minimum)
