@@ -444,7 +444,18 @@ def unknown_env(env_id: str) -> str | None:
             return f"cannot import module '{module}' for environment '{env_id}': {e}"
     if name in gym.registry:
         return None
+    namespace = name.partition("/")[0] if "/" in name else None
+    if namespace and not module and not any(k.startswith(namespace + "/") for k in gym.registry):
+        package = NAMESPACE_PACKAGES.get(namespace)
+        where = f" (its environments come with {package[0]}: pip install {package[1]})" if package else ""
+        return (
+            f"unknown gymnasium environment '{env_id}': no package imported has registered the namespace '{namespace}'{where}; "
+            f'write gym("{package[0] if package else "PACKAGE"}:{name}") so that btc imports the package that registers it'
+        )
     return f"unknown gymnasium environment '{env_id}'" + (suggest(name, gym.registry.keys()) or "; see gymnasium.registry for the ids")
+
+
+NAMESPACE_PACKAGES = {"ALE": ("ale_py", "ale-py")}  # a namespace of gymnasium ids -> (the module that registers it, its pip name)
 
 
 def make_failed(env_id: str, error: Exception) -> str:
