@@ -28,7 +28,7 @@ def _node(node, level: int, lines: list) -> None:
         lines.append(pad + "}")
     else:
         text = call_text(node)
-        lines.extend([pad + text] if len(pad + text) <= LONG else _long_call(node, pad))
+        lines.extend([pad + text] if len(pad + text) <= LONG or not _values(node) else _long_call(node, pad))
 
 
 def _long_call(leaf: Leaf, pad: str) -> list[str]:
@@ -36,12 +36,9 @@ def _long_call(leaf: Leaf, pad: str) -> list[str]:
     matrix of thousands of numbers, and the parser takes lines of 10,000 characters at
     most): its arguments on the first line, then each parameter, its numbers wrapped
     at the commas between them (whitespace inside brackets means nothing)."""
-    values = [(p.name, leaf.params[p.name]) for p in leaf.node.params if p.name in leaf.params]
-    args = ", ".join(expr_text(e) for e in leaf.args.values())
-    if not values:
-        return [f"{pad}{leaf.node.name}({args})"]
-    lines = [f"{pad}{leaf.node.name}({args}," if args else f"{pad}{leaf.node.name}("]
-    for i, (name, value) in enumerate(values):
+    values = _values(leaf)
+    lines = [f"{pad}{leaf.node.name}(" + "".join(f"{expr_text(e)}, " for e in leaf.args.values()).rstrip()]
+    for i, (name, value) in enumerate(values.items()):
         lines += _wrapped(f"{name} = {exact_array(value)}" + (")" if i == len(values) - 1 else ","), pad + INDENT)
     return lines
 
@@ -49,22 +46,26 @@ def _long_call(leaf: Leaf, pad: str) -> list[str]:
 def _wrapped(text: str, pad: str) -> list[str]:
     """``text`` (numbers, brackets and commas) broken after commas into lines of at most
     :data:`WIDTH` characters where its numbers allow, the later ones indented once more."""
-    lines, line = [], pad
-    pieces = text.split(", ")
-    for i, piece in enumerate(pieces):
-        piece = piece + ("," if i < len(pieces) - 1 else "")
-        if line.strip() and len(line) + 1 + len(piece) > WIDTH:
-            lines.append(line)
-            line = pad + INDENT
-        line += (" " if line.strip() else "") + piece
+    first, *rest = text.split(", ")
+    lines, line = [], pad + first
+    for piece in rest:
+        if len(line) + 2 + len(piece) >= WIDTH:  # room for the comma a break adds
+            lines.append(line + ",")
+            line = pad + INDENT + piece
+        else:
+            line += ", " + piece
     return lines + [line]
+
+
+def _values(leaf: Leaf) -> dict:
+    """The leaf's parameter values, in its node's order."""
+    return {p.name: leaf.params[p.name] for p in leaf.node.params if p.name in leaf.params}
 
 
 def call_text(leaf: Leaf, number=exact_array) -> str:
     """``pid(s, [1, 0, 0], kp = [[…]], …)``; ``number`` prints the parameter values
     (exactly, so that the text parses back to the same tree, unless told otherwise)."""
-    values = {p.name: leaf.params[p.name] for p in leaf.node.params if p.name in leaf.params}
-    return call_string(leaf.node.name, leaf.args, values, number)
+    return call_string(leaf.node.name, leaf.args, _values(leaf), number)
 
 
 def call_string(name: str, args: dict, values: dict, number=exact_array) -> str:

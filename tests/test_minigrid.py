@@ -5,7 +5,6 @@ multi-axis indexing, named constants and functions (stdlib/minigrid.bt), action 
 from __future__ import annotations
 
 import ctypes
-import importlib.util
 import subprocess
 import sys
 
@@ -285,13 +284,37 @@ def test_cli_eval_env_expression_and_its_located_errors(hand, tmp_path):
 # ---- the exports in real MiniGrid loops ----------------------------------------------
 
 
+def python_export(program, name: str, tmp_path):
+    """The Python export of ``program``'s tree, written to ``tmp_path`` and imported."""
+    files = export(program, program.trees[0], "python", name=name)
+    (tmp_path / f"{name}.py").write_text(files[f"{name}.py"], encoding="utf-8")
+    return es.import_module(tmp_path / f"{name}.py")
+
+
+def c_export_actions(program, name: str, steps: list, tmp_path) -> tuple[dict, list]:
+    """The C export of ``program``'s tree (its files), compiled with -Werror, and its
+    actions on ``steps``' raw observations (the 7×7×3 view and the direction)."""
+    files = export(program, program.trees[0], "c", name=name)
+    for file, text in files.items():
+        (tmp_path / file).write_text(text, encoding="utf-8")
+    lib_path = tmp_path / f"lib{name}.so"
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-shared", "-fPIC"]
+    subprocess.run(["gcc", *flags, "-o", str(lib_path), str(tmp_path / f"{name}.c"), "-lm"], check=True, capture_output=True)
+    lib = ctypes.CDLL(str(lib_path))
+    act = getattr(lib, f"{name}_act")
+    act.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_ubyte)]
+    act.restype = ctypes.c_int
+    state = ctypes.create_string_buffer(4096)
+    getattr(lib, f"{name}_reset")(state)
+    actions = []
+    for obs, _ in steps:
+        image = np.ascontiguousarray(obs["image"], dtype=np.uint8)
+        actions.append(act(state, int(obs["direction"]), image.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte))))
+    return files, actions
+
+
 def test_python_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
-    files = export(hand, hand.trees[0], "python", name="mg_policy")
-    (tmp_path / "mg_policy.py").write_text(files["mg_policy.py"], encoding="utf-8")
-    spec = importlib.util.spec_from_file_location("mg_policy", tmp_path / "mg_policy.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = python_export(hand, "mg_policy", tmp_path)
     assert "btc" not in module.__dict__
     policy = module.Policy()
     steps = es.interpreter_actions(hand, "MiniGrid-Empty-5x5-v0", 5, agent_start_pos=None, size=7)
@@ -301,24 +324,10 @@ def test_python_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
 
 @es.needs_gcc
 def test_c_export_runs_in_a_real_minigrid_loop(hand, tmp_path):
-    files = export(hand, hand.trees[0], "c", name="mg")
-    for name, text in files.items():
-        (tmp_path / name).write_text(text, encoding="utf-8")
-    assert "int mg_act(mg_state *s, int direction, const unsigned char *image);" in files["mg.h"]
-    lib_path = tmp_path / "libmg.so"
-    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-shared", "-fPIC"]
-    subprocess.run(["gcc", *flags, "-o", str(lib_path), str(tmp_path / "mg.c"), "-lm"], check=True, capture_output=True)
-    lib = ctypes.CDLL(str(lib_path))
-    lib.mg_act.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_ubyte)]
-    lib.mg_act.restype = ctypes.c_int
-    state = ctypes.create_string_buffer(4096)
-    lib.mg_reset(state)
     steps = es.interpreter_actions(hand, "MiniGrid-SimpleCrossingS9N1-v0", 4)
     steps += es.interpreter_actions(hand, "MiniGrid-Empty-5x5-v0", 4, agent_start_pos=None, size=8)
-    actions = []
-    for obs, _ in steps:
-        image = np.ascontiguousarray(obs["image"], dtype=np.uint8)
-        actions.append(lib.mg_act(state, int(obs["direction"]), image.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte))))
+    files, actions = c_export_actions(hand, "mg", steps, tmp_path)
+    assert "int mg_act(mg_state *s, int direction, const unsigned char *image);" in files["mg.h"]
     assert actions == [a for _, a in steps]
 
 
@@ -793,29 +802,8 @@ def test_sum_and_mean_of_an_image_in_the_c_and_python_exports_match_the_interpre
     program = load_text(ARRAYS)
     steps = es.interpreter_actions(program, "MiniGrid-SimpleCrossingS9N1-v0", 3)
     assert len({a for _, a in steps}) > 1  # the image's sums and means steered it
-    files = export(program, program.trees[0], "c", name="walls")
-    for name, text in files.items():
-        (tmp_path / name).write_text(text, encoding="utf-8")
-    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-shared", "-fPIC"]
-    lib_path = tmp_path / "libwalls.so"
-    subprocess.run(["gcc", *flags, "-o", str(lib_path), str(tmp_path / "walls.c"), "-lm"], check=True, capture_output=True)
-    lib = ctypes.CDLL(str(lib_path))
-    lib.walls_act.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_ubyte)]
-    lib.walls_act.restype = ctypes.c_int
-    state = ctypes.create_string_buffer(4096)
-    lib.walls_reset(state)
-    images = [np.ascontiguousarray(obs["image"], dtype=np.uint8) for obs, _ in steps]
-    got = [
-        lib.walls_act(state, int(obs["direction"]), im.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte)))
-        for (obs, _), im in zip(steps, images)
-    ]
+    _, got = c_export_actions(program, "walls", steps, tmp_path)
     assert got == [a for _, a in steps]
-    files = export(program, program.trees[0], "python", name="walls_policy")
-    (tmp_path / "walls_policy.py").write_text(files["walls_policy.py"], encoding="utf-8")
-    spec = importlib.util.spec_from_file_location("walls_policy", tmp_path / "walls_policy.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    policy = module.Policy()
+    policy = python_export(program, "walls_policy", tmp_path).Policy()
     policy.reset()
     assert [policy.act(obs) for obs, _ in steps] == [a for _, a in steps]
