@@ -237,6 +237,9 @@ def _step_once(env, env_id: str, node) -> None:
         ) from None
 
 
+PYTHON_LITERALS = {"True": "true", "False": "false", "None": "none"}  # what Python habit writes, and the language's word
+
+
 def _literal(node):
     if isinstance(node, ast.String):
         return node.value
@@ -244,6 +247,8 @@ def _literal(node):
         return node.id == "true"
     if isinstance(node, ast.Name) and node.id == "none":
         return None
+    if isinstance(node, ast.Name) and node.id in PYTHON_LITERALS:
+        raise CompileError(node.span, f"unknown name '{node.id}' in an environment's keyword argument: write {PYTHON_LITERALS[node.id]}")
     if isinstance(node, ast.Vector) and not _numeric(node):  # e.g. FrozenLake's desc = ["SFFF", "FHFH", …]
         return [_literal(item) for item in node.items]
     value = constant(node, "an environment's keyword argument")
@@ -420,9 +425,9 @@ def _success(setting):
     node = setting.value
     if isinstance(node, ast.Name) and node.id == "terminated":
         return SuccessRule("terminated")
-    if isinstance(node, ast.BinOp) and node.op == ">=" and isinstance(node.lhs, ast.Name) and node.lhs.id == "episode_return":
-        return SuccessRule("return", float(constant(node.rhs, "the success threshold")))
-    raise CompileError(node.span, "success takes terminated or episode_return >= NUMBER")
+    if isinstance(node, ast.BinOp) and node.op in (">=", ">") and isinstance(node.lhs, ast.Name) and node.lhs.id == "episode_return":
+        return SuccessRule("return", float(constant(node.rhs, "the success threshold")), strict=node.op == ">")
+    raise CompileError(node.span, "success takes terminated, episode_return >= NUMBER or episode_return > NUMBER")
 
 
 def unknown_env(env_id: str) -> str | None:

@@ -146,15 +146,16 @@ def default_logits(n: int, default: int) -> np.ndarray:
 @dataclass(frozen=True)
 class SuccessRule:
     """When an episode counts as a success: it terminated (reached the goal, not cut off
-    by the time limit), or its return reached a threshold."""
+    by the time limit), or its return reached a threshold (``strict``: passed it)."""
 
     kind: str  # "terminated" | "return"
     threshold: float = 0.0
+    strict: bool = False
 
     def __call__(self, episode_return: float, terminated: bool) -> bool:
         if self.kind == "terminated":
             return bool(terminated)
-        return episode_return >= self.threshold
+        return episode_return > self.threshold if self.strict else episode_return >= self.threshold
 
 
 @dataclass(eq=False)

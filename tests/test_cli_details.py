@@ -385,3 +385,16 @@ def test_btcpp_header_loads_the_xml_by_a_path_btcpp_accepts(tmp_path):
     assert '//     auto tree = factory.createTreeFromFile("./cartpole.xml");' in header
     assert 'createTreeFromFile("cartpole.xml")' not in header
     assert (tmp_path / "cartpole.xml").exists()
+
+
+@pytest.mark.parametrize(("rule", "rate"), [(">= 500", "100.0%"), ("> 500", "0.0%"), ("> 499.5", "100.0%")])
+def test_success_threshold_reached_or_passed(tmp_path, rule, rate):
+    """``success = episode_return >= N`` counts a return of N, ``> N`` does not (the hand
+    tree holds the pole for all 500 steps)."""
+    source = (EXAMPLES / "cartpole_hand.bt").read_text()
+    assert "success = episode_return >= 475" in source
+    path = tmp_path / "hand.bt"
+    path.write_text(source.replace("episode_return >= 475", f"episode_return {rule}"))
+    result = invoke("eval", str(path), "-n", "2")
+    assert result.exit_code == 0, result.output
+    assert result.stdout.endswith(f"success rate {rate}\n")
