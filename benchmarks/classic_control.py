@@ -325,7 +325,8 @@ def run_ours(
     last_update = [None]
 
     def watch(stage, row):
-        last_update[0] = time.perf_counter()
+        if stage != "final":  # the training's clock stops at its last update
+            last_update[0] = time.perf_counter()
         if progress is not None:
             progress(stage, row)
 

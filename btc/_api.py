@@ -178,7 +178,8 @@ def synthesize(
 ) -> Synthesis:
     """Search, extract, fine-tune, polish, prune and score a tree for ``program``'s task.
     Any synth setting may be given by keyword (``search=20000``, ``depth=4``); ``progress``
-    is called as ``progress(stage, row)`` after every update, ``on_stage(report)`` as each
+    is called as ``progress(stage, row)`` after every update and, with stage ``"final"``,
+    as each episode of the final evaluation ends; ``on_stage(report)`` as each
     stage ends (``report.stage``, ``.soft``, ``.hard``, ``.note``, ``.line()``; the same
     reports are ``result.stages``).  Ctrl-C ends the running stage and the result holds
     the best tree so far (``.interrupted``).
@@ -344,6 +345,7 @@ def evaluate(
     video: str | os.PathLike | None = None,
     batch: bool = True,
     cycles: bool = True,
+    progress: Callable[[list, int], None] | None = None,
 ) -> Score:
     """Score the hard tree: episode ``i`` starts from ``reset(seed=seed + i)``.  ``env``
     runs it in another gymnasium environment of the same spaces (an id,
@@ -352,8 +354,10 @@ def evaluate(
     of them at once; ``batch=False`` runs them one after another (the same score exactly,
     slower; trees that call skills always do).  A MiniGrid episode of a tree without
     history features that comes back to a state it was in is played out without the
-    simulator (the same score; ``cycles=False`` simulates every step).  The result is
-    what ``btc eval --json`` prints."""
+    simulator (the same score; ``cycles=False`` simulates every step).
+    ``progress(returns, steps)`` is called as each episode ends, with the returns of those
+    ended so far and the steps of all (not with ``video``).  The result is what ``btc eval
+    --json`` prints."""
     from btc.compiler._check import check_env_override
 
     _count("episodes", episodes, 1)
@@ -373,7 +377,7 @@ def evaluate(
 
             return record(program, t, os.fspath(video), episodes, seed, None)
         policy = TreePolicy(program.task, t.root, strict=True)
-        return run_episodes(policy, program.task, episodes, seed, batch=batch, cycles=cycles)
+        return run_episodes(policy, program.task, episodes, seed, batch=batch, cycles=cycles, progress=progress)
     except RunError as e:
         raise located(e) from None
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import time
 
 
 def number(value, fmt: str = "8.2f") -> str:
@@ -14,10 +15,14 @@ def number(value, fmt: str = "8.2f") -> str:
     return format(value, fmt)
 
 
+QUIET_FINAL = 10.0  # seconds: off a terminal, a final evaluation shorter than this prints no progress
+
+
 class ProgressLine:
-    """A one-line progress display on stderr: stage, steps, mean return, ω entropy or the
-    gate temperature, time.  On a terminal it redraws one line; elsewhere it prints a
-    line per tenth of each stage."""
+    """A one-line progress display on stderr: stage, steps (the final evaluation:
+    episodes), mean return, ω entropy or the gate temperature, time.  On a terminal it
+    redraws one line; elsewhere it prints a line per tenth of each stage (of the final
+    evaluation, only once it has run :data:`QUIET_FINAL` seconds)."""
 
     def __init__(self, config, stream=None):
         self.totals = {"search": config.search, "finetune": config.finetune, "polish": config.polish}
@@ -31,22 +36,23 @@ class ProgressLine:
             if self.stage is not None and self.live:
                 self.stream.write("\n")
             self.stage, self.tenth = stage, -1
-        total = self.totals[stage]
-        frac = min(row["step"] / max(total, 1), 1.0)
-        if not self.live and int(10 * frac) == self.tenth:
+        final = stage == "final"
+        done, total = (row["episodes"], row["of"]) if final else (row["step"], self.totals[stage])
+        frac = min(done / max(total, 1), 1.0)
+        if not self.live and (int(10 * frac) == self.tenth or (final and row["seconds"] < QUIET_FINAL)):
             return
         self.tenth = int(10 * frac)
         bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
-        if stage == "search":
+        if final:
+            extra = f"{row['step']:,} steps"
+        elif stage == "search":
             extra = f"ω entropy {row['arch_entropy']:.3f}"
         elif stage == "finetune":
             extra = f"temperature {row['temperature']:.3f}"
         else:
             extra = f"best {number(row['best_return'], '.2f')}"
-        text = (
-            f"{stage:>8} [{bar}] {row['step']:>8,}/{total:,} steps  mean return {number(row['mean_return'])}  "
-            f"{extra}  {row['seconds']:5.0f}s"
-        )
+        unit = "episodes" if final else "steps"
+        text = f"{stage:>8} [{bar}] {done:>8,}/{total:,} {unit}  mean return {number(row['mean_return'])}  {extra}  {row['seconds']:5.0f}s"
         self.stream.write("\r" + text if self.live else text + "\n")
         self.stream.flush()
 
@@ -62,6 +68,38 @@ class ProgressLine:
         if self.stage is not None and self.live:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class EpisodeProgress:
+    """``btc eval``'s progress on a terminal (elsewhere nothing): episodes ended, their mean
+    return, time, redrawn at most every :data:`REDRAW` seconds and erased at the end, so
+    that the score's line stands alone."""
+
+    def __init__(self, episodes: int, stream=None):
+        self.episodes, self.stream = episodes, stream or sys.stderr
+        self.live = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.began = self.drawn = time.time()
+        self.width = 0
+
+    def __call__(self, returns: list, steps: int) -> None:
+        now = time.time()
+        if not self.live or now - self.drawn < REDRAW:
+            return
+        self.drawn = now
+        frac = min(len(returns) / max(self.episodes, 1), 1.0)
+        bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
+        text = f"    eval [{bar}] {len(returns):>8,}/{self.episodes:,} episodes  mean return {sum(returns) / len(returns):8.2f}  {steps:,} steps  {now - self.began:5.0f}s"
+        self.width = max(self.width, len(text))
+        self.stream.write("\r" + text)
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.width:
+            self.stream.write("\r" + " " * self.width + "\r")
+            self.stream.flush()
+
+
+REDRAW = 0.2  # seconds between two redraws of btc eval's progress line
 
 
 def summary_text(synthesis, paths: list, resume: str | None = None) -> str:

@@ -614,7 +614,13 @@ def eval_(file, episodes, seed, env_id, tree_name, as_json, video_dir):
     if program.task.step_limit is None:  # the episodes may never end: say so before they start
         span, where = (None, "--env") if env_id else (program.env_span, program.path)
         _warn([step_limit_warning(program.task, span, where)])
-    score = btc.evaluate(program, episodes=episodes, seed=seed, tree=tree_name, video=video_dir)
+    from ._report import EpisodeProgress
+
+    shown = EpisodeProgress(episodes)
+    try:
+        score = btc.evaluate(program, episodes=episodes, seed=seed, tree=tree_name, video=video_dir, progress=shown)
+    finally:
+        shown.close()
     if as_json:
         click.echo(json.dumps(_finite_json(score.as_dict()), allow_nan=False))
         return

@@ -13,6 +13,7 @@ candidates: one structure, a parameter vector each), each row running its own tr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,6 +45,7 @@ def _run_jobs(
     trees: list | None = None,
     cycles: bool = True,
     strict: bool = False,
+    progress: Callable[[list, int], None] | None = None,
 ):
     """Run every job ``(tree index, seed)`` — one episode from ``reset(seed)`` of
     ``trees[index]`` (or of ``root``) — ``width`` at a time; their results in job order,
@@ -51,7 +53,9 @@ def _run_jobs(
     without the simulator (runtime/cycles.py; ``cycles`` false plays every step); with ``count``, its played-out ticks count
     in ``policy.ticks`` but not in the nodes' counts, since they repeat ticks already
     counted (pruning asks only which nodes never ran); ``strict``: a NaN in a tick raises
-    (:class:`~.tick.BatchPolicy`), naming the episode and step, and so does a NaN reward."""
+    (:class:`~.tick.BatchPolicy`), naming the episode and step, and so does a NaN reward.
+    ``progress(returns, steps)``: as each episode ends, the returns of those ended so far
+    and the steps of every episode so far."""
     width = max(1, min(width, len(jobs)))
     policy = BatchPolicy(task, root, width, count=count, population=trees is not None, strict=strict)
     reports = getattr(task, "reports", ())
@@ -61,6 +65,8 @@ def _run_jobs(
     job = np.full(width, -1)  # which job each slot runs; -1: none
     obs: list = [None] * width
     started = 0
+    ended: list = []  # the returns of the episodes ended so far, and the steps of all, for progress
+    taken = 0
 
     def during(e: RunError, index: int, next_step: bool = False) -> RunError:
         """``e`` said to have happened in job ``index``'s episode (in its next step)."""
@@ -101,8 +107,10 @@ def _run_jobs(
                         r.total = ending.returned(r.total)
                         r.length += ending.steps
                         r.skipped += ending.steps
+                        taken += ending.steps
                         policy.ticks += ending.steps
                         obs[slot], info, truncated = ending.obs, ending.info, True
+                taken += 1
                 if terminated or truncated:
                     if task.success is not None:
                         r.success = task.success(r.total, terminated)
@@ -110,6 +118,9 @@ def _run_jobs(
                         r.metrics = {rep.name: rep.value(obs[slot], info, r.total, r.length) for rep in reports}
                     except RunError as e:
                         raise during(e, int(job[slot])) from None
+                    if progress is not None:
+                        ended.append(r.total)
+                        progress(ended, taken)
                     if started < len(jobs):
                         start(slot)
                         fresh.append(slot)
@@ -141,11 +152,13 @@ def run_batch(
     count: bool = False,
     cycles: bool = True,
     strict: bool = False,
+    progress: Callable[[list, int], None] | None = None,
 ):
     """Episodes ``0 … episodes - 1`` of ``root`` (as ``run_episodes(TreePolicy(task,
     root, strict), task, episodes, seed, env_id)`` runs them, ``episodes`` ≥ 1).  Returns
     (Score, the policy: its ``counts`` and ``ticks`` when ``count``)."""
-    runs, policy = _run_jobs(task, root, [(0, seed + i) for i in range(episodes)], env_id, width, count, cycles=cycles, strict=strict)
+    jobs = [(0, seed + i) for i in range(episodes)]
+    runs, policy = _run_jobs(task, root, jobs, env_id, width, count, cycles=cycles, strict=strict, progress=progress)
     return _score(task, runs, seed, env_id), policy
 
 

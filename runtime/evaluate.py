@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -123,6 +124,7 @@ def run_episodes(
     make_env=None,
     batch: bool = True,
     cycles: bool = True,
+    progress: Callable[[list, int], None] | None = None,
 ) -> Score:
     """Episode ``i`` starts from ``env.reset(seed=seed + i)``, so a score is reproducible.
     With ``max_steps``, no more than that many steps are taken in all: the episode the
@@ -135,14 +137,16 @@ def run_episodes(
     is played out without the simulator, to the same return, length and reports
     (runtime/cycles.py; ``cycles`` false plays every step), and ``max_steps`` and
     ``Score.steps`` count the steps simulated.  A strict policy's evaluation stops at a
-    NaN or infinite reward (:func:`reward_error`)."""
+    NaN or infinite reward (:func:`reward_error`).  ``progress(returns, steps)`` is called
+    as each episode ends: the returns of those ended so far (in the order they ended) and
+    the steps of every episode so far."""
     from .cycles import CycleWatch, watchable
     from .tick import TreePolicy, batchable
 
     if batch and episodes > 1 and max_steps is None and make_env is None and type(policy) is TreePolicy and batchable(task, policy.root):
         from .batch import run_batch
 
-        return run_batch(task, policy.root, episodes, seed, env_id, cycles=cycles, strict=policy.strict)[0]
+        return run_batch(task, policy.root, episodes, seed, env_id, cycles=cycles, strict=policy.strict, progress=progress)[0]
     env = (make_env or task.make_env)(env_id)
     memoryless = isinstance(policy, TreePolicy) and len(policy.history) == 0
     watch = CycleWatch(env) if cycles and make_env is None and memoryless and watchable(env) else None
@@ -187,6 +191,8 @@ def run_episodes(
             returns.append(total)
             lengths.append(length)
             skipped.append(skip)
+            if progress is not None:
+                progress(returns, sum(lengths))
             if task.success is not None:
                 successes.append(task.success(total, terminated))
             try:

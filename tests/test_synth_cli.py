@@ -3,6 +3,7 @@ file it wrote, balances the pole (mean return ≥ 195 over 100 episodes); the sa
 gives the same file; Ctrl-C keeps the best tree so far.  Budget: about 45 s."""
 
 import csv
+import io
 import re
 import warnings
 from pathlib import Path
@@ -108,7 +109,7 @@ def test_same_file_and_seed_give_the_same_tree_byte_for_byte(tmp_path):
     stages = [
         line.split(":")[0].strip()
         for line in result.stderr.splitlines()
-        if not line.lstrip().startswith(("search [", "finetune [", "polish [", "training budget"))
+        if not line.lstrip().startswith(("search [", "finetune [", "polish [", "final [", "training budget"))
     ]
     assert stages == ["search", "extract", "finetune", "polish", "final"], result.stderr
     polished = re.search(r"polishing ([\d,]+)\)", result.output)
@@ -317,3 +318,71 @@ def test_a_nan_reward_stops_synth_with_an_error_that_blames_the_environment(tmp_
         f"{source}: error: the search stopped at environment step 16: the environment returned nan in its reward;"
         " its steps must return numbers: fix the environment\n"
     )
+
+
+# ---- progress of the final evaluation -------------------------------------------------------
+
+
+def test_the_final_evaluation_reports_each_episode_as_it_ends():
+    rows = []
+    synthesis = btc.synthesize(
+        EXAMPLES / "cartpole.bt", search=2000, finetune=0, eval_episodes=20, progress=lambda s, r: rows.append((s, r))
+    )
+    final = [r for stage, r in rows if stage == "final"]
+    assert [r["episodes"] for r in final] == list(range(1, 21)) and {r["of"] for r in final} == {20}
+    assert final[-1]["step"] == sum(synthesis.score.lengths) and final[-1]["mean_return"] == synthesis.score.mean
+    assert [stage for stage, _ in rows if stage != "final"] and rows[-1][0] == "final"  # after every training row
+
+
+@pytest.mark.parametrize("batch", [True, False])
+def test_evaluate_reports_each_episode_as_it_ends(batch):
+    seen = []
+    score = btc.evaluate(EXAMPLES / "cartpole_hand.bt", episodes=4, batch=batch, progress=lambda r, n: seen.append((list(r), n)))
+    assert [len(r) for r, _ in seen] == [1, 2, 3, 4]
+    assert sorted(seen[-1][0]) == sorted(score.returns) and seen[-1][1] == sum(score.lengths)
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_the_final_evaluations_progress_is_quiet_off_a_terminal_until_it_is_slow():
+    from btc.compiler._report import QUIET_FINAL, ProgressLine
+    from btc.runtime.train.config import SynthConfig
+
+    def row(n, seconds):
+        return {"episodes": n, "of": 1000, "step": 500 * n, "mean_return": 500.0, "seconds": seconds}
+
+    log = io.StringIO()
+    line = ProgressLine(SynthConfig(), log)
+    for n in range(1, 1001, 50):
+        line("final", row(n, QUIET_FINAL * n / 1000))  # a fast evaluation: nothing
+    assert log.getvalue() == ""
+    for n in range(1, 1001, 50):
+        line("final", row(n, QUIET_FINAL + n))  # a slow one: a line per tenth
+    lines = log.getvalue().splitlines()
+    assert (
+        len(lines) == 10 and lines[0] == "   final [--------------------]        1/1,000 episodes  mean return   500.00  500 steps     11s"
+    )
+    terminal = _Terminal()
+    ProgressLine(SynthConfig(), terminal)("final", row(500, 1.0))
+    assert terminal.getvalue() == "\r   final [##########----------]      500/1,000 episodes  mean return   500.00  250,000 steps      1s"
+
+
+def test_btc_evals_progress_line_is_drawn_on_a_terminal_and_erased(monkeypatch):
+    from btc.compiler import _report
+
+    terminal = _Terminal()
+    shown = _report.EpisodeProgress(10, terminal)
+    monkeypatch.setattr(_report, "REDRAW", 0.0)
+    shown([1.0, 3.0], 40)
+    drawn = terminal.getvalue()
+    assert drawn.startswith("\r    eval [####----------------]        2/10 episodes  mean return     2.00  40 steps")
+    shown.close()
+    assert terminal.getvalue() == drawn + "\r" + " " * (len(drawn) - 1) + "\r"
+    quiet = io.StringIO()
+    off = _report.EpisodeProgress(10, quiet)
+    off([1.0], 4)
+    off.close()
+    assert quiet.getvalue() == ""

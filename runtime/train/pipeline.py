@@ -44,7 +44,7 @@ from .ppo import PPOConfig, PPOTrainer, Rollouts
 from .prune import PruneReport, prune
 from .soft import SoftGraph, tree_of
 
-Progress = Callable[[str, dict], None]  # (stage, row) after every update or generation
+Progress = Callable[[str, dict], None]  # (stage, row) after every update or generation, and final episode
 Anytime = Callable[[str, dict, Callable[[], Tree]], None]  # (stage, row, the stage's tree now), likewise
 
 
@@ -571,14 +571,24 @@ def polish_tree(task: Task, config: SynthConfig, tree: Tree, progress=None, step
 PRUNE_EPISODES = 20  # the fewest final episodes that pruning trusts
 
 
-def prune_and_evaluate(task: Task, config: SynthConfig, tree: Tree) -> tuple[Tree, PruneReport, Score]:
+def prune_and_evaluate(task: Task, config: SynthConfig, tree: Tree, progress: Progress | None = None) -> tuple[Tree, PruneReport, Score]:
     """The final score — the hard tree ticked by the interpreter over ``eval_episodes``
     episodes from seed 0, as ``btc eval`` runs them — and, counted in the same episodes,
     the tree without the nodes that never ran.  Pruning provably changes no action on a
     counted tick, so the pruned tree scores exactly the same on these episodes.  Fewer
     than :data:`PRUNE_EPISODES` episodes prune nothing (Blackjack's 3 ticks in 3 episodes
-    dropped every action)."""
-    root, report, score = prune(task, tree.root, episodes=config.eval_episodes, seed=0, min_episodes=PRUNE_EPISODES)
+    dropped every action).  ``progress("final", row)`` as each episode ends: ``episodes``
+    (ended so far), ``of`` (all), ``step`` (their steps), ``mean_return`` (theirs) and
+    ``seconds`` (since the evaluation began)."""
+    began = time.time()
+
+    def ended(returns: list, steps: int) -> None:
+        assert progress is not None
+        row = {"episodes": len(returns), "of": config.eval_episodes, "step": steps, "mean_return": float(np.mean(returns))}
+        progress("final", {**row, "seconds": time.time() - began})
+
+    watch = None if progress is None else ended
+    root, report, score = prune(task, tree.root, config.eval_episodes, 0, min_episodes=PRUNE_EPISODES, progress=watch)
     return Tree(tree.name, root), report, score
 
 
@@ -630,8 +640,9 @@ def run(
     anytime: Anytime | None = None,
 ) -> Run:
     """Every stage in order.  ``progress(stage, row)`` is called after every PPO update
-    of the search and of fine-tuning, and after every polishing generation, and
-    ``anytime(stage, row, tree)`` likewise, ``tree()`` building the tree the stage would
+    of the search and of fine-tuning, after every polishing generation and as each
+    episode of the final evaluation ends (stage "final", :func:`prune_and_evaluate`), and
+    ``anytime(stage, row, tree)`` likewise but for the final evaluation, ``tree()`` building the tree the stage would
     hand on if it stopped there (the search: ``extract`` on its parameters as they are;
     fine-tuning: its tree as it is; polishing: its best candidate so far);
     ``on_stage(report)`` as each stage ends, with its score.  ``checkpoint``: where the
@@ -695,7 +706,7 @@ def run(
         ended(StageReport("polish", hard=polished.score, note=kept or ("interrupted" if polished.interrupted else "")))
     if not out.interrupted:
         try:
-            out.tree, out.pruned, out.score = prune_and_evaluate(task, config, out.tree)
+            out.tree, out.pruned, out.score = prune_and_evaluate(task, config, out.tree, progress)
             ended(StageReport("final", hard=out.score))
         except KeyboardInterrupt:
             out.stopped = True

@@ -124,21 +124,22 @@ def drop_unrun(root, counts: dict, report: PruneReport):
     return out
 
 
-def prune(task, root, episodes: int = 100, seed: int = 0, env_id: str | None = None, min_episodes: int = 1):
+def prune(task, root, episodes: int = 100, seed: int = 0, env_id: str | None = None, min_episodes: int = 1, progress=None):
     """Run ``episodes`` evaluation episodes (as :func:`~btc.runtime.evaluate.run_episodes`
     does: episode i from ``reset(seed=seed + i)``), then drop what never ran — unless they
     are fewer than ``min_episodes``: what a handful of episodes never reached may be what
-    the next one needs.  Returns (pruned root, :class:`PruneReport`, the episodes' Score)."""
+    the next one needs.  Returns (pruned root, :class:`PruneReport`, the episodes' Score).
+    ``progress(returns, steps)`` as each episode ends (:func:`~btc.runtime.evaluate.run_episodes`)."""
     from ..batch import run_batch
     from ..evaluate import run_episodes
     from ..tick import batchable
 
     if episodes > 1 and batchable(task, root):
-        score, batched = run_batch(task, root, episodes, seed, env_id, count=True)
+        score, batched = run_batch(task, root, episodes, seed, env_id, count=True, progress=progress)
         counts, ticks = batched.counts, batched.ticks
     else:
         policy = CountingPolicy(task, root)
-        score = run_episodes(policy, task, episodes=episodes, seed=seed, env_id=env_id)
+        score = run_episodes(policy, task, episodes=episodes, seed=seed, env_id=env_id, progress=progress)
         counts, ticks = policy.counts, policy.ticks
     report = PruneReport(ticks=ticks, episodes=episodes)
     if episodes < min_episodes:
