@@ -28,7 +28,37 @@ def program_warnings(program, config: SynthConfig | None = None) -> list:
             out.append(w)
     if program.task is not None and program.task.step_limit is None:
         out.append(step_limit_warning(program.task, program.env_span, program.path))
+    if program.task is not None and program.task.env_kwargs.get("render_mode") == "human":
+        out.append(render_warning(program.task, program.env_span, program.path, config.search + config.finetune + config.polish))
     return out
+
+
+def render_warning(task, span, path: str, budget: int) -> CompileWarning:
+    """gymnasium's ``render_mode = "human"`` draws every step in a window and waits for the
+    environment's frame rate (CartPole: 50 steps a second), so a synthesis that would take
+    a minute takes half an hour, with nothing said."""
+    fps = render_fps(task.env_id)
+    rate = f" ({fps:g} a second: the {budget:,} training steps would take {budget / fps / 60:,.0f} minutes)" if fps else ""
+    return CompileWarning(
+        span,
+        f'render_mode = "human" draws every step in a window at {task.env_id}\'s frame rate{rate}, in training and in '
+        "evaluation alike: leave it out, and record a tree's episodes with btc eval FILE --video DIR",
+        path,
+    )
+
+
+def render_fps(env_id: str) -> float | None:
+    """The frame rate ``env_id``'s environment class declares (None: it declares none)."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    try:
+        entry = gym.spec(env_id).entry_point
+        creator = load_env_creator(entry) if isinstance(entry, str) else entry
+        fps = getattr(creator, "metadata", {}).get("render_fps")
+    except Exception:  # a third-party id or entry point that does not say
+        return None
+    return float(fps) if fps else None
 
 
 def step_limit_warning(task, span, path: str) -> CompileWarning:

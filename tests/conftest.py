@@ -9,6 +9,7 @@ ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 GOLDEN = Path(__file__).resolve().parent / "golden"
 UPDATE = bool(os.environ.get("BTC_UPDATE_GOLDEN"))
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # a task with render_mode = "human" (a golden warning) opens no window
 
 
 def golden(path: Path, actual: str) -> None:
