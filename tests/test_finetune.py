@@ -5,6 +5,7 @@ episodes both were judged on, and is deterministic."""
 import dataclasses
 
 import numpy as np
+import torch
 from conftest import EXAMPLES
 
 from btc import compiler
@@ -189,3 +190,47 @@ def test_fine_tunings_note_says_it_was_stopped_where_it_kept_the_extracted_tree(
     assert finetune_note(stopped, tree) == "interrupted after 2 updates; kept the extracted tree: no evaluation beat it"
     ran = dataclasses.replace(stopped, interrupted=False)
     assert finetune_note(ran, tree) == "kept the extracted tree: no evaluation beat it"
+
+
+PENDULUM = """
+task p {
+    env     = gym("Pendulum-v1")
+    input x = obs
+}
+tree p {
+    constant(a = [0.5])
+}
+"""
+
+
+def test_fine_tuning_starts_from_the_exploration_noise_it_is_given():
+    """The pipeline hands fine-tuning the search's learned log-std: its tree acts as the
+    search's policy did, and PPO explores as the search ended exploring (restarting at the
+    initial noise, std 1, let an InvertedDoublePendulum tree that balances fall within
+    steps in every fine-tuning rollout)."""
+    program = compiler.load_text(PENDULUM, "p.bt")
+    config = PPOConfig.of(SynthConfig(envs=2, rollout=64, seed=0), steps=1000)  # an evaluation (200 steps) and updates
+    gaussian = 0.5 + 0.5 * np.log(2 * np.pi)  # a one-dimensional Gaussian's entropy less its log-std
+
+    def first_entropy(**given):
+        result = finetune(program.task, program.trees[0].root, config, evaluations=1, eval_episodes=1, **given)
+        return result.history[0]["entropy"] - gaussian  # the log-std PPO's first update started near
+
+    assert abs(first_entropy()) < 0.05  # config.log_std = 0
+    assert abs(first_entropy(log_std=torch.tensor([-1.5])) + 1.5) < 0.05
+
+
+def test_fine_tuning_takes_the_searchs_noise_where_the_tree_beats_the_searchs_policy():
+    from btc.runtime.train.pipeline import Extraction, SearchResult, finetune_noise
+
+    program = compiler.load_text(PENDULUM, "p.bt")
+    tree = program.trees[0]
+    model = SoftGraph(graph_from_tree(tree.root), program.task, log_std=-1.25)
+    result = SearchResult(model.graph, model)
+    score = run_episodes(TreePolicy(program.task, tree.root), program.task, episodes=2)
+    extraction = Extraction(tree, score)
+    searched = finetune_noise(result, extraction, soft=score.mean - 1)  # the tree scored better: the search's noise
+    assert searched is not None and torch.equal(searched, torch.tensor([-1.25], dtype=searched.dtype))
+    assert finetune_noise(result, extraction, soft=score.mean + 1) is None  # worse: afresh, from log_std
+    assert finetune_noise(result, Extraction(tree), soft=score.mean - 1) is None  # not scored
+    assert finetune_noise(result, extraction, soft=None) is None  # no training episode ended

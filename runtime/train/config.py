@@ -199,7 +199,10 @@ class SynthConfig:
     alternate: int = setting(1, "minibatch steps per phase of the ω / θ alternation (0: step both together)", 0)
     anneal: int = setting(1, "1: learning rates decay linearly to 0 over the run; 0: constant", 0, 1)
     grad_clip: float = setting(0.5, "gradient-norm clip, per parameter group", 0)
-    log_std: float = setting(0.0, "initial log-std of the Gaussian policy (continuous actions)")
+    log_std: float = setting(
+        0.0,
+        "initial log-std of the Gaussian policy (continuous actions): the search starts from it, and so does fine-tuning unless the extracted tree scored better than the search's last training return, where it starts from the log-std the search learned",
+    )
     critic_hidden: int = setting(64, "width of the critic MLP's two hidden layers", 1)
     critic_minibatches: int = setting(
         0,

@@ -90,17 +90,23 @@ def finetune(
     progress=None,
     initial: Score | None = None,
     checkpoint: Checkpoint | None = None,
+    log_std: torch.Tensor | None = None,
 ) -> FinetuneResult:
     """Fine-tune ``root``'s parameters for ``config.steps`` environment steps.
     ``progress(row, now)`` is called after every update with that update's history row;
     ``now()`` is the tree with the parameters as they are.
     ``initial``: the input tree's score on the selection episodes, where the caller has
     it already (its steps are then not this stage's).  ``action_temperature``: discrete
-    actions are sampled from softmax(logits / it) throughout (the search's last)."""
+    actions are sampled from softmax(logits / it) throughout (the search's last).
+    ``log_std``: continuous actions' log-std to start from (the search's learned one;
+    default ``config.log_std`` in every dimension)."""
     graph = graph_from_tree(root)
     config = dataclasses.replace(config, alternate=0)
     model = SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=default_scale)
     model.action_temperature = action_temperature
+    if log_std is not None and model.log_std.numel():
+        with torch.no_grad():
+            model.log_std.copy_(log_std)
     trainer = PPOTrainer(graph, task, config, model=model)
     n_updates = max(1, config.steps // (config.envs * config.rollout))
     eval_every = max(1, n_updates // (evaluations or AUTO_EVALUATIONS))

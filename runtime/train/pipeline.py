@@ -517,9 +517,11 @@ def finetune_tree(
     steps: int | None = None,
     initial: Score | None = None,
     checkpoint: Checkpoint | None = None,
+    log_std: torch.Tensor | None = None,
 ) -> FinetuneResult:
     """PPO on the tree's parameters for ``steps`` (default ``config.finetune``) steps, gates
-    annealed; ``initial`` is the tree's selection score where it is known."""
+    annealed; ``initial`` is the tree's selection score where it is known; ``log_std``
+    the exploration noise to start from (continuous actions; default ``config.log_std``)."""
     ppo = PPOConfig.of(
         config,
         steps=config.finetune if steps is None else steps,
@@ -539,7 +541,23 @@ def finetune_tree(
         progress=progress,
         initial=initial,
         checkpoint=checkpoint,
+        log_std=log_std,
     )
+
+
+def finetune_noise(result: SearchResult, extraction: Extraction, soft: float | None) -> torch.Tensor | None:
+    """The log-std fine-tuning starts from (None: ``log_std``, the search's start).  Where
+    the extracted tree, acting deterministically, already scores better than the search's
+    noisy policy did (its last training return), the noise is what was losing returns,
+    and restarting it wide would lose more: an InvertedDoublePendulum tree that balances
+    (5,639 over the selection episodes) fell within steps under noise of std 1 in every
+    fine-tuning rollout, and kept its input; from the search's learned noise (std 0.26)
+    fine-tuning took it to 9,360.  Where the tree is the worse, it has to learn, and
+    fine-tuning explores afresh (Pendulum's tree, -1,111 against the search's -927, ended
+    at -254 from the search's noise against -166 afresh)."""
+    if not result.model.log_std.numel() or extraction.score is None or soft is None:
+        return None
+    return result.model.log_std.detach().clone() if extraction.score.mean > soft else None
 
 
 def selection_note(extraction: Extraction, config: SynthConfig) -> str:
@@ -687,7 +705,8 @@ def run(
     ended(StageReport("search", soft=finite[-1] if finite else None, note=search_note(result, config)))
     if not result.interrupted and config.finetune > 0:
         steps = config.finetune - extraction.env_steps
-        out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint)
+        noise = finetune_noise(result, extraction, finite[-1] if finite else None)
+        out.finetuned = tuned = finetune_tree(task, config, extracted, report("finetune"), steps, extraction.score, checkpoint, noise)
         out.tree = Tree(extracted.name, tuned.root)
         ended(StageReport("extract", hard=tuned.initial, note=selection_note(extraction, config)))
         ended(StageReport("finetune", hard=tuned.score, note=finetune_note(tuned, extracted)))
