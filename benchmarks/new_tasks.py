@@ -10,7 +10,8 @@ stage's hard-tree score, and PPO's deterministic score on the same episodes.  Th
 between the soft return and the hard score is what extraction and fine-tuning lose.
 
     python benchmarks/new_tasks.py --seeds 3 --out benchmarks/results/new_tasks.json
-    python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json
+    python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json          # README's table
+    python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json --every  # docs/generalisation.md's
 
 Needs the ``baselines``, ``mujoco`` and ``box2d`` extras (``pip install -e '.[baselines,mujoco,box2d]'``).
 """
@@ -132,8 +133,10 @@ def finetuned(rows: list) -> str:
     return f"{sum('kept' not in line for line in ran)} / {len(ran)}" if ran else "—"
 
 
-def render(data: dict) -> str:
-    rows = data["rows"]
+def render(data: dict, every: bool = False) -> str:
+    """The README's table: each task's runs with today's defaults beside PPO's; ``every``:
+    the runs of every setting tried as well (docs/generalisation.md)."""
+    rows = data["rows"] if every else [r for r in data["rows"] if r["method"] in ("ours", "ppo")]
     tasks = sorted({r["task"] for r in rows}, key=lambda t: [r["task"] for r in rows].index(t))
     lines = [
         f"Generalisation suite, each row's machine in its column; Python 3.11.7; the last run {data['date']}; {data['episodes']} hard-tree episodes per seed.",
@@ -185,10 +188,11 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--out", type=Path, default=None, help="result file; rows are added to it (same task, method and seed replaced)")
     ap.add_argument("--render", type=Path, default=None, help="print the README table of a result file and exit")
+    ap.add_argument("--every", action="store_true", help="with --render: every setting's rows (docs/generalisation.md's table)")
     ap.add_argument("--merge", type=Path, action="append", default=[], help="add a result file's rows to --out and exit (repeatable)")
     args = ap.parse_args(argv)
     if args.render:
-        print(render(json.loads(args.render.read_text())), end="")
+        print(render(json.loads(args.render.read_text()), every=args.every), end="")
         return
     if args.merge:
         if args.out is None:

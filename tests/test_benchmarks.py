@@ -41,6 +41,12 @@ def test_the_readmes_generalisation_table_is_the_result_file_rendered():
     table = bench.render(json.loads((RESULTS / "new_tasks.json").read_text()))
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert table in readme, "re-render the table: python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json"
+    every = bench.render(json.loads((RESULTS / "new_tasks.json").read_text()), every=True)
+    docs = (ROOT / "docs" / "generalisation.md").read_text(encoding="utf-8")
+    assert f"<!-- generalisation-table -->\n{every}<!-- end generalisation-table -->" in docs, (
+        "re-render docs/generalisation.md's table: python benchmarks/new_tasks.py --render benchmarks/results/new_tasks.json --every"
+    )
+    assert len(every.splitlines()) > len(table.splitlines())  # the settings tried are there, not in the README
 
 
 def test_the_readmes_example_settings_table_is_the_result_file_rendered():
