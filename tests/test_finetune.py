@@ -227,10 +227,13 @@ def test_fine_tuning_takes_the_searchs_noise_where_the_tree_beats_the_searchs_po
     tree = program.trees[0]
     model = SoftGraph(graph_from_tree(tree.root), program.task, log_std=-1.25)
     result = SearchResult(model.graph, model)
-    score = run_episodes(TreePolicy(program.task, tree.root), program.task, episodes=2)
+    score = run_episodes(TreePolicy(program.task, tree.root), program.task, episodes=4)
     extraction = Extraction(tree, score)
-    searched = finetune_noise(result, extraction, soft=score.mean - 1)  # the tree scored better: the search's noise
+    error = score.std / 2  # the mean's standard error over 4 episodes
+    assert error > 0
+    searched = finetune_noise(result, extraction, soft=score.mean - 2.5 * error)  # the tree is ahead: the search's noise
     assert searched is not None and torch.equal(searched, torch.tensor([-1.25], dtype=searched.dtype))
-    assert finetune_noise(result, extraction, soft=score.mean + 1) is None  # worse: afresh, from log_std
+    assert finetune_noise(result, extraction, soft=score.mean - 1.5 * error) is None  # ahead within its noise: afresh
+    assert finetune_noise(result, extraction, soft=score.mean + 1) is None  # behind: afresh, from log_std
     assert finetune_noise(result, Extraction(tree), soft=score.mean - 1) is None  # not scored
     assert finetune_noise(result, extraction, soft=None) is None  # no training episode ended

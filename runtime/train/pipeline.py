@@ -21,6 +21,7 @@ and a run given a loaded one goes on from there (:mod:`.checkpoint`).
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -548,16 +549,21 @@ def finetune_tree(
 def finetune_noise(result: SearchResult, extraction: Extraction, soft: float | None) -> torch.Tensor | None:
     """The log-std fine-tuning starts from (None: ``log_std``, the search's start).  Where
     the extracted tree, acting deterministically, already scores better than the search's
-    noisy policy did (its last training return), the noise is what was losing returns,
-    and restarting it wide would lose more: an InvertedDoublePendulum tree that balances
-    (5,639 over the selection episodes) fell within steps under noise of std 1 in every
+    noisy policy did (its last training return) by two standard errors of its selection
+    episodes' mean, the noise is what was losing returns, and restarting it wide would
+    lose more: an InvertedDoublePendulum tree that balances (5,639 ± 2,195 over the
+    selection episodes, against 1,495) fell within steps under noise of std 1 in every
     fine-tuning rollout, and kept its input; from the search's learned noise (std 0.26)
-    fine-tuning took it to 9,360.  Where the tree is the worse, it has to learn, and
-    fine-tuning explores afresh (Pendulum's tree, -1,111 against the search's -927, ended
-    at -254 from the search's noise against -166 afresh)."""
-    if not result.model.log_std.numel() or extraction.score is None or soft is None:
+    fine-tuning took it to 9,360.  Where the tree is not clearly the better, it may have to
+    learn, and fine-tuning explores afresh (Pendulum's tree, -1,111 against the search's
+    -927, ended at -254 from the search's noise against -166 afresh; a continuous
+    LunarLander tree 3 points ahead of its search, well within its noise, at -75 against
+    -1)."""
+    score = extraction.score
+    if not result.model.log_std.numel() or score is None or soft is None or not score.episodes:
         return None
-    return result.model.log_std.detach().clone() if extraction.score.mean > soft else None
+    ahead = score.mean - 2 * score.std / math.sqrt(score.episodes) > soft
+    return result.model.log_std.detach().clone() if ahead else None
 
 
 def selection_note(extraction: Extraction, config: SynthConfig) -> str:
