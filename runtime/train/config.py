@@ -201,7 +201,7 @@ class SynthConfig:
     grad_clip: float = setting(0.5, "gradient-norm clip, per parameter group", 0)
     log_std: float = setting(
         0.0,
-        "initial log-std of the Gaussian policy (continuous actions): the search starts from it, and so does fine-tuning unless the extracted tree scored better than the search's last training return, where it starts from the log-std the search learned",
+        "initial log-std of the Gaussian policy (continuous actions): the search starts from it, and so does fine-tuning unless the extracted tree scored better than the search's last training return by two standard errors of its selection episodes, where it starts from the log-std the search learned",
     )
     critic_hidden: int = setting(64, "width of the critic MLP's two hidden layers", 1)
     critic_minibatches: int = setting(
