@@ -237,3 +237,12 @@ def test_fine_tuning_takes_the_searchs_noise_where_the_tree_beats_the_searchs_po
     assert finetune_noise(result, extraction, soft=score.mean + 1) is None  # behind: afresh, from log_std
     assert finetune_noise(result, Extraction(tree), soft=score.mean - 1) is None  # not scored
     assert finetune_noise(result, extraction, soft=None) is None  # no training episode ended
+
+
+def test_fine_tuning_steps_the_log_std_at_the_searchs_fraction_of_thetas_rate():
+    from btc.runtime.train.pipeline import finetune_log_std_lr
+
+    assert finetune_log_std_lr(SynthConfig()) == SynthConfig().log_std_lr  # both stages at θ's 0.01: as given
+    # Pendulum's block: θ at 0.03 in the search, 0.01 in fine-tuning; the log-std at θ's rate in each, as before it had its own
+    assert finetune_log_std_lr(SynthConfig(lr=0.03, log_std_lr=0.03)) == 0.01
+    assert finetune_log_std_lr(SynthConfig(lr=0.02, log_std_lr=0.002, finetune_lr=0.01)) == 0.001

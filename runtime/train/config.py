@@ -176,7 +176,7 @@ class SynthConfig:
     log_std_lr: float = setting(
         0.001,
         "learning rate of the Gaussian policy's log-std (continuous actions): a tenth of θ's, so that exploration"
-        " narrows over the search rather than within its first updates",
+        " narrows over the search rather than within its first updates; fine-tuning steps it at the same fraction of finetune_lr",
         0,
     )
     arch_lr: float = setting(0.01, "learning rate of the architecture weights ω", 0)

@@ -527,6 +527,7 @@ def finetune_tree(
         config,
         steps=config.finetune if steps is None else steps,
         lr=config.finetune_lr,
+        log_std_lr=finetune_log_std_lr(config),
         temperature=config.finetune_temperature,
         entropy=config.finetune_entropy,
     )
@@ -544,6 +545,17 @@ def finetune_tree(
         checkpoint=checkpoint,
         log_std=log_std,
     )
+
+
+def finetune_log_std_lr(config: SynthConfig) -> float:
+    """Fine-tuning steps the log-std at the fraction of θ's rate the search did
+    (``log_std_lr / lr`` of ``finetune_lr``): where the two rates differ, as Pendulum's
+    ``lr = 0.03`` against fine-tuning's 0.01, the log-std stepped at each stage's θ rate
+    before it had a rate of its own, and a file that sets ``log_std_lr = lr`` trains as
+    it did then in both stages."""
+    if config.finetune_lr == config.lr or not config.lr:
+        return config.log_std_lr
+    return config.finetune_lr * (config.log_std_lr / config.lr)
 
 
 def finetune_noise(result: SearchResult, extraction: Extraction, soft: float | None) -> torch.Tensor | None:
