@@ -326,13 +326,13 @@ def resolve(obj: Treelike, tree: str | None = None) -> tuple[Program, Tree]:
         return obj.program, obj.tree
     program = _program(obj, "a btc.Program, a Synthesis, a Polished or the path of a .bt file")
     if not program.trees:
-        raise CompileError(None, f"{program.path} has no tree block: write one, or run `btc synth {program.path} -o DIR` to make one")
+        raise CompileError(None, f"no tree block: write one, or run `btc synth {program.path} -o DIR` to make one", path=program.path)
     if tree is None:
         return program, program.trees[0]
     for t in program.trees:
         if t.name == tree:
             return program, t
-    raise CompileError(None, f"{program.path} has no tree '{tree}'; it has " + ", ".join(t.name for t in program.trees))
+    raise CompileError(None, f"no tree '{tree}': its trees are " + ", ".join(t.name for t in program.trees), path=program.path)
 
 
 def evaluate(

@@ -71,7 +71,7 @@ class Program:
     def make_env(self, **kwargs):
         """The task's gymnasium environment, with its keyword arguments (and ``kwargs``)."""
         if self.task is None:
-            raise CompileError(None, f"{self.path} has no task block: there is no environment to make", path=self.path)
+            raise CompileError(None, "no task block: there is no environment to make", path=self.path)
         return self.task.make_env(**kwargs)
 
 

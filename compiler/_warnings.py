@@ -22,6 +22,8 @@ def program_warnings(program, config: SynthConfig | None = None) -> list:
     config = config or program.synth
     spans = {name: span for name, span in (program.synth_spans or {}).items() if getattr(program.synth, name) == getattr(config, name)}
     out = setting_warnings(config, spans, program.path)
+    if _declares_nothing(program):
+        out.append(CompileWarning(None, "the file declares nothing: write a task, a grammar, a tree, a skill or a node", path=program.path))
     if program.grammar is not None and program.task is not None:
         w = action_warning(program.grammar, config.depth, program.task, spans.get("depth"))
         if w is not None:
@@ -31,6 +33,14 @@ def program_warnings(program, config: SynthConfig | None = None) -> list:
     if program.task is not None and program.task.env_kwargs.get("render_mode") == "human":
         out.append(render_warning(program.task, program.env_span, program.path, config.search + config.finetune + config.polish))
     return out
+
+
+def _declares_nothing(program) -> bool:
+    """An empty file (or one of comments only): legal, as an empty import is, but not a
+    file anyone means to check or synthesize."""
+    nodes = [t for t in program.templates.values() if not t.from_stdlib]
+    library = program.library_texts
+    return not (program.task or program.grammar or program.trees or program.skills or nodes or library)
 
 
 def render_warning(task, span, path: str, budget: int) -> CompileWarning:

@@ -104,8 +104,9 @@ def test_eval_env_as_a_bare_id_is_that_environment_without_the_tasks_keywords(tm
 
 def test_eval_file_without_tree():
     result = invoke("eval", str(EXAMPLES / "cartpole.bt"))
+    path = EXAMPLES / "cartpole.bt"
     assert result.exit_code == 1
-    assert "has no tree block" in result.output
+    assert result.output == f"{path}: error: no tree block: write one, or run `btc synth {path} -o DIR` to make one\n"
 
 
 def test_show_prints_readable_tree():
@@ -492,3 +493,9 @@ def test_a_nan_reward_stops_eval_naming_the_step_and_the_episode(tmp_path, args)
     path.write_text(NAN_REWARD.replace("NaNReward", "InfReward") + "tree t { constant() }\n")
     r = invoke("eval", str(path), *args)
     assert r.exit_code == 1 and r.output.startswith("btc: error: the environment returned a reward of -inf at step 3 of")
+
+
+def test_eval_unknown_tree_names_the_trees():
+    result = invoke("eval", HAND, "--tree", "nope")
+    assert result.exit_code == 1
+    assert result.output == f"{HAND}: error: no tree 'nope': its trees are cartpole\n"

@@ -20,8 +20,12 @@ def test_warning_report(name, monkeypatch):
     program = load(f"{name}.bt")
     reports = "".join(w.report() + "\n" for w in program.warnings)
     golden(GOLDEN / "warnings" / f"{name}.warn", reports)
-    first, source_line, caret = reports.rstrip("\n").split("\n")
-    assert first.startswith(f"{name}.bt:") and ": warning: " in first and caret.strip().startswith("^")
+    lines = reports.rstrip("\n").split("\n")
+    if len(lines) == 1:  # about the whole file: no place, no source line
+        assert lines[0].startswith(f"{name}.bt: warning: ")
+    else:
+        first, source_line, caret = lines
+        assert first.startswith(f"{name}.bt:") and ": warning: " in first and caret.strip().startswith("^")
 
 
 @pytest.mark.parametrize("name", CASES)
