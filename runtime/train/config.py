@@ -170,6 +170,15 @@ class SynthConfig:
         MIN_TEMPERATURE,
         1,
     )
+    tabular: int = setting(
+        1,
+        "1: where every part of the observation is a Discrete (a finite state, as in gymnasium's toy-text tasks) and the"
+        " actions are discrete, the search's steps go to Q-learning over the observations, and the derivation graph is"
+        " fitted to the table's greedy actions (its gates and ω annealed to hard), which extraction then takes; 0: PPO"
+        " over the soft graph, as for every other observation",
+        0,
+        1,
+    )
     envs: int = setting(8, "parallel environments", 1)
     rollout: int = setting(32, "steps per environment per PPO update", 1)
     lr: float = setting(0.01, "learning rate of the node parameters θ", 0)

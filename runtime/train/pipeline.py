@@ -1,12 +1,14 @@
 """The synthesis pipeline on runtime formats: a derivation graph and a task in, a scored
 discrete tree out.
 
-    search (PPO over ω and θ) → extract (Algorithm 1, or greedy)
+    search (PPO over ω and θ; on a finite observation, Q-learning and ω, θ fitted to
+    its table) → extract (Algorithm 1, or greedy)
     → distill (the tree fitted to the soft policy; continuous actions)
     → fine-tune (PPO on the tree, T → 0) → polish (CEM on the tree's parameters, scored
     by the hard tree) → prune (drop nodes that never run) → evaluate (hard tree)
 
-Search trains the soft derivation graph (:mod:`.soft`) with PPO (:mod:`.ppo`);
+Search trains the soft derivation graph (:mod:`.soft`) with PPO (:mod:`.ppo`), or fits it
+to a Q-table where the observation is finite (:mod:`.tabular`);
 extraction (:mod:`.extract`) turns ω and θ into one tree; distillation (:mod:`.distill`)
 fits its parameters to act as the soft policy, the hard tree choosing between the two;
 fine-tuning (:mod:`.finetune`)
@@ -44,6 +46,7 @@ from .polish import PolishResult, polish
 from .ppo import PPOConfig, PPOTrainer, Rollouts
 from .prune import PruneReport, prune
 from .soft import SoftGraph, tree_of
+from .tabular import Stopped, applies, fit_graph, last_row, q_learning
 
 Progress = Callable[[str, dict], None]  # (stage, row) after every update or generation, and final episode
 Anytime = Callable[[str, dict, Callable[[], Tree]], None]  # (stage, row, the stage's tree now), likewise
@@ -88,6 +91,7 @@ class SearchResult:
     failure: NonFinite | None = None  # what stopped it, when a value went non-finite
     informed: bool = True  # did some step tell the actions apart (a termination, or a reward unlike the first)?
     rollouts: Rollouts | None = None  # the states of the last rollouts (kept for distill = 1)
+    note: str = ""  # what the search's report adds (the tabular search: its table and fit)
 
 
 @dataclass
@@ -150,6 +154,8 @@ def search(
     ``extract`` setting takes from the parameters as they are.  Ctrl-C stops the search; the result
     then holds the best parameters so far (by recent mean return).  ``checkpoint``: saved
     every ``checkpoint.every`` updates, and resumed from where it holds a search."""
+    if config.tabular and applies(task) and not any(s.node.histories for s in graph.sites):
+        return tabular_search(graph, task, config, progress, checkpoint)
     ppo = PPOConfig.of(config, keep_states=DISTILL_STATES if may_distill(task, config) else 0)
     model = search_model(graph, task, config)
     perturb_nodes(model, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
@@ -199,6 +205,53 @@ def search(
     return result
 
 
+def tabular_search(
+    graph: DerivationGraph,
+    task: Task,
+    config: SynthConfig,
+    progress: Callable[[dict, Callable[[], object]], None] | None = None,
+    checkpoint: Checkpoint | None = None,
+) -> SearchResult:
+    """``tabular = 1`` on a finite observation space (:mod:`.tabular`): Q-learning for
+    the search's steps, then ω and θ fitted to the table's greedy actions.  The progress
+    rows are Q-learning's (its ε-greedy training returns); Ctrl-C ends Q-learning, and
+    the graph is fitted to the table so far."""
+    if checkpoint is not None and "searched" in checkpoint.saved:
+        return searched(graph, task, config, checkpoint.saved["searched"])
+    model = search_model(graph, task, config)
+    result = SearchResult(graph, model)
+    start = time.time()
+
+    def report(update) -> None:
+        row = {**update.as_dict(), "arch_entropy": float(model.arch_entropy().detach())}
+        result.history.append(row)
+        result.env_steps = update.step
+        if progress is not None:
+            progress(row, lambda: extract_tree(task, config, result).root)
+
+    try:
+        table = q_learning(task, config.search, config.gamma, config.seed, report)
+    except Stopped as stop:
+        table, result.interrupted = stop.table, True
+    if not result.history or result.history[-1]["step"] != table.steps:
+        row = last_row(table, len(result.history) + 1, time.time() - start)
+        result.history.append({**row, "arch_entropy": float(model.arch_entropy().detach())})
+    model, fit = fit_graph(lambda seed: search_model(graph, task, config.replace(seed=seed)), task, table, config.seed)
+    result.model = model
+    result.env_steps = table.steps
+    tries = f" (fit {fit.attempts} times from fresh parameters)" if fit.attempts > 1 else ""
+    result.note = (
+        f"Q-learning over {len(table.q):,} observations ({len(table.returns):,} episodes); the graph fitted to its greedy"
+        f" actions on {fit.states:,} of them agrees with it on {fit.agreement:.1%} of their visits{tries}"
+    )
+    result.states["final"] = result.states["best"] = {k: v.detach().clone() for k, v in model.state_dict().items()}
+    result.seconds = time.time() - start
+    if checkpoint is not None and not result.interrupted:
+        state = {"states": result.states, "history": result.history, "env_steps": result.env_steps, "temperature": model.temperature}
+        checkpoint.save("searched", {**state, "informed": True, "rollouts": None, "note": result.note})
+    return result
+
+
 def search_model(graph: DerivationGraph, task: Task, config: SynthConfig) -> SoftGraph:
     return SoftGraph(graph, task, config.temperature, seed=config.seed, log_std=config.log_std, default_scale=config.default_scale)
 
@@ -217,6 +270,7 @@ def searched(graph: DerivationGraph, task: Task, config: SynthConfig, saved: dic
         states=dict(saved["states"]),
         informed=saved.get("informed", True),
         rollouts=rollouts,
+        note=saved.get("note", ""),
     )
 
 
@@ -661,7 +715,7 @@ def search_note(result: SearchResult, config: SynthConfig) -> str:
     actions apart (no episode ended but by the time limit, every reward the same), so its
     soft policy learned nothing and the tree after it is the later stages' work."""
     if (note := stop_note(result)) or result.informed:
-        return note
+        return "; ".join(n for n in (result.note, note) if n)
     what = "ω kept its initial weights" if config.arch_wait else "ω stepped on noise"
     return f"no step told the actions apart (no episode ended, every reward the same): {what}"
 

@@ -1,0 +1,204 @@
+"""The tabular search: Q-learning over a finite observation space, then the derivation
+graph fitted to its greedy policy.
+
+Where the observation is a Discrete or a tuple of Discretes (gymnasium's toy-text tasks:
+FrozenLake, CliffWalking, Taxi, Blackjack) it is the environment's whole state, and the
+best policy is a table from observations to actions that Q-learning finds in a few
+thousand episodes.  PPO through the soft graph does not: on CliffWalking every search
+learned to keep off the cliff and never reached the goal (−1000 at the step limit, where
+the table's greedy policy walks the shortest path, −13), and on the slippery FrozenLake
+its trees reached the goal in 9% of episodes, the table in about 74%.  So the search's
+steps go to Q-learning, and the graph — ω and θ both, the grammar the user wrote — is
+fitted by gradient to the table's greedy actions on the observations the table saw
+(weighted by how often its last, least random half visited them), its gates and ω's
+softmax annealed towards hard so that extraction takes the tree the fit reached.  The
+rest of the pipeline is unchanged: the hard tree is what is scored, fine-tuned and
+polished.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from ..task import Task
+from .optim import adam_step, zero_grad
+from .ppo import Update
+from .soft import SoftGraph
+from .torch_ops import torch_ops
+
+ALPHA = 0.1  # Q-learning's step size
+EPSILON = (1.0, 0.05)  # exploration, annealed linearly from the first to the second ...
+EXPLORE = 0.5  # ... over this fraction of the steps, then held
+REPORT_EVERY = 2048  # steps between progress rows
+FIT_STEPS = (400, 800, 300)  # Adam steps of the fit: soft, annealing to hard, hard
+FIT_LR = 0.05
+HARD = 0.01  # the gate temperature and ω's softmax temperature the fit ends at
+MAX_STATES = 4096  # the most-visited observations the graph is fitted on
+
+
+def applies(task: Task) -> bool:
+    """A finite observation (every part of it a Discrete) and discrete actions."""
+    return bool(task.obs_fields) and all(f.dtype == "discrete" for f in task.obs_fields) and task.action.discrete
+
+
+@dataclass
+class Table:
+    """Q-values of every observation seen (its flat vector's bytes → [n actions]), the
+    visits of each in the last, least random part of learning, and the observations."""
+
+    q: dict = field(default_factory=dict)
+    visits: dict = field(default_factory=dict)
+    obs: dict = field(default_factory=dict)
+    returns: list = field(default_factory=list)  # every finished episode's return, in order
+    steps: int = 0
+
+    def values(self, key: bytes, n: int) -> np.ndarray:
+        if key not in self.q:
+            self.q[key] = np.zeros(n)
+        return self.q[key]
+
+
+def q_learning(task: Task, steps: int, gamma: float, seed: int, report: Callable[[Update], None] | None = None) -> Table:
+    """ε-greedy Q-learning for ``steps`` environment steps (one environment; the first
+    episode from ``reset(seed=seed)``, ties broken at random, all seeded); a time limit
+    bootstraps, a termination does not.  ``report(update)`` every :data:`REPORT_EVERY`
+    steps.  Ctrl-C ends it with the table so far."""
+    n = task.action.n
+    rng = np.random.default_rng(seed)
+    env = task.make_env()
+    table = Table()
+    start = time.time()
+    reported = 0
+    try:
+        obs, _ = env.reset(seed=seed)
+        ret = 0.0
+        while table.steps < steps:
+            key = np.asarray(obs, dtype=np.float64).tobytes()
+            table.obs.setdefault(key, np.asarray(obs, dtype=np.float64))
+            q = table.values(key, n)
+            frac = min(table.steps / max(EXPLORE * steps, 1), 1.0)
+            eps = EPSILON[0] + (EPSILON[1] - EPSILON[0]) * frac
+            action = int(rng.integers(n)) if rng.random() < eps else int(rng.choice(np.flatnonzero(q == q.max())))
+            if frac >= 1.0:
+                table.visits[key] = table.visits.get(key, 0) + 1
+            obs, reward, terminated, truncated, _ = env.step(action)
+            table.steps += 1
+            ret += float(reward)
+            nxt = np.asarray(obs, dtype=np.float64).tobytes()
+            target = float(reward) + (0.0 if terminated else gamma * table.values(nxt, n).max())
+            q[action] += ALPHA * (target - q[action])
+            if terminated or truncated:
+                table.returns.append(ret)
+                ret = 0.0
+                obs, _ = env.reset()
+            if report is not None and table.steps - reported >= REPORT_EVERY:
+                reported = table.steps
+                report(_update(table, reported // REPORT_EVERY, time.time() - start))
+    except KeyboardInterrupt:
+        raise Stopped(table) from None
+    finally:
+        env.close()
+    return table
+
+
+class Stopped(Exception):
+    """Ctrl-C during Q-learning, with the table so far."""
+
+    def __init__(self, table: Table):
+        super().__init__("stopped")
+        self.table = table
+
+
+def _update(table: Table, number: int, seconds: float) -> Update:
+    recent = table.returns[-100:]
+    return Update(
+        update=number,
+        step=table.steps,
+        mean_return=float(np.mean(recent)) if recent else float("nan"),
+        episodes=len(table.returns),
+        arch_entropy=float("nan"),
+        policy_loss=0.0,
+        value_loss=0.0,
+        entropy=0.0,
+        approx_kl=0.0,
+        seconds=seconds,
+    )
+
+
+def last_row(table: Table, number: int, seconds: float) -> dict:
+    return _update(table, number, seconds).as_dict()
+
+
+@dataclass
+class Fit:
+    states: int  # observations fitted on
+    agreement: float  # the share of their visits where the fitted graph's hard action is the table's
+    attempts: int = 1  # fits from fresh initial parameters until one agreed everywhere (RESTARTS at most)
+
+
+RESTARTS = 4  # fits from fresh parameters where the hard graph disagrees with the table somewhere
+
+
+def fit_graph(make_model: Callable[[int], SoftGraph], task: Task, table: Table, seed: int) -> tuple[SoftGraph, Fit]:
+    """A model from ``make_model(seed)`` fitted to the table's greedy actions (:func:`fit`);
+    where its hard actions disagree with the table on some observation, again from fresh
+    parameters (``make_model(seed + k)``), :data:`RESTARTS` times at most; the best
+    agreement is kept, the first on a tie."""
+    keys = sorted(table.obs, key=lambda k: -table.visits.get(k, 0))[:MAX_STATES]
+    keys.sort()  # a fixed order: the same table gives the same fit
+    dtype = torch.get_default_dtype()
+    obs = torch.as_tensor(np.stack([table.obs[k] for k in keys]), dtype=dtype)
+    n = task.action.n
+    target = torch.as_tensor([int(np.argmax(table.values(k, n))) for k in keys])
+    weight = torch.as_tensor([table.visits.get(k, 0) + 1.0 for k in keys], dtype=dtype)
+    weight = weight / weight.sum()
+    inputs = task.input_values(obs, torch_ops())
+    best: tuple[SoftGraph, Fit] | None = None
+    for attempt in range(RESTARTS + 1):
+        model = make_model(seed + attempt)
+        agreement = fit(model, inputs, target, weight, seed + attempt)
+        if best is None or agreement > best[1].agreement:
+            best = (model, Fit(len(keys), agreement, attempt + 1))
+        if agreement >= 1.0:
+            break
+    assert best is not None
+    best[1].attempts = attempt + 1
+    return best
+
+
+def fit(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tensor, seed: int) -> float:
+    """ω and θ fitted by weighted cross-entropy (Adam, full batch): θ alone first, with ω
+    uniform, so that every production's nodes learn what they could do before ω chooses
+    (with ω stepping from the start, CliffWalking's fit chose one action for the else
+    branch before its condition had learned where to go down, on every seed); then both,
+    the gate temperature and ω's softmax temperature annealed geometrically from 1 to
+    :data:`HARD`; then held there.  The model is left at that temperature, its likeliest
+    productions and its gates being the tree it fitted.  Returns the share of the visits
+    where its hard action is the table's."""
+    theta, omega = model.node_parameters(), model.arch_parameters()
+    torch.manual_seed(seed)
+    opt_theta = torch.optim.Adam(theta, lr=FIT_LR, eps=1e-5, foreach=True)
+    opt_omega = torch.optim.Adam(omega, lr=FIT_LR, eps=1e-5, foreach=True)
+    soft, anneal, hard = FIT_STEPS
+    for step in range(soft + anneal + hard):
+        frac = min(max(step - soft, 0) / anneal, 1.0)
+        temperature = HARD**frac
+        model.temperature = temperature
+        model.arch_temperature.fill_(temperature)
+        logits = model(inputs, {})
+        loss = (weight * torch.nn.functional.cross_entropy(logits, target, reduction="none")).sum()
+        if not torch.isfinite(loss):
+            break
+        zero_grad(theta + omega)
+        loss.backward()
+        adam_step(opt_theta)
+        if step >= soft:
+            adam_step(opt_omega)
+    with torch.no_grad():
+        agree = (model(inputs, {}).argmax(-1) == target).to(weight.dtype)
+    return float((agree * weight).sum())

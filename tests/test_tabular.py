@@ -1,0 +1,50 @@
+"""The tabular search (runtime/train/tabular.py): on a finite observation space the
+search's steps go to Q-learning and the derivation graph is fitted to the table's greedy
+actions; real gymnasium toy-text environments, real Q-learning, the hard tree scored."""
+
+from conftest import EXAMPLES, ROOT
+
+import btc
+from btc.runtime.train import tabular
+from btc.runtime.train.pipeline import search_model
+
+CLIFF = ROOT / "benchmarks" / "new_tasks" / "cliff_walking.bt"
+FROZEN = ROOT / "benchmarks" / "new_tasks" / "frozenlake.bt"
+
+
+def test_it_applies_to_finite_observations_and_discrete_actions_only():
+    assert tabular.applies(btc.load(CLIFF).task) and tabular.applies(btc.load(FROZEN).task)
+    assert not tabular.applies(btc.load(EXAMPLES / "cartpole.bt").task)  # a Box
+    assert not tabular.applies(btc.load(EXAMPLES / "minigrid_empty.bt").task)  # a dictionary with an image
+
+
+def test_cliff_walking_gets_the_shortest_path():
+    """PPO's searches never reached the goal here (-1000 at the step limit, every seed);
+    the table's greedy policy, fitted into the paper's grammar at depth 3, walks the
+    13-step path along the cliff."""
+    result = btc.synthesize(CLIFF, search=30_000, finetune=0, eval_episodes=5)
+    assert result.score.mean == -13.0 and result.score.std == 0.0
+    search = result.stages[0]
+    assert search.stage == "search" and search.note.startswith("Q-learning over 37 observations (")
+
+
+def test_same_seed_same_table_and_fit():
+    program = btc.load(CLIFF)
+    task, config = program.task, program.synth
+    graph = btc.derivation_graph(program, config.depth)
+
+    def run():
+        table = tabular.q_learning(task, 5_000, config.gamma, 3)
+        model, fit = tabular.fit_graph(lambda s: search_model(graph, task, config.replace(seed=s)), task, table, 3)
+        return table, model, fit
+
+    (t1, m1, f1), (t2, m2, f2) = run(), run()
+    assert t1.returns == t2.returns and t1.visits == t2.visits
+    assert all((t1.q[k] == t2.q[k]).all() for k in t1.q)
+    assert f1 == f2
+    assert all((a == b).all() for a, b in zip(m1.state_dict().values(), m2.state_dict().values()))
+
+
+def test_tabular_0_searches_with_ppo():
+    result = btc.synthesize(CLIFF, search=2_048, finetune=0, eval_episodes=2, tabular=0)
+    assert not result.stages[0].note.startswith("Q-learning")
