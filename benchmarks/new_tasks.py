@@ -30,6 +30,7 @@ import _packages  # noqa: F401  (benchmarks/_packages.py: the real mujoco and mi
 import numpy as np
 from _machine import cpu  # benchmarks/_machine.py
 from _results import machine_of, with_rows  # benchmarks/_results.py
+from _settings import setting  # benchmarks/_settings.py
 
 import btc
 
@@ -210,7 +211,7 @@ def main(argv=None) -> None:
         data = json.loads(args.out.read_text())
     data.update(machine=f"{cpu()}, Python {platform.python_version()}", date=datetime.date.today().isoformat(), episodes=args.episodes)
     runners = {"ours": run_ours, "ppo": run_ppo}
-    settings = {k: float(v) for k, v in (item.split("=", 1) for item in args.sets)}
+    settings = dict(setting(item) for item in args.sets)  # each of its setting's type: depth = 4, gamma = 0.99
     for path in task_files(args.tasks):
         kind = kind_of(btc.load(path))
         for method in args.methods:
