@@ -109,7 +109,7 @@ def test_a_run_stopped_by_ctrl_c_resumes_to_the_tree_of_a_run_that_never_stopped
     )
     assert not resumed.interrupted
     if stage == "polish":  # polishing has no checkpoint of its own: it starts again from fine-tuning's tree
-        assert {name for name, _ in seen} == {"polish"}
+        assert {name for name, _ in seen} == {"polish", "final"}  # then the final evaluation's episodes
     else:  # it went on from the last checkpoint (update 4 of the stage), not from the start
         assert seen[0] == (stage, 5) and ("search" not in dict(seen) or stage == "search")
     assert btc.show(resumed) == btc.show(whole)
