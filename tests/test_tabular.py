@@ -48,3 +48,20 @@ def test_same_seed_same_table_and_fit():
 def test_tabular_0_searches_with_ppo():
     result = btc.synthesize(CLIFF, search=2_048, finetune=0, eval_episodes=2, tabular=0)
     assert not result.stages[0].note.startswith("Q-learning")
+
+
+def test_a_search_of_no_steps_keeps_the_initial_graph():
+    result = btc.synthesize(CLIFF, search=0, finetune=0, eval_episodes=1)
+    assert result.stages[0].note == "Q-learning took no step: the graph keeps its initial parameters"
+    assert result.score.episodes == 1
+
+
+def test_ctrl_c_in_q_learning_keeps_the_tree_fitted_to_the_table_so_far():
+    def stop(stage, row):
+        if stage == "search":
+            raise KeyboardInterrupt
+
+    result = btc.synthesize(CLIFF, search=30_000, finetune=0, eval_episodes=1, progress=stop)
+    assert result.interrupted and result.stages[0].note.startswith("Q-learning over ")
+    assert result.env_steps == 2_048
+    assert btc.show(result).startswith("cliff_walking (a tick that runs no action: ")  # a stopped run keeps its tree

@@ -215,7 +215,7 @@ def tabular_search(
     """``tabular = 1`` on a finite observation space (:mod:`.tabular`): Q-learning for
     the search's steps, then ω and θ fitted to the table's greedy actions.  The progress
     rows are Q-learning's (its ε-greedy training returns); Ctrl-C ends Q-learning, and
-    the graph is fitted to the table so far."""
+    the graph is fitted to the table so far (Ctrl-C in the fit keeps its best so far)."""
     if checkpoint is not None and "searched" in checkpoint.saved:
         return searched(graph, task, config, checkpoint.saved["searched"])
     model = search_model(graph, task, config)
@@ -238,11 +238,14 @@ def tabular_search(
         result.history.append({**row, "arch_entropy": float(model.arch_entropy().detach())})
     model, fit = fit_graph(lambda seed: search_model(graph, task, config.replace(seed=seed)), task, table, config.seed)
     result.model = model
+    result.interrupted = result.interrupted or fit.interrupted
     result.env_steps = table.steps
     tries = f" (fit {fit.attempts} times from fresh parameters)" if fit.attempts > 1 else ""
     result.note = (
         f"Q-learning over {len(table.q):,} observations ({len(table.returns):,} episodes); the graph fitted to its greedy"
         f" actions on {fit.states:,} of them agrees with it on {fit.agreement:.1%} of their visits{tries}"
+        if fit.states
+        else "Q-learning took no step: the graph keeps its initial parameters"
     )
     result.states["final"] = result.states["best"] = {k: v.detach().clone() for k, v in model.state_dict().items()}
     result.seconds = time.time() - start

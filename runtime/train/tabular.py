@@ -139,6 +139,7 @@ class Fit:
     states: int  # observations fitted on
     agreement: float  # the share of their visits where the fitted graph's hard action is the table's
     attempts: int = 1  # fits from fresh initial parameters until one agreed everywhere (RESTARTS at most)
+    interrupted: bool = False  # Ctrl-C ended the fitting: the best model so far (the one being fitted, if none ended)
 
 
 RESTARTS = 4  # fits from fresh parameters where the hard graph disagrees with the table somewhere
@@ -151,6 +152,8 @@ def fit_graph(make_model: Callable[[int], SoftGraph], task: Task, table: Table, 
     agreement is kept, the first on a tie."""
     keys = sorted(table.obs, key=lambda k: -table.visits.get(k, 0))[:MAX_STATES]
     keys.sort()  # a fixed order: the same table gives the same fit
+    if not keys:  # no step (search = 0): nothing to fit
+        return make_model(seed), Fit(0, 0.0, 0)
     dtype = torch.get_default_dtype()
     obs = torch.as_tensor(np.stack([table.obs[k] for k in keys]), dtype=dtype)
     n = task.action.n
@@ -161,9 +164,15 @@ def fit_graph(make_model: Callable[[int], SoftGraph], task: Task, table: Table, 
     best: tuple[SoftGraph, Fit] | None = None
     for attempt in range(RESTARTS + 1):
         model = make_model(seed + attempt)
-        agreement = fit(model, inputs, target, weight, seed + attempt)
+        try:
+            agreement = fit(model, inputs, target, weight, seed + attempt)
+        except KeyboardInterrupt:
+            if best is None:
+                best = (model, Fit(len(keys), _agreement(model, inputs, target, weight)))
+            best[1].interrupted = True
+            break
         if best is None or agreement > best[1].agreement:
-            best = (model, Fit(len(keys), agreement, attempt + 1))
+            best = (model, Fit(len(keys), agreement))
         if agreement >= 1.0:
             break
     assert best is not None
@@ -199,6 +208,10 @@ def fit(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tens
         adam_step(opt_theta)
         if step >= soft:
             adam_step(opt_omega)
+    return _agreement(model, inputs, target, weight)
+
+
+def _agreement(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tensor) -> float:
     with torch.no_grad():
         agree = (model(inputs, {}).argmax(-1) == target).to(weight.dtype)
     return float((agree * weight).sum())
