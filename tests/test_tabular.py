@@ -65,3 +65,20 @@ def test_ctrl_c_in_q_learning_keeps_the_tree_fitted_to_the_table_so_far():
     assert result.interrupted and result.stages[0].note.startswith("Q-learning over ")
     assert result.env_steps == 2_048
     assert btc.show(result).startswith("cliff_walking (a tick that runs no action: ")  # a stopped run keeps its tree
+
+
+def test_a_run_stopped_in_fine_tuning_resumes_from_the_saved_table_fit(tmp_path):
+    small = {"search": 10_000, "finetune": 2_048, "eval_episodes": 2, "checkpoint_every": 2}
+    whole = btc.synthesize(CLIFF, **small)
+    path = tmp_path / "checkpoint.pt"
+
+    def stop(stage, row):
+        if stage == "finetune" and row.get("update") == 3:
+            raise KeyboardInterrupt
+
+    assert btc.synthesize(CLIFF, progress=stop, checkpoint=path, **small).interrupted
+    seen = []
+    resumed = btc.synthesize(CLIFF, progress=lambda stage, row: seen.append(stage), checkpoint=path, resume=True, **small)
+    assert "search" not in seen  # Q-learning and the fit came back from the checkpoint
+    assert resumed.stages[0].note == whole.stages[0].note
+    assert btc.show(resumed) == btc.show(whole) and resumed.score.returns == whole.score.returns

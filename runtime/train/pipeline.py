@@ -46,7 +46,7 @@ from .polish import PolishResult, polish
 from .ppo import PPOConfig, PPOTrainer, Rollouts
 from .prune import PruneReport, prune
 from .soft import SoftGraph, tree_of
-from .tabular import Stopped, applies, fit_graph, last_row, q_learning
+from .tabular import Stopped, applies, fit_graph, progress_row, q_learning
 
 Progress = Callable[[str, dict], None]  # (stage, row) after every update or generation, and final episode
 Anytime = Callable[[str, dict, Callable[[], Tree]], None]  # (stage, row, the stage's tree now), likewise
@@ -193,16 +193,22 @@ def search(
         trainer.model.load_state_dict(trainer.best, strict=False)
     result.seconds = time.time() - start
     if checkpoint is not None and not result.interrupted:
-        state = {
-            "states": result.states,
-            "history": result.history,
-            "env_steps": result.env_steps,
-            "temperature": model.temperature,
-            "informed": result.informed,
-            "rollouts": None if result.rollouts is None else result.rollouts.state_dict(),
-        }
-        checkpoint.save("searched", state, drop=("search",))
+        save_searched(checkpoint, result)
     return result
+
+
+def save_searched(checkpoint: Checkpoint, result: SearchResult) -> None:
+    """The search's result, as :func:`searched` restores it (the search's own checkpoint dropped)."""
+    state = {
+        "states": result.states,
+        "history": result.history,
+        "env_steps": result.env_steps,
+        "temperature": result.model.temperature,
+        "informed": result.informed,
+        "rollouts": None if result.rollouts is None else result.rollouts.state_dict(),
+        "note": result.note,
+    }
+    checkpoint.save("searched", state, drop=("search",))
 
 
 def tabular_search(
@@ -221,21 +227,23 @@ def tabular_search(
     model = search_model(graph, task, config)
     result = SearchResult(graph, model)
     start = time.time()
+    entropy = float(model.arch_entropy().detach())  # ω stays uniform while Q-learning runs
+
+    def row_of(update) -> dict:
+        return {**update.as_dict(), "arch_entropy": entropy}
 
     def report(update) -> None:
-        row = {**update.as_dict(), "arch_entropy": float(model.arch_entropy().detach())}
-        result.history.append(row)
+        result.history.append(row_of(update))
         result.env_steps = update.step
         if progress is not None:
-            progress(row, lambda: extract_tree(task, config, result).root)
+            progress(result.history[-1], lambda: extract_tree(task, config, result).root)
 
     try:
         table = q_learning(task, config.search, config.gamma, config.seed, report)
     except Stopped as stop:
         table, result.interrupted = stop.table, True
-    if not result.history or result.history[-1]["step"] != table.steps:
-        row = last_row(table, len(result.history) + 1, time.time() - start)
-        result.history.append({**row, "arch_entropy": float(model.arch_entropy().detach())})
+    if not result.history or result.history[-1]["step"] != table.steps:  # the steps after the last report
+        result.history.append(row_of(progress_row(table, len(result.history) + 1, time.time() - start)))
     model, fit = fit_graph(lambda seed: search_model(graph, task, config.replace(seed=seed)), task, table, config.seed)
     result.model = model
     result.interrupted = result.interrupted or fit.interrupted
@@ -250,8 +258,7 @@ def tabular_search(
     result.states["final"] = result.states["best"] = {k: v.detach().clone() for k, v in model.state_dict().items()}
     result.seconds = time.time() - start
     if checkpoint is not None and not result.interrupted:
-        state = {"states": result.states, "history": result.history, "env_steps": result.env_steps, "temperature": model.temperature}
-        checkpoint.save("searched", {**state, "informed": True, "rollouts": None, "note": result.note})
+        save_searched(checkpoint, result)
     return result
 
 

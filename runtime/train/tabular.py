@@ -57,6 +57,7 @@ class Table:
     returns: list = field(default_factory=list)  # every finished episode's return, in order
     steps: int = 0
 
+
     def values(self, key: bytes, n: int) -> np.ndarray:
         if key not in self.q:
             self.q[key] = np.zeros(n)
@@ -75,11 +76,11 @@ def q_learning(task: Task, steps: int, gamma: float, seed: int, report: Callable
     start = time.time()
     reported = 0
     try:
-        obs, _ = env.reset(seed=seed)
+        flat = _flat(env.reset(seed=seed)[0])
         ret = 0.0
         while table.steps < steps:
-            key = np.asarray(obs, dtype=np.float64).tobytes()
-            table.obs.setdefault(key, np.asarray(obs, dtype=np.float64))
+            key = flat.tobytes()
+            table.obs.setdefault(key, flat)  # the observations acted in: the fit's states
             q = table.values(key, n)
             frac = min(table.steps / max(EXPLORE * steps, 1), 1.0)
             eps = EPSILON[0] + (EPSILON[1] - EPSILON[0]) * frac
@@ -89,21 +90,25 @@ def q_learning(task: Task, steps: int, gamma: float, seed: int, report: Callable
             obs, reward, terminated, truncated, _ = env.step(action)
             table.steps += 1
             ret += float(reward)
-            nxt = np.asarray(obs, dtype=np.float64).tobytes()
-            target = float(reward) + (0.0 if terminated else gamma * table.values(nxt, n).max())
+            flat = _flat(obs)
+            target = float(reward) + (0.0 if terminated else gamma * table.values(flat.tobytes(), n).max())
             q[action] += ALPHA * (target - q[action])
             if terminated or truncated:
                 table.returns.append(ret)
                 ret = 0.0
-                obs, _ = env.reset()
+                flat = _flat(env.reset()[0])
             if report is not None and table.steps - reported >= REPORT_EVERY:
                 reported = table.steps
-                report(_update(table, reported // REPORT_EVERY, time.time() - start))
+                report(progress_row(table, reported // REPORT_EVERY, time.time() - start))
     except KeyboardInterrupt:
         raise Stopped(table) from None
     finally:
         env.close()
     return table
+
+
+def _flat(obs) -> np.ndarray:
+    return np.asarray(obs, dtype=np.float64)
 
 
 class Stopped(Exception):
@@ -114,7 +119,8 @@ class Stopped(Exception):
         self.table = table
 
 
-def _update(table: Table, number: int, seconds: float) -> Update:
+def progress_row(table: Table, number: int, seconds: float) -> Update:
+    """Q-learning's report, in a PPO update's shape: the mean return of the last 100 episodes."""
     recent = table.returns[-100:]
     return Update(
         update=number,
@@ -128,10 +134,6 @@ def _update(table: Table, number: int, seconds: float) -> Update:
         approx_kl=0.0,
         seconds=seconds,
     )
-
-
-def last_row(table: Table, number: int, seconds: float) -> dict:
-    return _update(table, number, seconds).as_dict()
 
 
 @dataclass
