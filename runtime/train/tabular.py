@@ -57,7 +57,6 @@ class Table:
     returns: list = field(default_factory=list)  # every finished episode's return, in order
     steps: int = 0
 
-
     def values(self, key: bytes, n: int) -> np.ndarray:
         if key not in self.q:
             self.q[key] = np.zeros(n)
