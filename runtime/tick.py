@@ -20,8 +20,9 @@ from .tree import Fallback, Leaf, Sequence, Status, leaves
 class Tick:
     """What one tick sees: the inputs, the history features, and the action so far."""
 
-    def __init__(self, inputs: dict, history: dict, site_of: dict, strict: bool = False):
+    def __init__(self, inputs: dict, history: dict, site_of: dict, strict: bool = False, obs=None):
         self.inputs = inputs
+        self.obs = obs  # the observation the inputs were computed from (for a NaN's message)
         self.history = history
         self.site_of = site_of  # id(leaf) -> call-site index
         self.action: np.ndarray | None = None
@@ -62,7 +63,7 @@ def tick(node, t: Tick) -> Status:
             if score >= 0:
                 return Status.SUCCESS
             if t.strict and score != score:
-                raise nan_error(node, t.arg_cache[id(node)])
+                raise nan_error(node, t.arg_cache[id(node)], t.inputs, t.obs)
             return Status.FAILURE
         if t.action is None:
             t.action = np.asarray(value, dtype=np.float64)
@@ -71,21 +72,46 @@ def tick(node, t: Tick) -> Status:
     return node.tick(t)  # an extension node type: anything with a tick(Tick) method
 
 
-def nan_error(leaf: Leaf, args: dict, row: int | None = None) -> RunError:
-    """A leaf that gave NaN (its ``args``' values; ``row``: in that row of a batch): the
-    observation's doing where an argument is NaN already, else the node's."""
+def nan_error(leaf: Leaf, args: dict, inputs: dict, obs, row: int | None = None) -> RunError:
+    """A leaf that gave NaN (its ``args``' values, the tick's ``inputs`` and observation
+    ``obs``; ``row``: in that row of a batch), blamed on the first of: the observation
+    (non-finite where an argument is NaN already), an input its expression made
+    non-finite from a finite observation, the argument's own expression, the node's body."""
+    from .train.finite import kinds
+
     where = leaf.where if leaf.where is not None else leaf.node.where
     what = f"{leaf.kind} '{leaf.node.name}'"
-    for name, value in args.items():
-        if np.isnan(value).any():
+    obs_finite = _finite(obs)
+    bad_args = [name for name, value in args.items() if np.isnan(value).any()]
+    if not obs_finite and (bad_args or obs is not None):  # an unknown observation is blamed only for a NaN argument
+        got = f"got nan in its argument '{bad_args[0]}'" if bad_args else "gave nan"
+        held = "nan" if obs is None else kinds(np.asarray(obs, dtype=np.float64))
+        return RunError(f"{what} {got}", f"the observation holds {held}: check the environment and the task's inputs", where, row)
+    for name, value in inputs.items():
+        value = np.asarray(value, dtype=np.float64)
+        if obs_finite and not np.isfinite(value).all():
+            got = f"got nan in its argument '{bad_args[0]}'" if bad_args else "gave nan"
             return RunError(
-                f"{what} got nan in its argument '{name}'",
-                "the observation holds nan: check the environment and the task's inputs",
+                f"{what} {got}",
+                f"input '{name}' is {kinds(value)} there, from a finite observation: check its expression in the task "
+                "for a log or sqrt of a negative number, a division by zero or an exp that overflows",
                 where,
                 row,
             )
+    if bad_args:
+        return RunError(
+            f"{what} got nan in its argument '{bad_args[0]}'",
+            "the inputs are finite there: check the argument's expression for a log or sqrt of a negative number or a 0/0",
+            where,
+            row,
+        )
     hint = "check its body for a 0/0, inf - inf, 0 * inf, or a log or sqrt of a negative number that this state reaches, and its parameters"
     return RunError(f"{what} gave nan", hint, where, row)
+
+
+def _finite(obs) -> bool:
+    """Whether every number of the observation is finite (False where it is not known)."""
+    return obs is not None and bool(np.isfinite(np.asarray(obs, dtype=np.float64)).all())
 
 
 class TreePolicy:
@@ -113,7 +139,7 @@ class TreePolicy:
                 t = self._tick(obs)
             if t.action is not None and np.isnan(t.action).any():
                 assert t.actor is not None  # set with the action
-                raise nan_error(t.actor, t.arg_cache[id(t.actor)])
+                raise nan_error(t.actor, t.arg_cache[id(t.actor)], t.inputs, t.obs)
         else:
             t = self._tick(obs)
         if t.action is None:
@@ -122,7 +148,7 @@ class TreePolicy:
 
     def _tick(self, obs) -> Tick:
         inputs = self.task.input_values(obs)
-        t = Tick(inputs, self.history.step(inputs), self.site_of, self.strict)
+        t = Tick(inputs, self.history.step(inputs), self.site_of, self.strict, obs)
         self.last_status = tick(self.root, t)
         return t
 
@@ -160,8 +186,10 @@ class BatchTick:
         counts: dict | None,
         params: dict | None = None,
         strict: bool = False,
+        obs=None,
     ):
         self.inputs, self.history, self.site_of, self.batch = inputs, history, site_of, batch
+        self.obs = obs  # [B, …]: the observations the inputs were computed from (for a NaN's message)
         self.strict = strict  # a NaN that a row's tick reads raises (see BatchPolicy)
         self.action = np.repeat(np.asarray(default, dtype=np.float64)[None], batch, 0)
         self.acted = np.zeros(batch, dtype=bool)
@@ -187,8 +215,8 @@ class BatchTick:
         return value
 
     def nan_error(self, leaf: Leaf, row: int) -> RunError:
-        """The leaf gave NaN in batch row ``row``: its arguments there, computed again to
-        say whether they were NaN already (a constant argument has no batch axis)."""
+        """The leaf gave NaN in batch row ``row``: its arguments, the inputs and the
+        observation there (an argument computed again; a constant one has no batch axis)."""
         from .expr import evaluate
 
         shapes = dict(leaf.node.args)
@@ -196,7 +224,9 @@ class BatchTick:
         for name, e in leaf.args.items():
             value = np.asarray(evaluate(e, self.inputs))
             args[name] = value[row] if value.ndim > len(shapes[name]) else value
-        return nan_error(leaf, args, int(row))
+        inputs = {name: np.asarray(v)[row] for name, v in self.inputs.items()}
+        obs = None if self.obs is None else np.asarray(self.obs)[row]
+        return nan_error(leaf, args, inputs, obs, int(row))
 
 
 def tick_batch(node, t: BatchTick, rows: np.ndarray) -> np.ndarray:
@@ -294,6 +324,6 @@ class BatchPolicy:
     def _tick(self, obs: np.ndarray, rows: np.ndarray) -> BatchTick:
         inputs = self.task.input_values(obs)
         default = self.task.action.default_value()
-        t = BatchTick(inputs, self.history.step(inputs), self.site_of, self.batch, default, self.counts, self.params, self.strict)
+        t = BatchTick(inputs, self.history.step(inputs), self.site_of, self.batch, default, self.counts, self.params, self.strict, obs)
         tick_batch(self.root, t, rows)
         return t

@@ -335,6 +335,51 @@ def test_a_strict_policy_names_the_node_whose_argument_is_nan_in_either_interpre
     assert TreePolicy(p.task, root).act(bad) == 0  # not strict (training's): NaN fails the condition, as ever
 
 
+INPUT_HINT = (
+    "from a finite observation: check its expression in the task for a log or sqrt of a negative number, "
+    "a division by zero or an exp that overflows"
+)
+
+
+@pytest.mark.parametrize(
+    "expr, message, hint",
+    [
+        ("log(obs)", "condition 'affine' got nan in its argument 'x'", "input 'x' is nan there, " + INPUT_HINT),
+        ("obs / (obs - obs)", "condition 'affine' gave nan", "input 'x' is inf there, " + INPUT_HINT),
+    ],
+)
+def test_a_strict_policy_blames_an_input_that_its_expression_made_non_finite(expr, message, hint):
+    """Found by a probe: a NaN that the task's input expression made from a finite
+    observation (log of a negative position; an inf that the node turns into NaN) was
+    blamed on the observation or on the node's body; both interpreters name the input."""
+    from btc.runtime.task import RunError
+
+    text = NAN_CONDITION.replace("input x = obs as", f"input x = {expr} as")
+    p = load_text(text, "t.bt")
+    root = p.trees[0].root
+    obs = np.array([-0.5, 0.1, 0.2, 0.3])
+    with pytest.raises(RunError) as one:
+        TreePolicy(p.task, root, strict=True).value(obs)
+    batched = BatchPolicy(p.task, root, 2, strict=True)
+    batched.reset(np.arange(2))
+    with pytest.raises(RunError) as many:
+        batched.act(np.stack([obs, obs]), np.arange(2))
+    for e in (one.value, many.value):
+        assert (e.what, e.hint) == (message, hint)
+        assert (e.where.line, e.where.col) == (11, 9)  # the call in the tree block
+
+
+def test_a_strict_policy_blames_an_argument_expression_over_finite_inputs():
+    from btc.runtime.task import RunError
+
+    text = NAN_CONDITION.replace("affine(x, w", "affine(log(x), w")
+    p = load_text(text, "t.bt")
+    with pytest.raises(RunError) as e:
+        TreePolicy(p.task, p.trees[0].root, strict=True).value(np.array([-0.5, 0.1, 0.2, 0.3]))
+    assert e.value.what == "condition 'affine' got nan in its argument 'x'"
+    assert e.value.hint == "the inputs are finite there: check the argument's expression for a log or sqrt of a negative number or a 0/0"
+
+
 def test_a_strict_evaluation_scores_a_finite_tree_exactly_as_before():
     text = CARTPOLE + "tree t {\n    fallback {\n        affine(x, w = [0.1, 0.5, 10, 2], b = 0)\n        constant(a = [1, 0])\n    }\n}\n"
     p = load_text(text, "t.bt")
