@@ -126,6 +126,16 @@ def test_same_seed_same_result():
     assert not all(torch.equal(a[1][k], c[1][k]) for k in a[1])
 
 
+def test_a_rollout_of_one_reset_step_learns_nothing_and_stays_finite():
+    """Found by a probe: with one environment and ``rollout = 1`` the update after an
+    episode's end holds only its reset step, and the preconditioner's running mean of no
+    samples was 0/0: the next step made every parameter NaN."""
+    prog, tr = trainer(CARTPOLE, envs=1, rollout=1, steps=200, epochs=2, seed=0)
+    rows = list(tr.run())
+    assert len(rows) == 200 and len(tr.returns) > 0  # some episode ended, and its reset step was an update of its own
+    assert all(torch.isfinite(p).all() for p in tr.model.parameters())
+
+
 def test_alternation_steps_one_group_at_a_time(monkeypatch):
     """With ``alternate`` = 1 the first minibatch step moves θ only, the second ω only."""
     from btc.runtime.train import ppo

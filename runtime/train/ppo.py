@@ -402,6 +402,9 @@ class PPOTrainer:
         cfg, task = self.cfg, self.task
         dtype = torch.get_default_dtype()
         idx = np.flatnonzero(buf.valid.reshape(-1))
+        sums = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "approx_kl": 0.0}
+        if not len(idx):  # every step of the rollout was a reset (one env, rollout = 1): nothing to learn from
+            return sums
 
         def flat(x):
             return torch.as_tensor(x.reshape(-1, *x.shape[2:])[idx], dtype=dtype)
@@ -417,7 +420,6 @@ class PPOTrainer:
         mb = max(1, size // cfg.minibatches)
         gen = torch.Generator().manual_seed(cfg.seed * 100_003 + update)
         k = (update - 1) * cfg.epochs * cfg.minibatches
-        sums = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "approx_kl": 0.0}
         count = 0
         theta, omega = self.model.node_parameters(), self.model.arch_parameters()
         all_params = theta + omega + list(self.critic.parameters())
