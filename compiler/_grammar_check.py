@@ -49,7 +49,8 @@ def check_grammar(block: ast.GrammarBlock, task: Task, synth: SynthConfig, synth
     for rule in block.rules:
         name = rule.name
         if not name.id[0].isupper():
-            raise CompileError(name.span, f"nonterminal names start with a capital letter: '{name.id.capitalize()}'")
+            fixed = name.id[0].upper() + name.id[1:]
+            raise CompileError(name.span, f"nonterminal names start with a capital letter: '{name.id}' should be '{fixed}'")
         if name.id in spans:
             raise CompileError(name.span, f"duplicate definition of nonterminal '{name.id}'")
         spans[name.id] = name.span

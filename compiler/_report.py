@@ -136,7 +136,7 @@ def summary_text(synthesis, paths: list, resume: str | None = None) -> str:
     lines.append("wrote " + ", ".join(paths))
     if run.interrupted:
         tree = next((p for p in paths if p.endswith(f"{synthesis.program.task.name}.bt")), f"{synthesis.program.task.name}.bt")
-        if run.score is None:
+        if run.score is None and run.failure is None:  # after a failure, scoring the tree would meet it again
             lines.append(f"to score the tree: btc eval {tree} --episodes {run.config.eval_episodes}")
         resumable = resume is not None and synthesis.checkpoint is not None and os.path.exists(synthesis.checkpoint)
         if resumable and run.failure is None:  # after a failure the error says what to fix; resuming would meet it again

@@ -470,7 +470,9 @@ def make_failed(env_id: str, error: Exception) -> str:
     from gymnasium.error import DependencyNotInstalled
 
     if isinstance(error, LookupError):
-        return f"gym.make('{env_id}') failed: {type(error).__name__} {error} (a keyword argument names something the environment does not have)"
+        return (
+            f"gym.make('{env_id}') failed: {type(error).__name__} {error} (a keyword argument's value is one the environment does not know)"
+        )
     message = (
         f"gym.make('{env_id}') failed: {error or type(error).__name__ + ' (it gave no message: a keyword argument out of its range?)'}"
     )

@@ -28,6 +28,7 @@ def program_warnings(program, config: SynthConfig | None = None) -> list:
         w = action_warning(program.grammar, config.depth, program.task, spans.get("depth"))
         if w is not None:
             out.append(w)
+        out += unused_rule_warnings(program.grammar)
     if program.task is not None and program.task.step_limit is None:
         out.append(step_limit_warning(program.task, program.env_span, program.path))
     if program.task is not None and program.task.env_kwargs.get("render_mode") == "human":
@@ -151,6 +152,21 @@ def _reachable(grammar: Grammar) -> list:
                     seen.add(name)
                     stack.append(name)
     return [name for name in grammar.rules if name in seen]
+
+
+def unused_rule_warnings(grammar: Grammar) -> list:
+    """A rule that the start symbol never reaches takes no part in the search: a name
+    misspelt where it is used, or a rule meant to be the start written below the first."""
+    reached = set(_reachable(grammar))
+    return [
+        CompileWarning(
+            grammar.spans[name],
+            f"nonterminal '{name}' is never used: the start symbol '{grammar.start}' (the first rule's) does not reach it, "
+            "so the search never builds it; use it in a production or remove the rule",
+        )
+        for name in grammar.rules
+        if name not in reached
+    ]
 
 
 def _guards(grammar: Grammar) -> set:

@@ -39,7 +39,7 @@ def test_too_few_episodes_prune_nothing_and_say_so():
     kept, report, score = prune(task, tree, episodes=2, seed=0, min_episodes=PRUNE_EPISODES)
     assert kept is tree and not report.dropped and score.mean == 500
     assert report.lines() == [
-        f"pruning: skipped: 1000 ticks over 2 episodes are too few to tell which nodes never run (it prunes over {PRUNE_EPISODES} or more)"
+        f"pruning: skipped: 1000 ticks over 2 episodes are too few to tell which nodes never run (it prunes over {PRUNE_EPISODES} or more episodes)"
     ]
 
 

@@ -302,6 +302,7 @@ def test_a_node_that_goes_nan_stops_synth_with_a_located_error_and_keeps_the_bes
     assert "  search: no training episode ended — stopped at step 24: condition 'shaky' gave nan on these states\n" in r.stderr
     assert r.stdout.startswith("stopped during the search: kept the best tree found so far\n")
     assert "trained 24 environment steps in " in r.stdout  # those the search took before the NaN
+    assert "to score the tree" not in r.stdout  # its evaluation would meet the same NaN: the error says what to fix
     text = (out / "cartpole.bt").read_text()
     assert "# Stopped: the search stopped at environment step 24: condition 'shaky' gave nan on these states." in text
     assert load(str(out / "cartpole.bt")).trees

@@ -88,7 +88,7 @@ class PruneReport:
         if self.needed:
             return [
                 f"pruning: skipped: {self.ticks} ticks over {self.episodes} episodes are too few to tell which nodes never run"
-                f" (it prunes over {self.needed} or more)"
+                f" (it prunes over {self.needed} or more episodes)"
             ]
         if not self.dropped:
             return [f"pruning: every node ran in {self.ticks} ticks over {self.episodes} episodes; nothing dropped"]
