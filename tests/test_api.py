@@ -283,6 +283,33 @@ def test_a_search_that_saw_no_signal_says_so():
     assert btc.synthesize(EXAMPLES / "cartpole.bt", search=512, finetune=0, eval_episodes=2).stages[0].note == ""
 
 
+BLACKJACK = """
+task bj {
+    env     = gym("Blackjack-v1", max_episode_steps = 50)
+    input x = obs
+}
+grammar {
+    BT   := seq(Cond, BT) | Act
+    Cond := affine(x)
+    Act  := constant()
+}
+"""
+
+
+def test_a_search_of_short_episodes_says_how_many_transitions_its_steps_held():
+    """Found by a probe: a PPO search on Blackjack (episodes of one or two steps) trained
+    on about half its steps, the rest the vector environments' resets, and said nothing."""
+    program = btc.loads(BLACKJACK, "bj.bt")
+    result = btc.synthesize(program, search=1024, finetune=0, eval_episodes=2, tabular=0)
+    note = result.stages[0].note
+    transitions = result.run.search.env_steps
+    assert transitions < 0.9 * 1024
+    assert note == (
+        f"its 1,024 steps held {transitions:,} transitions: the environments spend a step on each episode's reset, "
+        "and these episodes are short"
+    )
+
+
 def test_input_vector_is_what_the_trees_conditions_read():
     """``btc.input_vector``: the task's inputs for one raw observation (MiniGrid's
     dictionary as gymnasium returns it, or the flat vector of the task's own environment),

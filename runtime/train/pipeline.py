@@ -725,9 +725,22 @@ def search_note(result: SearchResult, config: SynthConfig) -> str:
     actions apart (no episode ended but by the time limit, every reward the same), so its
     soft policy learned nothing and the tree after it is the later stages' work."""
     if (note := stop_note(result)) or result.informed:
-        return "; ".join(n for n in (result.note, note) if n)
+        return "; ".join(n for n in (result.note, note or resets_note(result, config)) if n)
     what = "ω kept its initial weights" if config.arch_wait else "ω stepped on noise"
     return f"no step told the actions apart (no episode ended, every reward the same): {what}"
+
+
+def resets_note(result: SearchResult, config: SynthConfig) -> str:
+    """Where the PPO search's updates held far fewer transitions than its steps: gymnasium's
+    vector environments spend a step on each episode's reset, which no budget counts, so
+    a task of episodes a few steps long (Blackjack: two) trains on about half its steps."""
+    planned = config.search // (config.envs * config.rollout) * config.envs * config.rollout
+    if not planned or result.env_steps >= 0.9 * planned:
+        return ""
+    return (
+        f"its {planned:,} steps held {result.env_steps:,} transitions: the environments spend a step on each "
+        "episode's reset, and these episodes are short"
+    )
 
 
 def run(
