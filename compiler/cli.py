@@ -39,6 +39,27 @@ class Terminated(KeyboardInterrupt):
 
 
 @contextlib.contextmanager
+def signals_deferred():
+    """While inside, Ctrl-C and SIGTERM are noted, not raised: the outputs of a run are
+    written whole whenever the signal comes (the tree, its header, the logs).  Yields a
+    dict that holds ``"signal"`` once one came; outside the main thread, nothing changes."""
+    got: dict = {}
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+
+    def note(signum, frame):
+        got.setdefault("signal", signum)
+
+    previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield got
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+@contextlib.contextmanager
 def sigterm_as_interrupt():
     """While inside, SIGTERM raises :class:`Terminated` in the main thread; yields a dict
     that holds ``"signal"`` once one came.  Only the first is caught: a second SIGTERM
@@ -405,12 +426,19 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
             )
         finally:
             line.close()
-    paths = result.save(out, force=True, command=_reproducible_command(sys.argv[1:]))
-    click.echo(summary_text(result, paths, _resume_command(sys.argv[1:])))
+    with signals_deferred() as late:  # a signal now waits until every file is written
+        paths = result.save(out, force=True, command=_reproducible_command(sys.argv[1:]))
+        click.echo(summary_text(result, paths, _resume_command(sys.argv[1:])))
     if result.run.failure is not None:
         raise _non_finite_error(result.run.failure, program.path)
     if result.interrupted:
         sys.exit(EXIT_SIGTERM if got else EXIT_SIGINT)
+    if late:
+        terminated = late["signal"] == signal.SIGTERM
+        click.echo(
+            f"btc: {'terminated (SIGTERM)' if terminated else 'interrupted'} as the outputs were written: every file is whole", err=True
+        )
+        sys.exit(EXIT_SIGTERM if terminated else EXIT_SIGINT)
 
 
 def _finite_json(value):

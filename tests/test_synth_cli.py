@@ -197,6 +197,38 @@ def test_a_nan_before_fine_tunings_first_update_is_what_its_stage_line_blames(tm
 
 
 @pytest.mark.parametrize(("sig", "status"), [("SIGTERM", 143), ("SIGINT", 130)])
+def test_a_signal_while_the_outputs_are_written_waits_until_they_are_whole(tmp_path, monkeypatch, sig, status):
+    """Found by a probe: Ctrl-C (or SIGTERM) after the last stage, while the files were
+    being written, left the output folder without its tree."""
+    import os
+    import signal
+
+    save = btc.Synthesis.save
+
+    def interrupted_save(self, *args, **kwargs):
+        os.kill(os.getpid(), getattr(signal, sig))  # arrives in the middle of writing
+        return save(self, *args, **kwargs)
+
+    def raise_interrupt(signum, frame):  # where nothing defers it, SIGTERM fails this test, not the test run
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(btc.Synthesis, "save", interrupted_save)
+    out = tmp_path / "out"
+    args = ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), "--search", "512", "--finetune", "0", "--episodes", "2"]
+    previous = signal.signal(signal.SIGTERM, raise_interrupt)
+    try:
+        r = CliRunner().invoke(main, args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert r.exit_code == status, r.output
+    assert load(str(out / "cartpole.bt")).trees
+    assert "# NOT SCORED" not in (out / "cartpole.bt").read_text()  # the run had ended: its tree is scored
+    assert "hard tree: " in r.stdout and "wrote " in r.stdout
+    what = "terminated (SIGTERM)" if sig == "SIGTERM" else "interrupted"
+    assert r.stderr.endswith(f"btc: {what} as the outputs were written: every file is whole\n")
+
+
+@pytest.mark.parametrize(("sig", "status"), [("SIGTERM", 143), ("SIGINT", 130)])
 def test_a_signal_ends_the_running_stage_and_writes_the_best_tree(tmp_path, sig, status):
     """SIGTERM (a scheduler's stop, ``kill``) is taken as Ctrl-C is: the search ends, the
     best tree so far is written with a header that says it is not scored, and the
