@@ -240,14 +240,19 @@ def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> Non
 
     with ThreadPoolExecutor(max_workers=max(1, min(workers, len(specs)))) as pool:
         futures = [pool.submit(one, s) for s in specs]
+        taken: set = set()
         try:
             for future in as_completed(futures):
+                taken.add(future)
                 gathered(future.result())
         except KeyboardInterrupt:
             for future in futures:
                 future.cancel()
             for process in list(running):
                 process.terminate()  # a trial ends its stage and writes its best tree, as btc synth does
+            for future in futures:  # the running trials' best trees, gathered as they stop (a second Ctrl-C leaves them)
+                if future not in taken and not future.cancelled():
+                    gathered(future.result())
             raise
 
 
@@ -404,7 +409,7 @@ def table(result: Sweep) -> str:
     import numpy as np
 
     keys = list(result.grid)
-    head = ["settings" if keys else "", "seeds", "final score (mean of seeds ± std)", "validation", "failed"]
+    head = ["settings" if keys else "", "seeds", "final score (mean of seeds ± std)", "validation", "not scored"]
     rows = []
     for settings, trials in result.groups():
         label = ", ".join(f"{k} = {settings[k]}" for k in keys) or "all trials"
@@ -420,6 +425,13 @@ def table(result: Sweep) -> str:
         v = best.validation
         assert v is not None
         lines.append(f"best tree by validation: trial {best.index} ({best.label}), {v['mean']:.2f} ± {v['std']:.2f} → best.bt")
+    if result.interrupted:
+        pending = sum(t.status == "pending" for t in result.trials)
+        stopped = sum(t.status == "stopped: interrupted" for t in result.trials)
+        lines.append(
+            f"interrupted: {stopped} trial{'s' * (stopped != 1)} stopped with their best trees so far, "
+            f"{pending} never ran (status pending in summary.csv)"
+        )
     return "\n".join(lines)
 
 

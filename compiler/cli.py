@@ -565,6 +565,7 @@ def sweep(file, seeds, out, force, sets, workers, ray_address, validation_episod
         else:
             grid[key] = values
     seed_list = parse_seeds(seeds)
+    btc._api.check_output_dir(out, force, "--force")
     total = len(seed_list) * math.prod(len(v) for v in grid.values())
     done = [0]
 
