@@ -31,6 +31,7 @@ def load(path: str | os.PathLike) -> Program:
 def loads(text: str | bytes, name: str = "<string>") -> Program:
     """Parse and check .bt source text (``bytes`` are read as a file's: UTF-8, a BOM
     allowed); ``name`` is the file name its errors show."""
+    name = "<string>" if name is None else name
     if isinstance(text, bytes):
         return _load(name, text)
     if not isinstance(text, str):
@@ -461,9 +462,10 @@ class Policy:
     def act(self, obs: Any) -> Any:
         task = self.program.task
         assert task is not None  # a program with a tree has a task
+        flat = _flat_observation(task, obs)  # an observation refused here is no step
         self._steps += 1
         try:
-            action = self._policy.act(_flat_observation(task, obs))
+            action = self._policy.act(flat)
         except RunError as e:
             e.when = e.when or f" at step {self._steps:,} since reset()"
             raise located(e) from None

@@ -39,7 +39,7 @@ def parse_expr(path: str, text: str) -> ast.Node:
     try:
         tree = _expr_parser().parse(source.text)
     except lark.exceptions.UnexpectedInput as e:
-        raise _syntax_error(source, e) from None
+        raise _syntax_error(source, e, "text") from None
     _check_depth(source, tree)
     try:
         return _ToAst(source).transform(tree)
@@ -180,7 +180,8 @@ def _expected(names) -> str:
     return ", ".join(ordered[:-1]) + " or " + ordered[-1]
 
 
-def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput) -> CompileError:
+def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput, whole: str = "file") -> CompileError:
+    """``whole``: what the source is to the user ("file", or "text" for an option's value)."""
     if isinstance(e, lark.exceptions.UnexpectedCharacters):
         offset: int = e.pos_in_stream  # type: ignore[assignment]  # lark types it as None; the lexer sets the position
         char = source.text[offset]
@@ -190,10 +191,10 @@ def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput) -> Compile
         unclosed = _unclosed_bracket(source.text)
         if unclosed is not None:
             char = source.text[unclosed]
-            return CompileError(Span.at(source, unclosed), f"this '{char}' is never closed: the file ends first")
+            return CompileError(Span.at(source, unclosed), f"this '{char}' is never closed: the {whole} ends first")
         offset = len(source.text.rstrip())
         expected = _expected(getattr(e, "expected", ()) or ())
-        msg = "unexpected end of file" + (f": expected {expected}" if expected else "")
+        msg = f"unexpected end of {'file' if whole == 'file' else 'the ' + whole}" + (f": expected {expected}" if expected else "")
         return CompileError(Span.at(source, max(0, offset - 1)), msg)
     expected = _expected(e.expected)  # type: ignore[attr-defined]  # UnexpectedToken has it; lark's base class does not declare it
     what = f"'{token.value}'" if token.type != "NAME" else f"name '{token.value}'"

@@ -175,6 +175,25 @@ tree t {
 """
 
 
+def test_loads_without_a_name_names_the_source_as_a_string():
+    with pytest.raises(btc.CompileError) as e:
+        btc.loads("tas x {", name=None)  # type: ignore[arg-type]
+    assert e.value.file == "<string>" and str(e.value).startswith("<string>:1:1: error: ")
+
+
+def test_an_observation_the_policy_refuses_is_not_counted_as_a_step():
+    """Found by a probe: three refused observations made a NaN's report say step 4."""
+    program = btc.loads(NAN_OBSERVATION, "t.bt")
+    policy = btc.Policy(program)
+    policy.reset()
+    for _ in range(3):
+        with pytest.raises(ValueError, match="has shape"):
+            policy.act(np.zeros(3))
+    with pytest.raises(btc.CompileError) as e:
+        policy.act(np.full(2, np.nan))
+    assert " at step 1 since reset()" in e.value.message
+
+
 def test_policy_stops_at_a_nan_with_the_error_evaluate_gives():
     """Found by a probe: ``btc.Policy`` ticked a NaN observation on (the condition failed
     and the next branch acted) where ``btc.evaluate`` stops at the node; it is strict as

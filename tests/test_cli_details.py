@@ -88,6 +88,15 @@ def test_a_directory_output_refuses_dash(tmp_path, monkeypatch, command):
     assert "'-' is standard output, but this command writes a directory of files: give the directory's name" in result.stderr
 
 
+def test_export_c_to_an_existing_file_says_o_is_a_directory(tmp_path):
+    """Found by a probe: a file without an extension said "cannot write afile: File exists"."""
+    target = tmp_path / "afile"
+    target.write_text("")
+    result = invoke("export", HAND, "--target", "c", "-o", str(target))
+    assert result.exit_code == 1
+    assert result.stderr == f"btc: error: -o {target} is a file: this target writes cartpole.h and cartpole.c, so -o names a directory\n"
+
+
 def test_export_c_to_a_file_name_says_o_is_a_directory(tmp_path):
     target = tmp_path / "x.c"
     result = invoke("export", HAND, "--target", "c", "-o", str(target))

@@ -275,7 +275,7 @@ def test_cli_eval_env_expression_and_its_located_errors(hand, tmp_path):
     assert "success rate" in ok.output
     bad = runner.invoke(main, ["eval", str(path), "-n", "1", "--env", 'gym("MiniGrid-Empty-5x5-v0", size = 6'])
     assert bad.exit_code == 1
-    assert bad.output.startswith("--env:1:4: error: this '(' is never closed")
+    assert bad.output.startswith("--env:1:4: error: this '(' is never closed: the text ends first")  # an option's value, not a file
     wrong = runner.invoke(main, ["eval", str(path), "-n", "1", "--env", 'gym("CartPole-v1")'])
     assert wrong.exit_code == 1 and wrong.output.startswith("--env:1:1: error: CartPole-v1's observations are")
     assert "^~~~" in wrong.output

@@ -46,6 +46,9 @@ def write_files(files: dict[str, str], out: str, force: bool = False, flag: str 
     two files is refused); an existing file is refused unless ``force``.  ``flag`` and
     ``option`` are what the caller calls ``force`` and ``out``, for the messages."""
     one = len(files) == 1
+    if not one and os.path.isfile(out):
+        names = " and ".join(files)
+        raise CompileError(None, f"{option} {out} is a file: this target writes {names}, so {option} names a directory")
     if not one and os.path.splitext(out)[1] and not os.path.isdir(out):
         names = " and ".join(files)
         raise CompileError(
