@@ -175,6 +175,11 @@ tree t {
 """
 
 
+def test_a_fine_tuning_budget_too_small_for_an_update_says_so():
+    result = btc.synthesize(EXAMPLES / "cartpole.bt", search=512, finetune=300, eval_episodes=2)
+    assert result.stages[2].note == "kept the extracted tree: its budget could not pay for one update and the evaluation after it"
+
+
 def test_loads_without_a_name_names_the_source_as_a_string():
     with pytest.raises(btc.CompileError) as e:
         btc.loads("tas x {", name=None)  # type: ignore[arg-type]

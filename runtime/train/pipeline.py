@@ -699,7 +699,7 @@ def finetune_note(tuned: FinetuneResult, extracted: Tree) -> str:
     if not tuned.history:
         why = stop_note(tuned)
         why = "interrupted before its first update" if why == "interrupted" else why
-        return f"kept the extracted tree: {why or 'the budget held no update and its evaluation'}"
+        return f"kept the extracted tree: {why or 'its budget could not pay for one update and the evaluation after it'}"
     if tuned.root is extracted.root:
         kept = (
             f"kept the extracted tree: it stayed best when the best {n} were scored again"
