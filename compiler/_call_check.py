@@ -23,6 +23,13 @@ def call_site(call: ast.Call, task: Task, templates: dict):
     name = call.func.id
     template = templates.get(name)
     if template is None:
+        library = LIBRARY.get()
+        if library is not None and name in library.skill_names:
+            raise CompileError(
+                call.func.span,
+                f"'{name}' is a skill, not a node: a skill's action is a value that an action node takes, e.g. "
+                f"mix([{name}(...), …]) or an action of your own that returns it",
+            )
         raise CompileError(call.func.span, f"unknown node '{name}'" + (suggest(name, list(templates) + list(CONTROL_NAMES)) or ""))
     formals = template.formal_names
     if len(call.args) > len(formals):
