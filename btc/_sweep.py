@@ -217,15 +217,21 @@ def sweep(
 
 def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> None:
     """``workers`` trials at a time, each in a fresh interpreter (``python -m btc._sweep``):
-    no forked torch state, and nothing asked of the caller's main module."""
+    no forked torch state, and nothing asked of the caller's main module.  Ctrl-C stops
+    the running trials (SIGTERM, once each: a trial ends its stage and writes its best
+    tree, as btc synth does), gathers them as they stop, and starts no other."""
     import json
     import subprocess
     import sys
-    from concurrent.futures import ThreadPoolExecutor, as_completed
+    import threading
+    from concurrent.futures import ThreadPoolExecutor, as_completed, wait
 
     running: set = set()
+    stopping = threading.Event()
 
-    def one(spec: dict) -> dict:
+    def one(spec: dict) -> dict | None:
+        if stopping.is_set():
+            return None  # never started: it stays pending
         with tempfile.TemporaryDirectory() as folder:
             with open(os.path.join(folder, "spec.json"), "w") as f:
                 json.dump(spec, f)
@@ -234,6 +240,8 @@ def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> Non
                 running.add(process)
                 _, err = process.communicate()
                 running.discard(process)
+            if stopping.is_set() and process.returncode < 0:
+                return None  # stopped before it could take the signal (still starting): it never ran
             if process.returncode != 0 or not os.path.exists(os.path.join(folder, "trial.json")):
                 return _lost(spec, f"the worker exited with status {process.returncode}: {err.strip()[-500:]}")
             return _unpacked(folder)
@@ -244,15 +252,26 @@ def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> Non
         try:
             for future in as_completed(futures):
                 taken.add(future)
-                gathered(future.result())
+                out = future.result()
+                if out is not None:
+                    gathered(out)
         except KeyboardInterrupt:
+            stopping.set()
             for future in futures:
                 future.cancel()
-            for process in list(running):
-                process.terminate()  # a trial ends its stage and writes its best tree, as btc synth does
-            for future in futures:  # the running trials' best trees, gathered as they stop (a second Ctrl-C leaves them)
-                if future not in taken and not future.cancelled():
-                    gathered(future.result())
+            signalled: set = set()
+            left = [f for f in futures if f not in taken and not f.cancelled()]
+            while left:  # a second Ctrl-C leaves them
+                for process in list(running):  # a worker that started after the Ctrl-C is stopped too
+                    if process not in signalled:
+                        process.terminate()
+                        signalled.add(process)
+                done, _ = wait(left, timeout=0.1)
+                for future in done:
+                    out = future.result()
+                    if out is not None:
+                        gathered(out)
+                left = [f for f in left if f not in done]
             raise
 
 
@@ -429,7 +448,7 @@ def table(result: Sweep) -> str:
         pending = sum(t.status == "pending" for t in result.trials)
         stopped = sum(t.status == "stopped: interrupted" for t in result.trials)
         lines.append(
-            f"interrupted: {stopped} trial{'s' * (stopped != 1)} stopped with their best trees so far, "
+            f"interrupted: {stopped} trial{'s' * (stopped != 1)} stopped (each keeps its best tree so far), "
             f"{pending} never ran (status pending in summary.csv)"
         )
     return "\n".join(lines)

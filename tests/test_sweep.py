@@ -89,6 +89,21 @@ def test_cli_sweep_mistakes_are_reported(tmp_path):
     assert r.exit_code == 1 and "is not empty" in r.stderr and "pass --force to replace" in r.stderr  # the option, not the API's force=True
 
 
+def _sweep_workers() -> list:
+    """The pids of running pool workers (``python -m btc._sweep``), from /proc."""
+    import os
+
+    pids = []
+    for entry in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                if entry.isdigit() and b"btc._sweep" in f.read():
+                    pids.append(int(entry))
+        except OSError:
+            continue
+    return pids
+
+
 @pytest.mark.slow
 def test_ctrl_c_keeps_the_running_trials_best_tree_and_says_what_never_ran(tmp_path):
     """Found by a probe: Ctrl-C terminated the running worker and re-raised at once, so
@@ -104,7 +119,10 @@ def test_ctrl_c_keeps_the_running_trials_best_tree_and_says_what_never_ran(tmp_p
     cmd += ["--workers", "1", "--set", "search=10000000", "--set", "finetune=0", "--set", "eval_episodes=2", "--validation-episodes", "2"]
     proc = subprocess.Popen([*cmd, "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(15)  # the first trial's worker is searching
+        deadline = time.time() + 120
+        while not _sweep_workers() and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        time.sleep(10)  # the first trial's worker has imported btc and is searching
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -115,7 +133,8 @@ def test_ctrl_c_keeps_the_running_trials_best_tree_and_says_what_never_ran(tmp_p
     assert (first["status"], second["status"]) == ("stopped: interrupted", "pending")
     assert btc.load(str(out / first["folder"] / "cartpole.bt")).trees  # the stopped trial's best tree so far
     assert (
-        stdout.splitlines()[-2] == "interrupted: 1 trial stopped with their best trees so far, 1 never ran (status pending in summary.csv)"
+        stdout.splitlines()[-2]
+        == "interrupted: 1 trial stopped (each keeps its best tree so far), 1 never ran (status pending in summary.csv)"
     )
 
 
