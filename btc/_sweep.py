@@ -247,9 +247,10 @@ def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> Non
             return _unpacked(folder)
 
     with ThreadPoolExecutor(max_workers=max(1, min(workers, len(specs)))) as pool:
-        futures = [pool.submit(one, s) for s in specs]
+        futures: list = []
         taken: set = set()
         try:
+            futures += [pool.submit(one, s) for s in specs]
             for future in as_completed(futures):
                 taken.add(future)
                 out = future.result()
@@ -454,11 +455,28 @@ def table(result: Sweep) -> str:
     return "\n".join(lines)
 
 
+def _stop_with_parent() -> None:
+    """A pool worker whose sweep is gone (killed, so it could not stop its trials) stops
+    its own trial, as the sweep's Ctrl-C would, instead of training on unwatched."""
+    import signal
+    import threading
+
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 if __name__ == "__main__":  # a pool worker: python -m btc._sweep FOLDER (spec.json in, the result packed beside it)
     import json
     import signal
     import sys
 
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM ends the running stage, like Ctrl-C
+    _stop_with_parent()
     with open(os.path.join(sys.argv[1], "spec.json")) as f:
         _pack(run_trial(json.load(f)), sys.argv[1])

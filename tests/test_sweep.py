@@ -89,19 +89,22 @@ def test_cli_sweep_mistakes_are_reported(tmp_path):
     assert r.exit_code == 1 and "is not empty" in r.stderr and "pass --force to replace" in r.stderr  # the option, not the API's force=True
 
 
-def _sweep_workers() -> list:
-    """The pids of running pool workers (``python -m btc._sweep``), from /proc."""
+def _children(pid: int) -> list:
+    """The pids of ``pid``'s child processes, from /proc."""
     import os
 
-    pids = []
+    found = []
     for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
         try:
-            with open(f"/proc/{entry}/cmdline", "rb") as f:
-                if entry.isdigit() and b"btc._sweep" in f.read():
-                    pids.append(int(entry))
+            with open(f"/proc/{entry}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
         except OSError:
             continue
-    return pids
+        if int(fields[1]) == pid:  # the field after the state is the parent's pid
+            found.append(int(entry))
+    return found
 
 
 @pytest.mark.slow
@@ -109,6 +112,8 @@ def test_ctrl_c_keeps_the_running_trials_best_tree_and_says_what_never_ran(tmp_p
     """Found by a probe: Ctrl-C terminated the running worker and re-raised at once, so
     its best tree was never gathered (no folder; summary.csv said "pending"), and the
     table counted it as failed without saying the sweep was interrupted."""
+    import contextlib
+    import os
     import signal
     import subprocess
     import sys
@@ -120,14 +125,19 @@ def test_ctrl_c_keeps_the_running_trials_best_tree_and_says_what_never_ran(tmp_p
     proc = subprocess.Popen([*cmd, "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.time() + 120
-        while not _sweep_workers() and time.time() < deadline and proc.poll() is None:
+        while not _children(proc.pid) and time.time() < deadline and proc.poll() is None:
             time.sleep(0.2)
         time.sleep(10)  # the first trial's worker has imported btc and is searching
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
-            proc.kill()
+            workers = _children(proc.pid)
+            proc.kill()  # its workers stop themselves once it is gone
+            proc.communicate()
+            for pid in workers:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGTERM)
     assert proc.returncode == 130, stderr[-2000:]
     first, second = rows(out)
     assert (first["status"], second["status"]) == ("stopped: interrupted", "pending")
