@@ -217,21 +217,15 @@ def sweep(
 
 def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> None:
     """``workers`` trials at a time, each in a fresh interpreter (``python -m btc._sweep``):
-    no forked torch state, and nothing asked of the caller's main module.  Ctrl-C stops
-    the running trials (SIGTERM, once each: a trial ends its stage and writes its best
-    tree, as btc synth does), gathers them as they stop, and starts no other."""
+    no forked torch state, and nothing asked of the caller's main module."""
     import json
     import subprocess
     import sys
-    import threading
-    from concurrent.futures import ThreadPoolExecutor, as_completed, wait
+    from concurrent.futures import ThreadPoolExecutor, as_completed
 
     running: set = set()
-    stopping = threading.Event()
 
-    def one(spec: dict) -> dict | None:
-        if stopping.is_set():
-            return None  # never started: it stays pending
+    def one(spec: dict) -> dict:
         with tempfile.TemporaryDirectory() as folder:
             with open(os.path.join(folder, "spec.json"), "w") as f:
                 json.dump(spec, f)
@@ -240,39 +234,20 @@ def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> Non
                 running.add(process)
                 _, err = process.communicate()
                 running.discard(process)
-            if stopping.is_set() and process.returncode < 0:
-                return None  # stopped before it could take the signal (still starting): it never ran
             if process.returncode != 0 or not os.path.exists(os.path.join(folder, "trial.json")):
                 return _lost(spec, f"the worker exited with status {process.returncode}: {err.strip()[-500:]}")
             return _unpacked(folder)
 
     with ThreadPoolExecutor(max_workers=max(1, min(workers, len(specs)))) as pool:
-        futures: list = []
-        taken: set = set()
+        futures = [pool.submit(one, s) for s in specs]
         try:
-            futures += [pool.submit(one, s) for s in specs]
             for future in as_completed(futures):
-                taken.add(future)
-                out = future.result()
-                if out is not None:
-                    gathered(out)
+                gathered(future.result())
         except KeyboardInterrupt:
-            stopping.set()
             for future in futures:
                 future.cancel()
-            signalled: set = set()
-            left = [f for f in futures if f not in taken and not f.cancelled()]
-            while left:  # a second Ctrl-C leaves them
-                for process in list(running):  # a worker that started after the Ctrl-C is stopped too
-                    if process not in signalled:
-                        process.terminate()
-                        signalled.add(process)
-                done, _ = wait(left, timeout=0.1)
-                for future in done:
-                    out = future.result()
-                    if out is not None:
-                        gathered(out)
-                left = [f for f in left if f not in done]
+            for process in list(running):
+                process.terminate()  # a trial ends its stage and writes its best tree, as btc synth does
             raise
 
 

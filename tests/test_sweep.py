@@ -89,65 +89,6 @@ def test_cli_sweep_mistakes_are_reported(tmp_path):
     assert r.exit_code == 1 and "is not empty" in r.stderr and "pass --force to replace" in r.stderr  # the option, not the API's force=True
 
 
-def _children(pid: int) -> list:
-    """The pids of ``pid``'s child processes, from /proc."""
-    import os
-
-    found = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:  # the field after the state is the parent's pid
-            found.append(int(entry))
-    return found
-
-
-@pytest.mark.slow
-def test_ctrl_c_keeps_the_running_trials_best_tree_and_says_what_never_ran(tmp_path):
-    """Found by a probe: Ctrl-C terminated the running worker and re-raised at once, so
-    its best tree was never gathered (no folder; summary.csv said "pending"), and the
-    table counted it as failed without saying the sweep was interrupted."""
-    import contextlib
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    out = tmp_path / "s"
-    cmd = [sys.executable, "-c", "from btc.compiler.cli import main; main()", "sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0-1"]
-    cmd += ["--workers", "1", "--set", "search=10000000", "--set", "finetune=0", "--set", "eval_episodes=2", "--validation-episodes", "2"]
-    proc = subprocess.Popen([*cmd, "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.time() + 120
-        while not _children(proc.pid) and time.time() < deadline and proc.poll() is None:
-            time.sleep(0.2)
-        time.sleep(10)  # the first trial's worker has imported btc and is searching
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            workers = _children(proc.pid)
-            proc.kill()  # its workers stop themselves once it is gone
-            proc.communicate()
-            for pid in workers:
-                with contextlib.suppress(ProcessLookupError):
-                    os.kill(pid, signal.SIGTERM)
-    assert proc.returncode == 130, stderr[-2000:]
-    first, second = rows(out)
-    assert (first["status"], second["status"]) == ("stopped: interrupted", "pending")
-    assert btc.load(str(out / first["folder"] / "cartpole.bt")).trees  # the stopped trial's best tree so far
-    assert (
-        stdout.splitlines()[-2]
-        == "interrupted: 1 trial stopped (each keeps its best tree so far), 1 never ran (status pending in summary.csv)"
-    )
-
-
 def test_a_ray_sweep_runs_tune_trials_and_gathers_the_same_trees(tmp_path):
     pytest.importorskip("ray.tune")
     pool, ray = tmp_path / "pool", tmp_path / "ray"
