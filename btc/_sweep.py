@@ -424,8 +424,8 @@ def table(result: Sweep) -> str:
         pending = sum(t.status == "pending" for t in result.trials)
         stopped = sum(t.status == "stopped: interrupted" for t in result.trials)
         lines.append(
-            f"interrupted: {stopped} trial{'s' * (stopped != 1)} stopped (each keeps its best tree so far), "
-            f"{pending} never ran (status pending in summary.csv)"
+            f"interrupted: {stopped} trial{'s' * (stopped != 1)} stopped with the best tree so far, "
+            f"{pending} did not finish (status pending in summary.csv)"
         )
     return "\n".join(lines)
 
