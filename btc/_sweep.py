@@ -16,6 +16,7 @@ import csv
 import itertools
 import os
 import re
+import shutil
 import tempfile
 import time
 from collections.abc import Callable
@@ -78,7 +79,7 @@ def parse_seeds(text: str) -> list:
         part = part.strip()
         m = re.fullmatch(r"(\d+)(?:\s*-\s*(\d+))?", part)
         if not m:
-            raise CompileError(None, f"--seeds takes numbers and ranges like 0-9 or 0,3,5, not '{part}'")
+            raise CompileError(None, f"seeds are numbers and ranges like 0-9 or 0,3,5, not '{part}'")
         lo, hi = int(m.group(1)), int(m.group(2) or m.group(1))
         if hi < lo:
             raise CompileError(None, f"the seed range {part} is empty: write it low-high")
@@ -102,6 +103,23 @@ def trials_of(seeds: list, grid: dict) -> list:
     for t in trials:
         t.folder = folder_name(t)
     return trials
+
+
+TRIAL_FOLDER = re.compile(r"\d{3,}-.*seed=\d+")  # what folder_name makes
+
+
+def clear_previous(directory: str) -> None:
+    """Take out what an earlier sweep wrote to ``directory`` (its trial folders, summary.csv,
+    best.bt), so that a sweep run again over it (``force``) leaves none of the earlier
+    trials beside its own.  Other files stay."""
+    if not os.path.isdir(directory):
+        return
+    for name in os.listdir(directory):
+        path = os.path.join(directory, name)
+        if TRIAL_FOLDER.fullmatch(name) and os.path.isdir(path) and not os.path.islink(path):
+            shutil.rmtree(path)
+        elif name in ("summary.csv", "best.bt") and os.path.isfile(path):
+            os.remove(path)
 
 
 def folder_name(trial: Trial) -> str:
@@ -183,6 +201,7 @@ def sweep(
         }
         for t in trials
     ]
+    clear_previous(directory)
     os.makedirs(directory, exist_ok=True)
     start = time.time()
 

@@ -250,7 +250,7 @@ def _set_option(ctx, param, values):
 
 def _setting_values(texts: dict) -> dict:
     """--set's texts as the settings' values ('20000' → 20000, '3e-4' → 0.0003)."""
-    from btc.runtime.train.config import Extract, SettingError, spec
+    from btc.runtime.train.config import Extract, SettingError, check_setting, spec
 
     values = {}
     for key, text in texts.items():
@@ -259,6 +259,10 @@ def _setting_values(texts: dict) -> dict:
         except SettingError as e:
             raise click.BadParameter(e.message, param_hint="'--set'") from None
         if s.type is Extract:
+            try:
+                Extract.parse(text)
+            except SettingError as e:
+                raise click.BadParameter(e.message, param_hint="'--set'") from None
             values[key] = text
             continue
         number = text.replace("_", "")
@@ -266,6 +270,10 @@ def _setting_values(texts: dict) -> dict:
             values[key] = int(number) if number.lstrip("+-").isdigit() else float(number)
         except ValueError:
             raise click.BadParameter(f"synth setting '{key}' takes a number, not '{text}'", param_hint="'--set'") from None
+        try:  # a value out of its range is a usage error too (exit 2), as it is for --search
+            check_setting(key, values[key])
+        except SettingError as e:
+            raise click.BadParameter(e.message, param_hint="'--set'") from None
     return values
 
 
@@ -399,7 +407,7 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
     for key, given in {**named, "seed": seed}.items():
         if given is not None and key in overrides and overrides[key] != given:
             option = "--episodes" if key == "eval_episodes" else f"--{key}"
-            raise CompileError(None, f"{option} {given} and --set {key}={overrides[key]} disagree: give one of them")
+            raise click.UsageError(f"{option} {given} and --set {key}={overrides[key]} disagree: give one of them")
     overrides.update({k: v for k, v in named.items() if v is not None})
     set_seed = overrides.pop("seed", None)  # --set seed=N works like --seed N
     seed = set_seed if seed is None else seed
@@ -564,7 +572,10 @@ def sweep(file, seeds, out, force, sets, workers, ray_address, validation_episod
             fixed[key] = values[0]
         else:
             grid[key] = values
-    seed_list = parse_seeds(seeds)
+    try:
+        seed_list = parse_seeds(seeds)
+    except btc.CompileError as e:
+        raise click.BadParameter(e.message, param_hint="'--seeds'") from None
     btc._api.check_output_dir(out, force, "--force")
     total = len(seed_list) * math.prod(len(v) for v in grid.values())
     done = [0]

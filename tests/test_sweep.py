@@ -21,7 +21,7 @@ def test_seeds_are_numbers_and_ranges():
     assert parse_seeds("0-3") == [0, 1, 2, 3]
     assert parse_seeds("0,3,5") == [0, 3, 5]
     assert parse_seeds("0-2, 7, 1") == [0, 1, 2, 7]
-    with pytest.raises(CompileError, match="--seeds takes numbers and ranges like 0-9 or 0,3,5, not 'a'"):
+    with pytest.raises(CompileError, match="seeds are numbers and ranges like 0-9 or 0,3,5, not 'a'"):
         parse_seeds("0,a")
     with pytest.raises(CompileError, match="the seed range 5-2 is empty: write it low-high"):
         parse_seeds("5-2")
@@ -63,6 +63,11 @@ def test_a_pool_sweep_gathers_every_trial_and_picks_the_best_by_validation(tmp_p
     text = btc.sweep_table(result)
     assert text.splitlines()[0].split("  ")[0] == "settings" and "final score (mean of seeds ± std)" in text.splitlines()[0]
     assert f"best tree by validation: trial {best.index} ({best.label})" in text
+    # run again over it (force): none of the earlier trials stays beside the new one, a user's file does
+    (out / "notes.txt").write_text("mine")
+    again = btc.sweep(EXAMPLES / "cartpole.bt", "5", out, force=True, workers=1, validation_episodes=5, **TINY)
+    assert sorted(p.name for p in out.iterdir()) == sorted(["best.bt", "notes.txt", "summary.csv", again.trials[0].folder])
+    assert [r["seed"] for r in rows(out)] == ["5"]
 
 
 def test_a_failing_trial_is_reported_and_the_sweep_exits_1(tmp_path):
@@ -80,9 +85,9 @@ def test_a_failing_trial_is_reported_and_the_sweep_exits_1(tmp_path):
 def test_cli_sweep_mistakes_are_reported(tmp_path):
     runner = CliRunner()
     r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "x", "-o", str(tmp_path / "a")])
-    assert r.exit_code == 1 and "--seeds takes numbers and ranges" in r.stderr
+    assert r.exit_code == 2 and "Invalid value for '--seeds': seeds are numbers and ranges like 0-9 or 0,3,5, not 'x'" in r.stderr
     r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0", "--set", "gamma=0.9,1.5", "-o", str(tmp_path / "b")])
-    assert r.exit_code == 1 and "synth setting 'gamma' must be between 0 and 1" in r.stderr
+    assert r.exit_code == 2 and "Invalid value for '--set': synth setting 'gamma' must be between 0 and 1" in r.stderr
     (tmp_path / "c").mkdir()
     (tmp_path / "c" / "x").write_text("")
     r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0", "-o", str(tmp_path / "c")])

@@ -62,7 +62,13 @@ def test_user_mistakes_are_reported(tmp_path):
     assert r.exit_code == 1 and "needs depth 2" in r.output and "deep.bt:7:5" in r.output
     assert not (tmp_path / "o").exists()
     r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / "o"), "--search", "0", "--set", "search=300"])
-    assert r.exit_code == 1 and r.output == "btc: error: --search 0 and --set search=300 disagree: give one of them\n"
+    assert r.exit_code == 2 and r.output.endswith("\nError: --search 0 and --set search=300 disagree: give one of them\n")
+    r = runner.invoke(
+        main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / "o"), "--set", "search=-5"]
+    )  # a usage error, as --search -5 is
+    assert r.exit_code == 2 and r.output.endswith("\nError: Invalid value for '--set': synth setting 'search' must be >= 0\n")
+    r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / "o"), "--set", "extract=foo"])
+    assert r.exit_code == 2 and "Invalid value for '--set': expected greedy, fallback" in r.output
     (tmp_path / "stopped").mkdir()
     (tmp_path / "stopped" / "checkpoint.pt").write_bytes(b"")
     r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(tmp_path / "stopped")])
