@@ -78,8 +78,11 @@ def call_site(call: ast.Call, task: Task, templates: dict):
         except ValueError:
             extra = ""
             if spec.shape == task.action.shape and template.definition.params and _is_act(template, key):
+                n = task.action.n
                 what = (
-                    f"{task.env_id} has {task.action.n} action{'s' if task.action.n != 1 else ''}"
+                    f"the task acts through {n} of {task.env_id}'s actions, its subset"
+                    if task.action.discrete and task.action.env_actions
+                    else f"{task.env_id} has {n} action{'s' if n != 1 else ''}"
                     if task.action.discrete
                     else f"{task.env_id}'s action has {task.action.n} component{'s' if task.action.n != 1 else ''}"
                 )

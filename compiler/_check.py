@@ -131,7 +131,7 @@ class Checker:
         self.module = module
         self.templates: dict = {}
         self.definitions: dict = {}  # name -> span of its definition
-        self.library = Library()
+        self.library = Library(nodes=self.templates)
         self.library_texts: list = []
         self.user_functions: list = []  # names of the functions this file and its imports define
 

@@ -104,6 +104,7 @@ class Library:
     skills: dict = field(default_factory=dict)  # name -> btc.runtime.skills.SkillSpec
     skill_nets: dict = field(default_factory=dict)  # name -> its loaded SkillNet
     skill_names: set = field(default_factory=set)  # the file's skill blocks, known before any constant is checked
+    nodes: dict = field(default_factory=dict)  # name -> NodeTemplate: the conditions and actions, which expressions cannot call
 
 
 LIBRARY: ContextVar = ContextVar("btc_library", default=None)  # the program being checked
@@ -373,6 +374,13 @@ class ExprChecker:
             raise CompileError(
                 node.func.span,
                 f"'{fn}' cannot be called in {self.scope.what}, which is written with numbers and arithmetic on them: write the value itself",
+            )
+        if fn not in ir.FUNCTIONS and fn in self.scope.library.nodes:
+            kind = self.scope.library.nodes[fn].kind
+            raise CompileError(
+                node.func.span,
+                f"'{fn}' is {'an' if kind == 'action' else 'a'} {kind} node, which an expression cannot call: nodes are combined "
+                f"by a grammar or a tree; to share an expression between nodes, write it as a function",
             )
         if fn not in ir.FUNCTIONS or not self.scope.functions:
             library = [*self.scope.library.functions, *self.scope.library.skills]

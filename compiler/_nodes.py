@@ -17,6 +17,7 @@ from btc.runtime.task import ActionSpace
 
 from . import ast
 from ._exprs import LIBRARY, ExprChecker, NameMistake, Scope, constant, describe, number
+from ._format import readable_array
 from ._source import CompileError
 
 TYPE_NAMES = ("real", "vec", "mat", "act", "prims")
@@ -166,13 +167,18 @@ class NodeTemplate:
             if not shape:
                 raise CompileError(e.args[0].span, f"len() of '{arg}', which is a real")
             return shape[0]
+        if isinstance(e, ast.Name) and self.library is not None and e.id in self.library.consts:
+            v = np.asarray(self.library.consts[e.id].value, dtype=np.float64)
+            if v.shape != () or v != int(v) or v < 1:
+                raise CompileError(e.span, f"constant '{e.id}' is {readable_array(v)} here; a size must be a whole number >= 1")
+            return int(v)
         if isinstance(e, ast.BinOp) and e.op in "+-*":
             a, b = self._dim(e.lhs, shapes, action), self._dim(e.rhs, shapes, action)
             out = a + b if e.op == "+" else a - b if e.op == "-" else a * b
             if out < 1:
                 raise CompileError(e.span, f"this size is {out}; sizes must be >= 1")
             return out
-        raise CompileError(e.span, "a size is a whole number, len(argument), dim(act), or a sum or product of these")
+        raise CompileError(e.span, "a size is a whole number, a constant, len(argument), dim(act), or a sum or product of these")
 
     def _init(self, p: ast.ParamItem, shape: tuple):
         init = p.init

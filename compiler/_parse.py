@@ -5,6 +5,7 @@ of :mod:`.ast`.  Every failure, from bytes that are not text to a missing brace,
 from __future__ import annotations
 
 import ast as pyast
+import re
 from functools import lru_cache
 
 import lark
@@ -185,6 +186,8 @@ def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput, whole: str
     if isinstance(e, lark.exceptions.UnexpectedCharacters):
         offset: int = e.pos_in_stream  # type: ignore[assignment]  # lark types it as None; the lexer sets the position
         char = source.text[offset]
+        if char == '"' and '"' not in source.text[offset + 1 :].split("\n", 1)[0]:
+            return CompileError(Span.at(source, offset), 'this string is never closed: end it with " on the same line')
         return CompileError(Span.at(source, offset), f"unexpected character {char!r}")
     token: Token | None = getattr(e, "token", None)
     if isinstance(e, lark.exceptions.UnexpectedEOF) or token is None or token.type == "$END":
@@ -200,7 +203,48 @@ def _syntax_error(source: Source, e: lark.exceptions.UnexpectedInput, whole: str
     what = f"'{token.value}'" if token.type != "NAME" else f"name '{token.value}'"
     assert token.line is not None and token.column is not None  # the lexer's tokens carry positions
     span = Span(source, token.line, token.column, token.line, token.column + len(token.value))
+    assert token.start_pos is not None
+    before = source.text[: token.start_pos]
+    if token.value in COMPARISON_TOKENS and _compared(before):
+        return CompileError(
+            span, f"unexpected '{token.value}': comparisons do not chain; write each one and multiply them, e.g. (0 < x) * (x < 1)"
+        )
+    bare = _BARE_NAME.search(before)
+    if expected == "'(' or '{'" and bare is not None:
+        name = bare.group(1)
+        start = bare.start(1)
+        what_is = (
+            "a tree holds node calls and control nodes, not the grammar's nonterminals"
+            if name[:1].isupper()
+            else "a node is called with its arguments, name(...), and a control node holds its children, name { ... }"
+        )
+        return CompileError(Span.at(source, start, len(name)), f"'{name}' needs '(' or '{{': {what_is}")
     return CompileError(span, f"unexpected {what}: expected {expected}")
+
+
+COMPARISON_TOKENS = ("<", "<=", ">", ">=", "==", "!=")
+
+
+def _compared(before: str) -> bool:
+    """Whether the expression that ends ``before`` holds a comparison outside brackets:
+    read back to its start (an unclosed bracket, a comma or a line's start)."""
+    depth = 0
+    for i in range(len(before) - 1, -1, -1):
+        c = before[i]
+        if c in ")]}":
+            depth += 1
+        elif c in "([{":
+            if depth == 0:
+                return False
+            depth -= 1
+        elif depth == 0 and (c in ",\n"):
+            return False
+        elif depth == 0 and c in "<>" or depth == 0 and c == "=" and i > 0 and before[i - 1] in "=!<>":
+            return True
+    return False
+
+
+_BARE_NAME = re.compile(r"\b([A-Za-z_][A-Za-z0-9_]*)\s*$")  # the name just before the unexpected token
 
 
 def _binop(op: str):
@@ -212,6 +256,11 @@ def _binop(op: str):
         return ast.BinOp(self._span(meta), op, lhs, rhs)
 
     return method
+
+
+RESERVED = frozenset(
+    "task skill grammar synth tree condition action function const import input param let return as".split()
+)  # docs/language.md
 
 
 class _ToAst(Transformer_NonRecursive):
@@ -230,6 +279,12 @@ class _ToAst(Transformer_NonRecursive):
     def _name(self, token: Token) -> ast.Name:
         return ast.Name(self._tok(token), str(token))
 
+    def _declared(self, token: Token) -> ast.Name:
+        """The name a declaration gives, which may not be a reserved word."""
+        if str(token) in RESERVED:
+            raise CompileError(self._tok(token), f"'{token}' is a reserved word: choose another name")
+        return self._name(token)
+
     # ---- items
     @v_args(meta=True)
     def start(self, meta, items):
@@ -243,14 +298,14 @@ class _ToAst(Transformer_NonRecursive):
     @v_args(meta=True)
     def const_decl(self, meta, children):
         name, value = children
-        return ast.ConstDecl(self._span(meta), self._name(name), value)
+        return ast.ConstDecl(self._span(meta), self._declared(name), value)
 
     def _inputs_and_settings(self, block, meta, children):
         """A task or skill block: its name, then input declarations and settings in any order."""
         name, *stmts = children
         inputs = [s for s in stmts if isinstance(s, ast.InputDecl)]
         settings = [s for s in stmts if isinstance(s, ast.Setting)]
-        return block(self._span(meta), self._name(name), inputs, settings)
+        return block(self._span(meta), self._declared(name), inputs, settings)
 
     @v_args(meta=True)
     def task_block(self, meta, children):
@@ -261,7 +316,7 @@ class _ToAst(Transformer_NonRecursive):
     @v_args(meta=True)
     def report_decl(self, meta, children):
         name, expr = children
-        return ast.ReportDecl(self._span(meta), self._name(name), expr)
+        return ast.ReportDecl(self._span(meta), self._declared(name), expr)
 
     @v_args(meta=True)
     def skill_block(self, meta, children):
@@ -270,10 +325,10 @@ class _ToAst(Transformer_NonRecursive):
     @v_args(meta=True)
     def input_decl(self, meta, children):
         name, expr, components = children
-        return ast.InputDecl(self._span(meta), self._name(name), expr, components)
+        return ast.InputDecl(self._span(meta), self._declared(name), expr, components)
 
     def name_list(self, children):
-        return [self._name(t) for t in children if t is not None]
+        return [self._declared(t) for t in children if t is not None]
 
     @v_args(meta=True)
     def setting(self, meta, children):
@@ -287,7 +342,7 @@ class _ToAst(Transformer_NonRecursive):
     @v_args(meta=True)
     def rule(self, meta, children):
         name, *productions = children
-        return ast.Rule(self._span(meta), self._name(name), productions)
+        return ast.Rule(self._span(meta), self._declared(name), productions)
 
     @v_args(meta=True)
     def symbol(self, meta, children):
@@ -301,7 +356,7 @@ class _ToAst(Transformer_NonRecursive):
     @v_args(meta=True)
     def tree_block(self, meta, children):
         name, root = children
-        return ast.TreeBlock(self._span(meta), self._name(name), root)
+        return ast.TreeBlock(self._span(meta), self._declared(name), root)
 
     @v_args(meta=True)
     def control(self, meta, children):
@@ -315,12 +370,12 @@ class _ToAst(Transformer_NonRecursive):
         params = [p for c in rest if isinstance(c, list) for p in c]
         lets = [c for c in rest if isinstance(c, ast.Let)]
         body = rest[-1]
-        return ast.NodeDef(self._span(meta), str(kind), self._name(name), formals, params, lets, body)
+        return ast.NodeDef(self._span(meta), str(kind), self._declared(name), formals, params, lets, body)
 
     @v_args(meta=True)
     def formal(self, meta, children):
         name, type_ = children
-        return ast.Formal(self._span(meta), self._name(name), type_)
+        return ast.Formal(self._span(meta), self._declared(name), type_)
 
     @v_args(meta=True)
     def type(self, meta, children):
@@ -333,7 +388,7 @@ class _ToAst(Transformer_NonRecursive):
     @v_args(meta=True)
     def param_item(self, meta, children):
         name, type_, init = children
-        return ast.ParamItem(self._span(meta), self._name(name), type_, init)
+        return ast.ParamItem(self._span(meta), self._declared(name), type_, init)
 
     @v_args(meta=True)
     def init_random(self, meta, children):
@@ -346,7 +401,7 @@ class _ToAst(Transformer_NonRecursive):
     @v_args(meta=True)
     def let_decl(self, meta, children):
         name, expr = children
-        return ast.Let(self._span(meta), self._name(name), expr)
+        return ast.Let(self._span(meta), self._declared(name), expr)
 
     def return_stmt(self, children):
         return children[0]

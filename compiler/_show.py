@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from btc.runtime.expr import refs
+from btc.runtime.expr import COMPARISONS, BinOp, Call, Const, Index, Neg, Ref, Reshape, Slice, Stack, Subscript, children, refs
 from btc.runtime.tree import CONTROL, Fallback, Leaf, Tree
 
 from ._format import array_text, readable, readable_array
@@ -72,11 +72,45 @@ def _value(leaf: Leaf, inputs: dict):
     return np.asarray(leaf.node.evaluate(args, leaf.params, {}), dtype=np.float64)
 
 
+def _depends(e, kinds: tuple) -> bool:
+    return isinstance(e, Ref) and e.kind in kinds or any(_depends(c, kinds) for c in children(e))
+
+
+def _linear(e, kinds: tuple) -> bool:
+    """Whether ``e`` is affine in the references of ``kinds`` by its form: sums,
+    differences, products and quotients by what does not read them, indexing, stacking,
+    sum and dot; anything else of them (a comparison, abs, min, …) is not, whatever
+    values it was probed at (``(x[0] == k) - 0.5`` is -0.5 at every probe near 0)."""
+    if isinstance(e, (Const, Ref)) or not _depends(e, kinds):
+        return True
+    if isinstance(e, (Neg, Index, Slice, Subscript, Reshape)):
+        return _linear(children(e)[0], kinds)
+    if isinstance(e, Stack):
+        return all(_linear(c, kinds) for c in e.items)
+    if isinstance(e, BinOp):
+        if e.op in ("+", "-"):
+            return _linear(e.lhs, kinds) and _linear(e.rhs, kinds)
+        if e.op in ("*", "@"):
+            return (not _depends(e.lhs, kinds) and _linear(e.rhs, kinds)) or (not _depends(e.rhs, kinds) and _linear(e.lhs, kinds))
+        if e.op == "/":
+            return not _depends(e.rhs, kinds) and _linear(e.lhs, kinds)
+        assert e.op in COMPARISONS
+        return False
+    if isinstance(e, Call) and e.fn in ("sum", "mean"):
+        return _linear(e.args[0], kinds)
+    if isinstance(e, Call) and e.fn == "dot":
+        a, b = e.args
+        return (not _depends(a, kinds) and _linear(b, kinds)) or (not _depends(b, kinds) and _linear(a, kinds))
+    return False
+
+
 def _affine(leaf: Leaf, task):
     """(b, coefs) with the node's value ``b + coefs @ components`` (``coefs`` one row per
-    output component) when the value is affine in the inputs (checked numerically at
-    random points), else None."""
+    output component) when the value is affine in the inputs (by the form of its body and
+    arguments, :func:`_linear`, then checked numerically at random points), else None."""
     if _reads_history(leaf):
+        return None
+    if not _linear(leaf.node.body, ("arg",)) or not all(_linear(a, ("input", "obs")) for a in leaf.args.values()):
         return None
     comps = _components(task)
     zero = {i.name: np.zeros(i.expr.shape) for i in task.inputs}
@@ -195,7 +229,7 @@ def action_label(leaf: Leaf, task) -> str:
         b, coefs = found
         names = [display for _, _, display in _components(task)]
         return _assignments(task, [_sum_text(zip(row, names), float(c)) for row, c in zip(coefs, b)])
-    value = _value(leaf, {})
+    value = _value(leaf, {i.name: np.zeros(i.expr.shape) for i in task.inputs})  # arguments its body does not read
     if task.action.discrete:
         return task.action.name_of(int(np.argmax(value)))
     clipped = np.clip(value, task.action.low, task.action.high)

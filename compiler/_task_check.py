@@ -410,7 +410,7 @@ def _inputs(block: ast.TaskBlock, obs_shape: tuple, fields: tuple = (), unreadab
         values[name] = expr
         inputs.append(Input(name, expr, components))
     if not inputs:
-        if fields:
+        if fields and isinstance(fields[0].key, str):
             raise CompileError(
                 block.name.span,
                 f"task '{block.name.id}' has a dictionary observation: declare an input, e.g. input x = obs[\"{fields[0].key}\"]",

@@ -171,6 +171,71 @@ def test_show_prints_a_node_that_is_not_affine_as_its_call(tmp_path):
     assert result.output.endswith("└── squash(s, k = [0.50, 0.12, 2.00])\n")
 
 
+SHOW_BY_FORM = """
+condition at_edge(x: vec) {
+    return (abs(x[0]) > 2) - 0.5
+}
+condition in_band(x: vec) {
+    return min(x[0] + 1, 5 - x[0])
+}
+condition is_cell(c: vec) {
+    param t: real = 0
+    return (c[0] == 3) - 0.5 + t
+}
+action idle(x: vec) {
+    param k: act = 0
+    return k
+}
+task cp {
+    env     = gym("CartPole-v1")
+    input x = obs as [pos, vel, ang, angvel]
+    actions = [left, right]
+}
+tree t {
+    fallback {
+        seq { at_edge(x) idle(x, k = [1, 0]) }
+        seq { in_band(x) constant(a = [0, 1]) }
+        seq { is_cell(x) constant(a = [0, 1]) }
+        seq { affine(x * 2 - 1, w = [1, 0, 0, 0], b = 0) constant(a = [0, 1]) }
+        constant(a = [1, 0])
+    }
+}
+"""
+
+
+def test_show_prints_a_formula_only_where_the_node_is_affine_by_its_form(tmp_path):
+    """A comparison or a min is not affine, though its value at the probes near 0 says
+    it is (``(c[0] == 3) - 0.5`` was shown as "-0.50 ≥ 0", never succeeding); an action
+    whose body does not read its argument is its constant (it raised KeyError)."""
+    path = tmp_path / "forms.bt"
+    path.write_text(SHOW_BY_FORM)
+    result = invoke("show", str(path))
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines()[2:] == [
+        "├── → seq",
+        "│   ├── at_edge(x) ≥ 0",
+        "│   └── left",
+        "├── → seq",
+        "│   ├── in_band(x) ≥ 0",
+        "│   └── right",
+        "├── → seq",
+        "│   ├── is_cell(x, t = 0.00) ≥ 0",
+        "│   └── right",
+        "├── → seq",
+        "│   ├── 2.00·pos - 1.00 ≥ 0",
+        "│   └── right",
+        "└── left",
+    ]
+
+
+def test_a_task_of_a_discrete_observation_and_no_input_reads_obs(tmp_path):
+    path = tmp_path / "lake.bt"
+    path.write_text('task lake {\n    env = gym("FrozenLake-v1")\n}\ntree t { constant(a = [1, 0, 0, 0]) }\n')
+    result = invoke("check", str(path))
+    assert result.exit_code == 0, result.output
+    assert "  obs  vec[1]" in result.output  # it said "a dictionary observation: … obs[\"None\"]"
+
+
 def test_missing_file_is_a_user_error():
     result = invoke("check", "no/such/file.bt")
     assert result.exit_code == 1
