@@ -187,32 +187,70 @@ def fit(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tens
     (with ω stepping from the start, CliffWalking's fit chose one action for the else
     branch before its condition had learned where to go down, on every seed); then both,
     the gate temperature and ω's softmax temperature annealed geometrically from 1 to
-    :data:`HARD`; then held there.  The model is left at that temperature, its likeliest
-    productions and its gates being the tree it fitted.  Returns the share of the visits
-    where its hard action is the table's."""
+    :data:`HARD`.  Then ω is committed to its likeliest production at every position
+    (:func:`commit`) and θ fitted again under that one tree, the gates annealed from 1 to
+    :data:`HARD` once more, and held there: annealing does not make ω choose where a blend
+    of two productions fits better than either (FrozenLake's root ended at 0.57 / 0.43: the
+    blend's argmax agreed with the table on 79% of the visits, the tree extraction took
+    from it acted 0 everywhere).  The model is left committed, at that temperature: its hard
+    actions are the tree's.  Returns the share of the visits where they are the table's."""
     theta, omega = model.node_parameters(), model.arch_parameters()
     torch.manual_seed(seed)
     opt_theta = torch.optim.Adam(theta, lr=FIT_LR, eps=1e-5, foreach=True)
     opt_omega = torch.optim.Adam(omega, lr=FIT_LR, eps=1e-5, foreach=True)
     soft, anneal, hard = FIT_STEPS
-    for step in range(soft + anneal + hard):
-        frac = min(max(step - soft, 0) / anneal, 1.0)
-        temperature = HARD**frac
+
+    def step(temperature: float, arch: bool) -> bool:
         model.temperature = temperature
         model.arch_temperature.fill_(temperature)
         logits = model(inputs, {})
         loss = (weight * torch.nn.functional.cross_entropy(logits, target, reduction="none")).sum()
         if not torch.isfinite(loss):
-            break
+            return False
         zero_grad(theta + omega)
         loss.backward()
         adam_step(opt_theta)
-        if step >= soft:
+        if arch:
             adam_step(opt_omega)
+        return True
+
+    for i in range(soft + anneal):
+        if not step(HARD ** min(max(i - soft, 0) / anneal, 1.0), i >= soft):
+            break
+    commit(model)
+    for i in range(anneal + hard):
+        if not step(HARD ** min(i / anneal, 1.0), False):
+            break
+    model.temperature = HARD
+    model.arch_temperature.fill_(HARD)
     return _agreement(model, inputs, target, weight)
 
 
-def _agreement(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tensor) -> float:
+COMMITTED = 1e3  # the logit margin (at ω's temperature 1) of a committed production: softmax gives it all
+
+
+def commit(model: SoftGraph) -> None:
+    """ω one-hot at every position: its likeliest production (the first on a tie, as
+    greedy extraction takes it) gets all of the softmax, at any temperature up to 1."""
     with torch.no_grad():
-        agree = (model(inputs, {}).argmax(-1) == target).to(weight.dtype)
+        for s in model.omega_slice.values():
+            logits = model.omega[s]
+            best = int(torch.argmax(logits))
+            logits.fill_(-COMMITTED)
+            logits[best] = 0.0
+
+
+def _agreement(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tensor) -> float:
+    """The share of the visits where the model's action, its gates hard (a condition's
+    score ≥ 0, as the tree ticks it), is the table's."""
+    temperature = model.temperature
+    model.temperature = TICK
+    try:
+        with torch.no_grad():
+            agree = (model(inputs, {}).argmax(-1) == target).to(weight.dtype)
+    finally:
+        model.temperature = temperature
     return float((agree * weight).sum())
+
+
+TICK = 1e-12  # a gate temperature at which sigmoid(score / T) is the tick's step function
