@@ -21,6 +21,19 @@ def btc_version() -> str:
     return __version__
 
 
+FIXED_NAMES = ("graph.pt", "metrics.csv", "learning_curve.png", "architectures.txt", "extracted.bt")
+
+
+def blocked_output(out_dir: str, program, also: tuple = ()) -> str | None:
+    """The first path among the outputs a run of ``program`` writes to ``out_dir`` (and
+    ``also``) that is a directory, where the run could not write its file at the end."""
+    for name in (*FIXED_NAMES, f"{program.task.name}.bt", *also):
+        path = os.path.join(out_dir, name)
+        if os.path.isdir(path):
+            return path
+    return None
+
+
 def write_outputs(out_dir: str, synthesis, command: str | None = None) -> list:
     """Every output file in ``out_dir``; returns the paths written."""
     import torch

@@ -166,6 +166,35 @@ def main():
       btc show out/cartpole.bt
       btc export out/cartpole.bt --target c -o build/
     """
+    if not isinstance(sys.stderr, GoneQuiet):
+        sys.stderr = GoneQuiet(sys.stderr)
+
+
+class GoneQuiet:
+    """stderr that goes quiet once its reader has gone (``btc synth … |& head``): the
+    progress and the messages are dropped, the run goes on and writes its outputs (a
+    closed pipe ended the run at its next progress line, with nothing written)."""
+
+    def __init__(self, stream):
+        self._stream, self._gone = stream, False
+
+    def write(self, text: str) -> int:
+        if not self._gone:
+            try:
+                return self._stream.write(text)
+            except (BrokenPipeError, ValueError):  # the pipe is closed / the stream is
+                self._gone = True
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._gone:
+            try:
+                self._stream.flush()
+            except (BrokenPipeError, ValueError):
+                self._gone = True
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
 
 
 def _warn(warnings: list) -> None:
@@ -244,6 +273,8 @@ def _set_option(ctx, param, values):
         key, eq, value = item.partition("=")
         if not eq or not key.strip():
             raise click.BadParameter(f"expected KEY=VALUE, got '{item}'")
+        if key.strip() in out:
+            raise click.BadParameter(f"{key.strip()} is given twice ({out[key.strip()]} and {value.strip()}): give it once")
         out[key.strip()] = value.strip()
     return out
 
@@ -402,6 +433,12 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
             )
         btc._api.check_output_dir(out, force, "--force")  # before any training: the checkpoint goes there
     program = btc.load(file)
+    if program.task is not None:
+        from ._outputs import blocked_output
+
+        blocked = blocked_output(out, program, (CHECKPOINT,))
+        if blocked is not None:
+            raise CompileError(None, f"{blocked} is a directory, where btc synth writes a file: move it, or choose another -o")
     overrides = _setting_values(sets)
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
     for key, given in {**named, "seed": seed}.items():
@@ -568,6 +605,9 @@ def sweep(file, seeds, out, force, sets, workers, ray_address, validation_episod
     fixed, grid = {}, {}
     for key, text in sets.items():
         values = [_setting_values({key: part})[key] for part in text.split(",")]
+        twice = next((v for i, v in enumerate(values) if v in values[:i]), None)
+        if twice is not None:
+            raise click.BadParameter(f"{key}={text} names {twice} twice: each value is a trial of every seed", param_hint="'--set'")
         if len(values) == 1:
             fixed[key] = values[0]
         else:
@@ -590,22 +630,23 @@ def sweep(file, seeds, out, force, sets, workers, ray_address, validation_episod
         note = "" if trial.status == "ok" else f" — {trial.status}"
         click.echo(f"trial {trial.index} ({trial.label}): {how}, {trial.seconds:.0f}s{note} [{done[0]}/{total} done]", err=True)
 
-    result = btc.sweep(
-        program,
-        seed_list,
-        out,
-        grid=grid,
-        workers=workers,
-        ray=ray_address,
-        validation_episodes=validation_episodes,
-        on_trial=ended,
-        force=force,
-        **fixed,
-    )
+    with sigterm_as_interrupt() as got:  # SIGTERM stops the trials as Ctrl-C does, the summary written
+        result = btc.sweep(
+            program,
+            seed_list,
+            out,
+            grid=grid,
+            workers=workers,
+            ray=ray_address,
+            validation_episodes=validation_episodes,
+            on_trial=ended,
+            force=force,
+            **fixed,
+        )
     click.echo(btc.sweep_table(result))
     click.echo(f"{len(result.trials)} trials in {result.seconds:.0f}s; wrote {os.path.join(out, 'summary.csv')}")
     if result.interrupted:
-        sys.exit(EXIT_SIGINT)
+        sys.exit(EXIT_SIGTERM if got.get("signal") == signal.SIGTERM else EXIT_SIGINT)
     if any(t.status != "ok" for t in result.trials):
         sys.exit(EXIT_USER)
 

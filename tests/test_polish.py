@@ -93,6 +93,9 @@ def test_a_budget_too_small_for_one_generation_returns_the_input_tree(tmp_path):
     root = program.trees[0].root
     result = polish(program.task, root, 1_000)
     assert result.root is root and result.score is None and result.history == [] and result.env_steps == 200
+    for steps in (0, 1, 50):  # less than the probe episode: it stops at the budget (it spent 200)
+        result = polish(program.task, root, steps)
+        assert result.root is root and result.score is None and result.env_steps == steps
 
 
 ACROBOT = """

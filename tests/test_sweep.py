@@ -88,6 +88,12 @@ def test_cli_sweep_mistakes_are_reported(tmp_path):
     assert r.exit_code == 2 and "Invalid value for '--seeds': seeds are numbers and ranges like 0-9 or 0,3,5, not 'x'" in r.stderr
     r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0", "--set", "gamma=0.9,1.5", "-o", str(tmp_path / "b")])
     assert r.exit_code == 2 and "Invalid value for '--set': synth setting 'gamma' must be between 0 and 1" in r.stderr
+    r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0", "--set", "lr=0.1,0.1", "-o", str(tmp_path / "b")])
+    assert r.exit_code == 2 and "lr=0.1,0.1 names 0.1 twice: each value is a trial of every seed" in r.stderr  # it ran one trial twice
+    r = runner.invoke(
+        main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0", "--set", "lr=0.1", "--set", "lr=0.2", "-o", str(tmp_path / "b")]
+    )
+    assert r.exit_code == 2 and "lr is given twice (0.1 and 0.2): give it once" in r.stderr  # the last one won
     (tmp_path / "c").mkdir()
     (tmp_path / "c" / "x").write_text("")
     r = runner.invoke(main, ["sweep", str(EXAMPLES / "cartpole.bt"), "--seeds", "0", "-o", str(tmp_path / "c")])
@@ -104,3 +110,32 @@ def test_a_ray_sweep_runs_tune_trials_and_gathers_the_same_trees(tmp_path):
         for name in ("cartpole.bt", "extracted.bt", "graph.pt"):
             assert (ray / t.folder / name).read_bytes() == (pool / t.folder / name).read_bytes(), name
     assert [r["validation_mean"] for r in rows(ray)] == [r["validation_mean"] for r in rows(pool)]
+
+
+def test_sigterm_stops_a_sweep_as_ctrl_c_does(tmp_path):
+    """SIGTERM ended the sweep at once, its workers training on unwatched and nothing
+    written; now its trials stop, the summary is written and the exit status is 143."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "s"
+    cmd = [sys.executable, "-c", "from btc.compiler.cli import main; main()", "sweep", str(EXAMPLES / "cartpole.bt")]
+    cmd += ["--seeds", "0-1", "--workers", "2", "--set", "search=10000000", "-o", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 60
+        while time.time() < deadline and proc.poll() is None:
+            children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+            if len(children) >= 2:  # both trials' workers have started
+                break
+            time.sleep(0.2)
+        time.sleep(2)
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, stderr[-2000:]
+    assert [r["status"] for r in rows(out)] == ["pending", "pending"]

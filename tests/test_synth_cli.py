@@ -425,3 +425,34 @@ def test_btc_evals_progress_line_is_drawn_on_a_terminal_and_erased(monkeypatch):
     off([1.0], 4)
     off.close()
     assert quiet.getvalue() == ""
+
+
+def test_a_run_whose_stderr_reader_has_gone_finishes_and_writes_its_outputs(tmp_path):
+    """``btc synth … |& head -2``: the closed pipe ended the run at its next progress line
+    (exit 1, nothing written); now the progress is dropped and the run finishes."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "from btc.compiler.cli import main; main()", "synth", str(EXAMPLES / "cartpole.bt")]
+    cmd += ["-o", str(out), "--search", "3000", "--finetune", "1000", "--episodes", "20"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    proc.stderr.readline()
+    proc.stderr.close()  # the reader goes away after the first line
+    assert proc.wait(timeout=300) == 0
+    assert (out / "cartpole.bt").exists() and (out / "metrics.csv").exists()
+
+
+def test_a_directory_where_an_output_goes_is_refused_before_training(tmp_path):
+    """With --force it was found only when the tree was written, after the whole run
+    (an internal error, exit 3)."""
+    runner = CliRunner()
+    for name in ("cartpole.bt", "checkpoint.pt"):
+        out = tmp_path / name.replace(".", "_")
+        (out / name).mkdir(parents=True)
+        r = runner.invoke(main, ["synth", str(EXAMPLES / "cartpole.bt"), "-o", str(out), "--search", "300", "--force"])
+        assert (
+            r.exit_code == 1
+            and r.output == f"btc: error: {out / name} is a directory, where btc synth writes a file: move it, or choose another -o\n"
+        )

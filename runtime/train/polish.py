@@ -103,10 +103,11 @@ def with_parameters(root, slots, vector):
 # ---- how much each parameter moves its leaf's output -----------------------------------
 
 
-def visited_samples(task, root, episodes: int, seed: int):
+def visited_samples(task, root, episodes: int, seed: int, max_steps: int | None = None):
     """Every leaf's (arguments, history) on the ticks of ``episodes`` episodes of the tree,
     whether or not the leaf ran in the tick (arguments and history depend on the inputs
-    only).  Returns (samples per leaf in tick order, environment steps used)."""
+    only), ``max_steps`` steps at most.  Returns (samples per leaf in tick order,
+    environment steps used)."""
     from ..features import HistoryFeatures
 
     probe = leaves(root)
@@ -121,7 +122,7 @@ def visited_samples(task, root, episodes: int, seed: int):
             policy.reset()
             features.reset()
             done = False
-            while not done:
+            while not done and (max_steps is None or steps < max_steps):
                 inputs = task.input_values(obs)
                 history = features.step(inputs)
                 for i, leaf in enumerate(probe):
@@ -225,14 +226,14 @@ def polish(
     mean = np.zeros_like(theta0)
     scales = np.ones_like(theta0)
     try:
-        samples, probe_steps = visited_samples(task, root, 1, VALIDATION_SEED + 500_000)
+        samples, probe_steps = visited_samples(task, root, 1, VALIDATION_SEED + 500_000, max_steps=steps)  # the budget pays for it
         used += probe_steps
         scales = parameter_scales(task, root, slots, theta0, samples)
         spread = np.full_like(theta0, sigma)
         episode_len = longest = probe_steps  # a generation's mean episode, the longest one seen
         reserve = FINALISTS * validation_episodes * longest
         generation = 0
-        while theta0.size and used + population * episodes * episode_len + reserve <= steps:
+        while theta0.size and probe_steps < steps and used + population * episodes * episode_len + reserve <= steps:
             first = SELECTION_SEED + 1000 * generation
             zs = mean + spread * rng.standard_normal((population, theta0.size))
             zs[0] = mean  # the current mean competes too (the input tree in generation 0)
