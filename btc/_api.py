@@ -25,7 +25,25 @@ from btc.runtime.tree import Tree
 
 def load(path: str | os.PathLike) -> Program:
     """Parse and check a .bt file; a mistake raises :class:`CompileError`."""
-    return _load(os.fspath(path))
+    return _load(_path(path, "btc.load takes the path of a .bt file", " (btc.loads takes its text)"))
+
+
+def _path(value: Any, what: str, hint: str = "") -> str:
+    """``value`` as a path, or a TypeError that says what the argument is for."""
+    if not isinstance(value, (str, os.PathLike)):
+        raise TypeError(f"{what}, a str or os.PathLike, not {type(value).__name__}{hint}")
+    path = os.fspath(value)
+    if not isinstance(path, str):  # a bytes path
+        raise TypeError(f"{what}, a str or os.PathLike of str, not bytes")
+    if not path:
+        raise ValueError(f"{what}, not an empty string")
+    return path
+
+
+def _callback(value: Any, name: str) -> None:
+    """A callback is checked where it is given, not where it is first called (mid-run)."""
+    if value is not None and not callable(value):
+        raise TypeError(f"{name} is called as the run goes: give a function, not {type(value).__name__}")
 
 
 def loads(text: str | bytes, name: str = "<string>") -> Program:
@@ -123,7 +141,7 @@ class Synthesis:
         interrupted run's stays, to be resumed."""
         from btc.compiler._outputs import write_outputs
 
-        directory = os.fspath(directory)
+        directory = _path(directory, "save takes the directory to write to")
         check_output_dir(directory, force)
         paths = write_outputs(directory, self, command or self.command())
         if self.checkpoint is not None and not self.interrupted and os.path.exists(self.checkpoint):
@@ -202,15 +220,16 @@ def synthesize(
     from btc.runtime.train.checkpoint import Checkpoint, CheckpointError, identity
     from btc.runtime.train.pipeline import run
 
-    if not isinstance(program, Program):
-        program = load(program)
+    program = _program(program)
+    for value, name in ((progress, "progress"), (on_stage, "on_stage"), (anytime, "anytime")):
+        _callback(value, name)
     config = configure(program, seed=seed, **settings)
     assert program.grammar is not None and program.task is not None  # configure checked both
     if resume and checkpoint is None:
         raise CompileError(None, "resume=True needs the checkpoint to resume from: checkpoint=PATH")
     saver = None
     if checkpoint is not None:
-        checkpoint = os.fspath(checkpoint)
+        checkpoint = _path(checkpoint, "checkpoint is the file the run saves to")
         if os.path.isdir(checkpoint):
             raise CompileError(
                 None,
@@ -218,6 +237,11 @@ def synthesize(
             )
         if not resume:
             check_output_dir(os.path.dirname(os.path.abspath(checkpoint)), True)
+            if os.path.exists(checkpoint) and not Checkpoint.is_one(checkpoint):
+                raise CompileError(
+                    None,
+                    f"checkpoint={checkpoint!r} holds a file that is not a btc checkpoint: give another path (it would be written over)",
+                )
         digest = hashlib.sha256(program.source.text.encode()).hexdigest()
         ident = identity(digest, config, btc_version(), program.task.name)
         try:
@@ -270,10 +294,13 @@ def sweep(
     from btc._sweep import sweep as run_sweep
 
     program = _program(program)
-    directory = os.fspath(out)
+    directory = _path(out, "out is the directory the sweep writes to")
+    _callback(on_trial, "on_trial")
     check_output_dir(directory, force)
     if isinstance(seeds, str):
         seeds = parse_seeds(seeds)
+    if not isinstance(seeds, (list, tuple, range)):
+        raise TypeError(f'seeds are a list, a range or text like "0-9", not {type(seeds).__name__}')
     seeds = list(seeds)
     if not seeds:
         raise CompileError(None, "a sweep needs at least one seed")
@@ -286,6 +313,11 @@ def sweep(
     if workers is not None:
         _count("workers", workers, 1)
     _count("validation_episodes", validation_episodes, 1)
+    if grid is not None and not isinstance(grid, dict):
+        raise TypeError(f'grid maps each swept setting to its values, e.g. {{"lr": [0.01, 0.003]}}, not a {type(grid).__name__}')
+    for key, values in (grid or {}).items():
+        if not isinstance(values, (list, tuple, range)):
+            raise TypeError(f"grid's values of '{key}' are a list of the values to try, not {type(values).__name__}")
     grid = {k: list(v) for k, v in (grid or {}).items()}
     if "seed" in grid or "seed" in settings:
         raise CompileError(None, "a sweep's seeds are its own: give them as --seeds 0-9 (seeds=...), not as the setting 'seed'")
@@ -300,8 +332,10 @@ def sweep(
 def sweep_table(result: Any) -> str:
     """A sweep's table for people: per combination of settings, the final score's mean ±
     std over its seeds, the validation mean, the failed trials; then the best trial."""
-    from btc._sweep import table
+    from btc._sweep import Sweep, table
 
+    if not isinstance(result, Sweep):
+        raise TypeError(f"sweep_table takes what btc.sweep returned, not {type(result).__name__}")
     return table(result)
 
 
@@ -313,6 +347,8 @@ def _program(obj: Any, expected: str = "a btc.Program or the path of a .bt file"
     is ``expected``."""
     if isinstance(obj, Program):
         return obj
+    if isinstance(obj, (Synthesis, Polished)):  # what one function returns, another takes
+        return obj.program
     if isinstance(obj, (str, os.PathLike)):
         return load(obj)
     raise TypeError(f"expected {expected}, not {type(obj).__name__}")
@@ -321,9 +357,10 @@ def _program(obj: Any, expected: str = "a btc.Program or the path of a .bt file"
 def resolve(obj: Treelike, tree: str | None = None) -> tuple[Program, Tree]:
     """(program, tree) from a program (its first tree, or the one named ``tree``), a
     synthesis (its final tree), a polishing's result or a path."""
-    if isinstance(obj, Synthesis):
-        return obj.program, obj.tree
-    if isinstance(obj, Polished):
+    if isinstance(obj, (Synthesis, Polished)):
+        if tree is not None:
+            what = "a Synthesis" if isinstance(obj, Synthesis) else "a Polished"
+            raise CompileError(None, f"no tree {tree!r}: {what} holds one tree, its own; pass the program to choose among its trees")
         return obj.program, obj.tree
     program = _program(obj, "a btc.Program, a Synthesis, a Polished or the path of a .bt file")
     if not program.trees:
@@ -363,6 +400,7 @@ def evaluate(
 
     _count("episodes", episodes, 1)
     _count("seed", seed, 0)
+    _callback(progress, "progress")
     if env is not None and not isinstance(env, str):
         raise TypeError(f"env takes a gymnasium id or the language's env expression, as text, not {type(env).__name__}")
     program, t = resolve(obj, tree)
@@ -374,7 +412,9 @@ def evaluate(
         if video is not None:
             from btc.compiler._video import record
 
-            check_output_dir(os.fspath(video), True)  # before any episode: a directory that cannot be made
+            check_output_dir(
+                _path(video, "video is the directory the videos go to"), True
+            )  # before any episode: a directory that cannot be made
 
             return record(program, t, os.fspath(video), episodes, seed, None)
         policy = TreePolicy(program.task, t.root, strict=True)
@@ -415,6 +455,8 @@ def export_files(
     if name is not None and not isinstance(name, str):
         raise TypeError(f"name takes the exported module's or tree's name, as text, not {type(name).__name__}")
     program, t = resolve(obj, tree)
+    if out is not None:
+        out = _path(out, "out is where the files go (a directory, or a file for one file)")
     if out is not None and target == "python" and name is None and os.fspath(out).endswith(".py"):
         name = os.path.basename(os.fspath(out))[:-3]  # the module's own name, for its docstring's import
     files = Files(generate(program, t, target, name))
@@ -525,8 +567,7 @@ def input_vector(program: Program | str | os.PathLike, obs: Any) -> Any:
     features (``benchmarks/minigrid.py``'s PPO-abs)."""
     import numpy as np
 
-    if not isinstance(program, Program):
-        program = load(program)
+    program = _program(program)
     task = program.task
     if task is None:
         raise CompileError(None, "no task block: the input vector is the task's inputs", path=program.path)
@@ -560,8 +601,7 @@ def derivation_graph(program: Program | str | os.PathLike, depth: int | None = N
     ``max_positions`` or ``max_parameters``, raises :class:`CompileError`."""
     from btc.compiler import lower
 
-    if not isinstance(program, Program):
-        program = load(program)
+    program = _program(program)
     config = configure(program) if depth is None else configure(program, depth=depth)
     assert program.grammar is not None  # configure refuses a program without one
     return lower(program.grammar, config.depth)
@@ -591,8 +631,7 @@ def soft_model(
 
     if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) or not 0 < temperature < math.inf:
         raise ValueError(f"temperature must be a number > 0, not {temperature!r}")
-    if not isinstance(program, Program):
-        program = load(program)
+    program = _program(program)
     if program.task is None:
         raise CompileError(None, "no task block: the soft model reads the task's inputs and actions", path=program.path)
     if tree is None:
@@ -601,6 +640,7 @@ def soft_model(
         if isinstance(tree, str):
             tree = resolve(program, tree)[1]
         graph = graph_from_tree(tree.root)
+    _count("seed", seed, 0)
     return SoftGraph(graph, program.task, temperature, seed=seed)
 
 
@@ -608,10 +648,20 @@ def soft_inputs(program: Program, obs: Any) -> dict:
     """The task's inputs for a batch of observations ``[batch, *obs_shape]``, as torch
     tensors: the first argument of a :func:`soft_model`.  Computing them once outside a
     loop is what training does (a rollout's inputs are computed when it is stored)."""
+    import numpy as np
+
     from btc.runtime.train.torch_ops import torch_ops
 
+    program = _program(program)
     if program.task is None:
         raise CompileError(None, "no task block: a soft model's inputs are the task's", path=program.path)
+    if not program.task.obs_fields:
+        try:
+            obs = np.asarray(obs, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"soft_inputs takes a batch of observations (numbers), not {type(obs).__name__}") from None
+        if obs.ndim == 0:
+            raise ValueError("soft_inputs takes a batch of observations [batch, …], not one number")
     shape = tuple(getattr(obs, "shape", ()))
     if shape and not program.task.obs_fields and shape[1:] != program.task.obs_shape:
         raise ValueError(

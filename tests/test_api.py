@@ -361,7 +361,7 @@ def test_input_vector_is_what_the_trees_conditions_read():
         btc.input_vector(HAND, {"x": 1})
 
 
-def test_wrong_arguments_of_the_api_say_what_was_expected():
+def test_wrong_arguments_of_the_api_say_what_was_expected(tmp_path):
     """Found by a probe: these raised AttributeError, KeyError, IndexError or
     gymnasium's own errors from deep inside, or returned a NaN score."""
     from test_obs_spaces import BLACKJACK
@@ -412,6 +412,38 @@ def test_wrong_arguments_of_the_api_say_what_was_expected():
         btc.sweep(EXAMPLES / "cartpole.bt", [0, 0], "unused")
     with pytest.raises(ValueError, match="workers must be a whole number >= 1, not 0"):
         btc.sweep(EXAMPLES / "cartpole.bt", [0], "unused", workers=0)
+    # a second probe: Python's own errors from deep inside (os.fspath, 'int' not callable mid-run), or nothing at all
+    with pytest.raises(
+        TypeError, match=r"btc.load takes the path of a .bt file, a str or os.PathLike, not NoneType \(btc.loads takes its text\)"
+    ):
+        btc.load(None)
+    with pytest.raises(TypeError, match="out is where the files go .*, a str or os.PathLike, not int"):
+        btc.export(HAND, "python", out=5)
+    with pytest.raises(TypeError, match="checkpoint is the file the run saves to, a str or os.PathLike, not int"):
+        btc.synthesize(EXAMPLES / "cartpole.bt", checkpoint=5)
+    victim = tmp_path / "mine.bt"
+    victim.write_text("# a user's file")
+    with pytest.raises(btc.CompileError, match="holds a file that is not a btc checkpoint: give another path"):
+        btc.synthesize(EXAMPLES / "cartpole.bt", checkpoint=victim)  # it was written over
+    assert victim.read_text() == "# a user's file"
+    with pytest.raises(TypeError, match="progress is called as the run goes: give a function, not int"):
+        btc.synthesize(EXAMPLES / "cartpole.bt", progress=5)  # it failed at the first update
+    with pytest.raises(TypeError, match="progress is called as the run goes"):
+        btc.evaluate(HAND, progress=5)
+    with pytest.raises(TypeError, match='seeds are a list, a range or text like "0-9", not NoneType'):
+        btc.sweep(EXAMPLES / "cartpole.bt", None, "unused")
+    with pytest.raises(TypeError, match="grid's values of 'lr' are a list of the values to try, not float"):
+        btc.sweep(EXAMPLES / "cartpole.bt", [0], "unused", grid={"lr": 0.1})
+    with pytest.raises(TypeError, match="sweep_table takes what btc.sweep returned, not NoneType"):
+        btc.sweep_table(None)
+    with pytest.raises(ValueError, match=r"soft_inputs takes a batch of observations \[batch, …\], not one number"):
+        btc.soft_inputs(HAND, None)
+    with pytest.raises(ValueError, match="seed must be a whole number >= 0, not -1"):
+        btc.soft_model(EXAMPLES / "cartpole.bt", seed=-1)
+    assert btc.soft_inputs(HAND, np.zeros((2, 4)))["x"].shape == (2, 4)  # a path, as every other function takes
+    with pytest.raises(btc.CompileError, match="no tree 'x': a Polished holds one tree, its own"):
+        btc.show(polished, tree="x")  # the name was ignored
+    assert btc.input_vector(polished, np.zeros(4)).shape == (4,)  # what one function returns, another takes
 
 
 def test_anytime_snapshots_are_programs_of_each_stage_and_leave_the_run_as_it_was():

@@ -55,6 +55,15 @@ class Checkpoint:
         if os.path.exists(self.path):
             os.remove(self.path)
 
+    @staticmethod
+    def is_one(path: str) -> bool:
+        """Whether the file at ``path`` is a btc checkpoint (of any run): what a new run may
+        write over."""
+        try:
+            return isinstance(torch.load(path, weights_only=True).get("identity"), dict)
+        except Exception:  # not one of ours, whatever torch raised
+            return False
+
     @classmethod
     def load(cls, path: str, identity: dict, every: int) -> Checkpoint:
         """The checkpoint at ``path``, which must have been written by a run of the same
