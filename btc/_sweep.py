@@ -270,6 +270,25 @@ def _on_pool(specs: list, workers: int, gathered: Callable[[dict], None]) -> Non
             raise
 
 
+REACH_SECONDS = 10.0  # how long a Ray address may take to accept a connection
+
+
+def _reachable(address: str) -> None:
+    """Refuse a ``host:port`` no cluster answers at: Ray itself retries it for ever."""
+    import socket
+
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        raise CompileError(None, f"--ray {address}: a Ray cluster's address is HOST:PORT (its head's GCS port, 6379 by default), or local")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=REACH_SECONDS).close()
+    except OSError as e:
+        raise CompileError(
+            None,
+            f"--ray {address}: no Ray cluster answers there ({e.strerror or e}); start one with `ray start --head`, or use --ray local",
+        ) from None
+
+
 def _on_ray(specs: list, address: str, gathered: Callable[[dict], None]) -> None:
     """Ray Tune trials, one CPU each, on the cluster at ``address`` ("local": start one
     on this machine).  Each trial reports its scores and its files (base64, in the result
@@ -296,6 +315,8 @@ def _on_ray(specs: list, address: str, gathered: Callable[[dict], None]) -> None
         import logging
 
         where = None if address == "local" else address
+        if where is not None and where != "auto":
+            _reachable(where)
         ray.init(address=where, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
     try:
         with tempfile.TemporaryDirectory() as storage:

@@ -139,3 +139,12 @@ def test_sigterm_stops_a_sweep_as_ctrl_c_does(tmp_path):
             proc.kill()
     assert proc.returncode == 143, stderr[-2000:]
     assert [r["status"] for r in rows(out)] == ["pending", "pending"]
+
+
+def test_a_ray_address_no_cluster_answers_at_is_refused(tmp_path):
+    """Ray retries such an address for ever (a probe gave up after 8 minutes)."""
+    pytest.importorskip("ray")
+    with pytest.raises(CompileError, match=r"--ray 127.0.0.1:1: no Ray cluster answers there \(Connection refused\)"):
+        btc.sweep(EXAMPLES / "cartpole.bt", [0], tmp_path / "s", ray="127.0.0.1:1", **TINY)
+    with pytest.raises(CompileError, match="a Ray cluster's address is HOST:PORT"):
+        btc.sweep(EXAMPLES / "cartpole.bt", [0], tmp_path / "t", ray="nowhere", **TINY)
