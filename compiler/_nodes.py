@@ -91,7 +91,14 @@ class NodeTemplate:
         key = (arg_shapes, action.n)
         inst = self._instances.get(key)
         if inst is None:
-            inst = self._instantiate(arg_shapes, action)
+            try:
+                inst = self._instantiate(arg_shapes, action)
+            except CompileError as e:
+                if not self._instances:
+                    raise
+                # the body checked at other argument shapes: say at which ones it fails
+                at = ", ".join(f"{n}: {describe(s)}" for n, s in zip(self.formal_names, arg_shapes))
+                raise CompileError(e.span, f"{e.message} (where '{self.name}' is called with {at})", e.path) from None
             self._instances[key] = inst
         return inst
 
