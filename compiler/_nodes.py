@@ -175,10 +175,10 @@ class NodeTemplate:
                 raise CompileError(e.args[0].span, f"len() of '{arg}', which is a real")
             return shape[0]
         if isinstance(e, ast.Name) and self.library is not None and e.id in self.library.consts:
-            v = np.asarray(self.library.consts[e.id].value, dtype=np.float64)
-            if v.shape != () or v != int(v) or v < 1:
-                raise CompileError(e.span, f"constant '{e.id}' is {readable_array(v)} here; a size must be a whole number >= 1")
-            return int(v)
+            held = np.asarray(self.library.consts[e.id].value, dtype=np.float64)
+            if held.shape != () or held != int(held) or held < 1:
+                raise CompileError(e.span, f"constant '{e.id}' is {readable_array(held)} here; a size must be a whole number >= 1")
+            return int(held)
         if isinstance(e, ast.BinOp) and e.op in "+-*":
             a, b = self._dim(e.lhs, shapes, action), self._dim(e.rhs, shapes, action)
             out = a + b if e.op == "+" else a - b if e.op == "-" else a * b
