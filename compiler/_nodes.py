@@ -177,7 +177,7 @@ class NodeTemplate:
         if isinstance(e, ast.Name) and self.library is not None and e.id in self.library.consts:
             held = np.asarray(self.library.consts[e.id].value, dtype=np.float64)
             if held.shape != () or held != int(held) or held < 1:
-                raise CompileError(e.span, f"constant '{e.id}' is {readable_array(held)} here; a size must be a whole number >= 1")
+                raise CompileError(e.span, f"constant '{e.id}' is {readable_array(held)}: a size must be a whole number >= 1")
             return int(held)
         if isinstance(e, ast.BinOp) and e.op in "+-*":
             a, b = self._dim(e.lhs, shapes, action), self._dim(e.rhs, shapes, action)
