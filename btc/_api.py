@@ -723,6 +723,7 @@ def polish(
     from btc.runtime.train.polish import polish as run_polish
 
     program, t = resolve(obj, tree)
+    _callback(progress, "progress")
     given = {"polish": steps, "seed": seed, "polish_population": population, "polish_episodes": episodes, "polish_sigma": sigma}
     config = SynthConfig().replace(**{k: v for k, v in given.items() if v is not None})  # checked as the synth block checks them
     try:
