@@ -119,8 +119,8 @@ def test_set_unknown_key_suggests_the_setting(tmp_path):
 
 def test_set_value_out_of_range(tmp_path):
     result = invoke("synth", CARTPOLE, "-o", str(tmp_path / "o"), "--set", "gamma=1.5")
-    assert result.exit_code == 1
-    assert result.stderr == "btc: error: synth setting 'gamma' must be between 0 and 1\n"
+    assert result.exit_code == 2  # a usage error, as a value that is not a number is
+    assert result.stderr.endswith("Error: Invalid value for '--set': synth setting 'gamma' must be between 0 and 1\n")
     assert not (tmp_path / "o").exists()
 
 
