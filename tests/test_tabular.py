@@ -22,10 +22,21 @@ def test_cliff_walking_gets_the_shortest_path():
     """PPO's searches never reached the goal here (-1000 at the step limit, every seed);
     the table's greedy policy, fitted into the paper's grammar at depth 3, walks the
     13-step path along the cliff."""
-    result = btc.synthesize(CLIFF, search=30_000, finetune=0, eval_episodes=5)
+    rows: list = []
+    result = btc.synthesize(CLIFF, search=30_000, finetune=0, eval_episodes=5, progress=lambda stage, row: rows.append((stage, row)))
     assert result.score.mean == -13.0 and result.score.std == 0.0
     search = result.stages[0]
     assert search.stage == "search" and search.note.startswith("Q-learning over 37 observations (")
+    # the fit reports as it goes (a Taxi table's fit ran a minute with nothing printed)
+    fit = [row for stage, row in rows if stage == "fit"]
+    assert (
+        fit and fit[0]["step"] == 0 and fit[0]["agreement"] is None and fit[-1]["of"] == 5 * (sum(tabular.FIT_STEPS) + tabular.FIT_STEPS[1])
+    )
+    assert [stage for stage, _ in rows].index("fit") > [stage for stage, _ in rows].index("search")
+
+
+def test_a_share_reads_whole_only_where_it_is():
+    assert tabular.share_text(1.0) == "100.0%" and tabular.share_text(0.9997) == "99.9%" and tabular.share_text(0.788) == "78.8%"
 
 
 def test_same_seed_same_table_and_fit():

@@ -46,7 +46,7 @@ from .polish import PolishResult, polish
 from .ppo import PPOConfig, PPOTrainer, Rollouts
 from .prune import PruneReport, prune
 from .soft import SoftGraph, tree_of
-from .tabular import Stopped, applies, fit_graph, progress_row, q_learning
+from .tabular import Stopped, applies, fit_graph, progress_row, q_learning, share_text
 
 Progress = Callable[[str, dict], None]  # (stage, row) after every update or generation, and final episode
 Anytime = Callable[[str, dict, Callable[[], Tree]], None]  # (stage, row, the stage's tree now), likewise
@@ -148,14 +148,16 @@ def search(
     config: SynthConfig,
     progress: Callable[[dict, Callable[[], object]], None] | None = None,
     checkpoint: Checkpoint | None = None,
+    fit_progress: Callable[[dict], None] | None = None,
 ) -> SearchResult:
     """Train the derivation graph with PPO for ``config.search`` environment steps.
     ``progress(row, now)`` is called after every update, ``now()`` giving the tree the
     ``extract`` setting takes from the parameters as they are.  Ctrl-C stops the search; the result
     then holds the best parameters so far (by recent mean return).  ``checkpoint``: saved
-    every ``checkpoint.every`` updates, and resumed from where it holds a search."""
+    every ``checkpoint.every`` updates, and resumed from where it holds a search.
+    ``fit_progress(row)``: the tabular search's fit, as it goes (:func:`.tabular.fit_graph`)."""
     if config.tabular and applies(task) and not any(s.node.histories for s in graph.sites):
-        return tabular_search(graph, task, config, progress, checkpoint)
+        return tabular_search(graph, task, config, progress, checkpoint, fit_progress)
     ppo = PPOConfig.of(config, keep_states=DISTILL_STATES if may_distill(task, config) else 0)
     model = search_model(graph, task, config)
     perturb_nodes(model, {"action": config.action_noise, "condition": config.condition_noise}, config.seed)
@@ -217,6 +219,7 @@ def tabular_search(
     config: SynthConfig,
     progress: Callable[[dict, Callable[[], object]], None] | None = None,
     checkpoint: Checkpoint | None = None,
+    fit_progress: Callable[[dict], None] | None = None,
 ) -> SearchResult:
     """``tabular = 1`` on a finite observation space (:mod:`.tabular`): Q-learning for
     the search's steps, then ω and θ fitted to the table's greedy actions.  The progress
@@ -244,14 +247,14 @@ def tabular_search(
         table, result.interrupted = stop.table, True
     if not result.history or result.history[-1]["step"] != table.steps:  # the steps after the last report
         result.history.append(row_of(progress_row(table, len(result.history) + 1, time.time() - start)))
-    model, fit = fit_graph(lambda seed: search_model(graph, task, config.replace(seed=seed)), task, table, config.seed)
+    model, fit = fit_graph(lambda seed: search_model(graph, task, config.replace(seed=seed)), task, table, config.seed, fit_progress)
     result.model = model
     result.interrupted = result.interrupted or fit.interrupted
     result.env_steps = table.steps
     tries = f" (fit {fit.attempts} times from fresh parameters)" if fit.attempts > 1 else ""
     result.note = (
         f"Q-learning over {len(table.q):,} observations ({len(table.returns):,} episodes); the graph fitted to its greedy"
-        f" actions on {fit.states:,} of them agrees with it on {fit.agreement:.1%} of their visits{tries}"
+        f" actions on {fit.states:,} of them agrees with it on {share_text(fit.agreement)} of their visits{tries}"
         if fit.states
         else "Q-learning took no step: the graph keeps its initial parameters"
     )
@@ -754,7 +757,8 @@ def run(
 ) -> Run:
     """Every stage in order.  ``progress(stage, row)`` is called after every PPO update
     of the search and of fine-tuning, after every polishing generation and as each
-    episode of the final evaluation ends (stage "final", :func:`prune_and_evaluate`), and
+    episode of the final evaluation ends (stage "final", :func:`prune_and_evaluate`) and
+    as the tabular search's fit goes (stage "fit", every 100 of its Adam steps), and
     ``anytime(stage, row, tree)`` likewise but for the final evaluation, ``tree()`` building the tree the stage would
     hand on if it stopped there (the search: ``extract`` on its parameters as they are;
     fine-tuning: its tree as it is; polishing: its best candidate so far);
@@ -777,7 +781,8 @@ def run(
     if checkpoint is not None and "searched" in checkpoint.saved:
         result = searched(graph, task, config, checkpoint.saved["searched"])
     else:
-        result = search(graph, task, config, report("search"), checkpoint)
+        fit_progress = None if progress is None else (lambda row: progress("fit", row))
+        result = search(graph, task, config, report("search"), checkpoint, fit_progress)
     after = config.finetune or config.polish  # the stage that pays for the selection episodes
     if config.select_extraction and after > 0 and not result.interrupted:
         extraction = select_extraction(task, config, result, after, after // SELECTION_SHARE)

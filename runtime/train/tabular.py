@@ -18,6 +18,7 @@ polished.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -146,11 +147,23 @@ class Fit:
 RESTARTS = 4  # fits from fresh parameters where the hard graph disagrees with the table somewhere
 
 
-def fit_graph(make_model: Callable[[int], SoftGraph], task: Task, table: Table, seed: int) -> tuple[SoftGraph, Fit]:
+FIT_REPORT_EVERY = 100  # Adam steps between the fit's progress rows
+
+
+def share_text(x: float) -> str:
+    """A share as a percentage that reads 100.0% only where it is whole: 99.97% is 99.9%."""
+    return f"{math.floor(x * 1000) / 10:.1f}%"
+
+
+def fit_graph(
+    make_model: Callable[[int], SoftGraph], task: Task, table: Table, seed: int, report: Callable[[dict], None] | None = None
+) -> tuple[SoftGraph, Fit]:
     """A model from ``make_model(seed)`` fitted to the table's greedy actions (:func:`fit`);
     where its hard actions disagree with the table on some observation, again from fresh
     parameters (``make_model(seed + k)``), :data:`RESTARTS` times at most; the best
-    agreement is kept, the first on a tie."""
+    agreement is kept, the first on a tie.  ``report(row)`` every :data:`FIT_REPORT_EVERY`
+    Adam steps, ``row`` = {"step": steps taken, "of": the most the fits may take, "fit":
+    which fit, "agreement": the best so far (None before the first ends), "seconds"}."""
     keys = sorted(table.obs, key=lambda k: -table.visits.get(k, 0))[:MAX_STATES]
     keys.sort()  # a fixed order: the same table gives the same fit
     if not keys:  # no step (search = 0): nothing to fit
@@ -163,10 +176,21 @@ def fit_graph(make_model: Callable[[int], SoftGraph], task: Task, table: Table, 
     weight = weight / weight.sum()
     inputs = task.input_values(obs, torch_ops())
     best: tuple[SoftGraph, Fit] | None = None
+    per_fit = FIT_STEPS[0] + 2 * FIT_STEPS[1] + FIT_STEPS[2]
+    start = time.time()
     for attempt in range(RESTARTS + 1):
         model = make_model(seed + attempt)
+
+        def tick(i: int, attempt: int = attempt) -> None:
+            if report is not None and i % FIT_REPORT_EVERY == 0:
+                done = attempt * per_fit + i
+                so_far = None if best is None else best[1].agreement
+                report(
+                    {"step": done, "of": per_fit * (RESTARTS + 1), "fit": attempt + 1, "agreement": so_far, "seconds": time.time() - start}
+                )
+
         try:
-            agreement = fit(model, inputs, target, weight, seed + attempt)
+            agreement = fit(model, inputs, target, weight, seed + attempt, tick)
         except KeyboardInterrupt:
             if best is None:
                 best = (model, Fit(len(keys), _agreement(model, inputs, target, weight)))
@@ -181,7 +205,9 @@ def fit_graph(make_model: Callable[[int], SoftGraph], task: Task, table: Table, 
     return best
 
 
-def fit(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tensor, seed: int) -> float:
+def fit(
+    model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tensor, seed: int, tick: Callable[[int], None] | None = None
+) -> float:
     """ω and θ fitted by weighted cross-entropy (Adam, full batch): θ alone first, with ω
     uniform, so that every production's nodes learn what they could do before ω chooses
     (with ω stepping from the start, CliffWalking's fit chose one action for the else
@@ -193,7 +219,8 @@ def fit(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tens
     of two productions fits better than either (FrozenLake's root ended at 0.57 / 0.43: the
     blend's argmax agreed with the table on 79% of the visits, the tree extraction took
     from it acted 0 everywhere).  The model is left committed, at that temperature: its hard
-    actions are the tree's.  Returns the share of the visits where they are the table's."""
+    actions are the tree's.  Returns the share of the visits where they are the table's.
+    ``tick(i)`` before Adam step ``i`` (counted over both phases)."""
     theta, omega = model.node_parameters(), model.arch_parameters()
     torch.manual_seed(seed)
     opt_theta = torch.optim.Adam(theta, lr=FIT_LR, eps=1e-5, foreach=True)
@@ -215,10 +242,14 @@ def fit(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: torch.Tens
         return True
 
     for i in range(soft + anneal):
+        if tick is not None:
+            tick(i)
         if not step(HARD ** min(max(i - soft, 0) / anneal, 1.0), i >= soft):
             break
     commit(model)
     for i in range(anneal + hard):
+        if tick is not None:
+            tick(soft + anneal + i)
         if not step(HARD ** min(i / anneal, 1.0), False):
             break
     model.temperature = HARD
@@ -247,10 +278,11 @@ def _agreement(model: SoftGraph, inputs: dict, target: torch.Tensor, weight: tor
     model.temperature = TICK
     try:
         with torch.no_grad():
-            agree = (model(inputs, {}).argmax(-1) == target).to(weight.dtype)
+            agree = (model(inputs, {}).argmax(-1) == target).numpy()
     finally:
         model.temperature = temperature
-    return float((agree * weight).sum())
+    w = weight.double().numpy()
+    return float(w[agree].sum() / w.sum())  # exactly 1.0 where every observation agrees (a float32 sum fell short)
 
 
 TICK = 1e-12  # a gate temperature at which sigmoid(score / T) is the tick's step function
