@@ -67,7 +67,9 @@ def write_outputs(out_dir: str, synthesis, command: str | None = None) -> list:
     fit = run.extraction.distilled if run.extraction is not None else None
     if fit is not None and fit.kept:
         how += f", its parameters distilled to the search's policy ({fit.fit})"
-    extracted = header + [how + ", before fine-tuning."]
+    config = run.config
+    after = " before fine-tuning" if config.finetune > 0 else " before polishing" if config.polish > 0 else ""
+    extracted = header + [how + f",{after}." if after else how + "."]
     put("extracted.bt", program_text(program.task_text, program.user_node_texts(), run.extracted, header="\n".join(extracted)).encode())
     name = f"{program.task.name}.bt"
     final = program_text(program.task_text, program.user_node_texts(), run.tree, header="\n".join(header + summary_lines(run, name)))
@@ -104,8 +106,8 @@ def file_sha256(path: str) -> str | None:
 
 
 def run_header(synthesis, command: str | None) -> list:
-    """What reproduces the run: the command, every setting that differs from the
-    defaults, btc's version and the input's sha256."""
+    """What reproduces the run: the command, the seed, depth and budgets with every other
+    setting that differs from the defaults, btc's version and the input's sha256."""
     program, config = synthesis.program, synthesis.run.config
     name = os.path.basename(program.path)
     lines = [f"# Synthesized by `{command or f'btc synth {name}'}` with btc {btc_version()}."]
@@ -209,7 +211,15 @@ def learning_curve_png(synthesis, rows: list) -> bytes:
         hard = [r for r in tune if r.get("hard_mean") is not None]
         ax.plot([r["step"] for r in hard], [r["hard_mean"] for r in hard], "o", ms=3, color="black", label="fine-tune (hard tree)")
     if polish:
-        ax.plot([r["step"] for r in polish], [r["mean_return"] for r in polish], color="tab:purple", label="polish (hard trees, mean)")
+        one = len(polish) == 1  # a single generation draws no line: mark its point
+        ax.plot(
+            [r["step"] for r in polish],
+            [r["mean_return"] for r in polish],
+            "o-" if one else "-",
+            ms=3,
+            color="tab:purple",
+            label="polish (hard trees, mean)",
+        )
         ax.plot(
             [r["step"] for r in polish], [r["best_return"] for r in polish], "^", ms=3, color="tab:purple", label="polish (best hard tree)"
         )
