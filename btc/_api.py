@@ -139,10 +139,11 @@ class Synthesis:
         header (default: the equivalent ``btc synth`` command).  A run that ended is
         done with its checkpoint: once the outputs are written it is removed; an
         interrupted run's stays, to be resumed."""
-        from btc.compiler._outputs import write_outputs
+        from btc.compiler._outputs import check_outputs_writable, write_outputs
 
         directory = _path(directory, "save takes the directory to write to")
         check_output_dir(directory, force)
+        check_outputs_writable(directory, self.program)
         paths = write_outputs(directory, self, command or self.command())
         if self.checkpoint is not None and not self.interrupted and os.path.exists(self.checkpoint):
             os.remove(self.checkpoint)
@@ -412,11 +413,9 @@ def evaluate(
         if video is not None:
             from btc.compiler._video import record
 
-            check_output_dir(
-                _path(video, "video is the directory the videos go to"), True
-            )  # before any episode: a directory that cannot be made
-
-            return record(program, t, os.fspath(video), episodes, seed, None)
+            video = _path(video, "video is the directory the videos go to")
+            check_output_dir(video, True)  # before any episode: a directory that cannot be made
+            return record(program, t, video, episodes, seed, None)
         policy = TreePolicy(program.task, t.root, strict=True)
         return run_episodes(policy, program.task, episodes, seed, batch=batch, cycles=cycles, progress=progress)
     except RunError as e:
@@ -631,6 +630,7 @@ def soft_model(
 
     if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) or not 0 < temperature < math.inf:
         raise ValueError(f"temperature must be a number > 0, not {temperature!r}")
+    _count("seed", seed, 0)
     program = _program(program)
     if program.task is None:
         raise CompileError(None, "no task block: the soft model reads the task's inputs and actions", path=program.path)
@@ -640,7 +640,6 @@ def soft_model(
         if isinstance(tree, str):
             tree = resolve(program, tree)[1]
         graph = graph_from_tree(tree.root)
-    _count("seed", seed, 0)
     return SoftGraph(graph, program.task, temperature, seed=seed)
 
 

@@ -11,6 +11,7 @@ import io
 import os
 
 from ._print import program_text
+from ._source import CompileError
 
 
 def btc_version() -> str:
@@ -24,14 +25,13 @@ def btc_version() -> str:
 FIXED_NAMES = ("graph.pt", "metrics.csv", "learning_curve.png", "architectures.txt", "extracted.bt")
 
 
-def blocked_output(out_dir: str, program, also: tuple = ()) -> str | None:
-    """The first path among the outputs a run of ``program`` writes to ``out_dir`` (and
-    ``also``) that is a directory, where the run could not write its file at the end."""
+def check_outputs_writable(out_dir: str, program, also: tuple = ()) -> None:
+    """Refuse a directory where a run of ``program`` writes one of its files to ``out_dir``
+    (or one of ``also``): the run could not write it at the end."""
     for name in (*FIXED_NAMES, f"{program.task.name}.bt", *also):
         path = os.path.join(out_dir, name)
         if os.path.isdir(path):
-            return path
-    return None
+            raise CompileError(None, f"{path} is a directory, where btc synth writes a file: move it, or choose another -o")
 
 
 def write_outputs(out_dir: str, synthesis, command: str | None = None) -> list:

@@ -32,48 +32,33 @@ class ProgressLine:
         self.tenth = -1
 
     def __call__(self, stage: str, row: dict) -> None:
-        if stage == "fit":
-            return self._fit(row)
         if stage != self.stage:
             if self.stage is not None and self.live:
                 self.stream.write("\n")
             self.stage, self.tenth = stage, -1
-        final = stage == "final"
-        done, total = (row["episodes"], row["of"]) if final else (row["step"], self.totals[stage])
+        final, fit = stage == "final", stage == "fit"  # fit: the tabular search's, in Adam steps
+        done, total = (row["episodes"] if final else row["step"]), (row["of"] if final or fit else self.totals[stage])
         frac = min(done / max(total, 1), 1.0)
         if not self.live and (int(10 * frac) == self.tenth or (final and row["seconds"] < QUIET_FINAL)):
             return
         self.tenth = int(10 * frac)
         bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
-        if final:
-            extra = f"{row['step']:,} steps"
-        elif stage == "search":
-            extra = f"ω entropy {row['arch_entropy']:.3f}"
-        elif stage == "finetune":
-            extra = f"temperature {row['temperature']:.3f}"
+        if fit:
+            from btc.runtime.train.tabular import share_text
+
+            best = "—" if row["agreement"] is None else share_text(row["agreement"])
+            middle = f"Adam steps  fit {row['fit']}, best agreement {best}"
         else:
-            extra = f"best {number(row['best_return'], '.2f')}"
-        unit = "episodes" if final else "steps"
-        text = f"{stage:>8} [{bar}] {done:>8,}/{total:,} {unit}  mean return {number(row['mean_return'])}  {extra}  {row['seconds']:5.0f}s"
-        self.stream.write("\r" + text if self.live else text + "\n")
-        self.stream.flush()
-
-    def _fit(self, row: dict) -> None:
-        """The tabular search's fit of the graph to its table: Adam steps, not environment
-        steps (it can take a minute where the table holds hundreds of observations)."""
-        if self.stage != "fit":
-            if self.stage is not None and self.live:
-                self.stream.write("\n")
-            self.stage, self.tenth = "fit", -1
-        frac = min(row["step"] / max(row["of"], 1), 1.0)
-        if not self.live and int(10 * frac) == self.tenth:
-            return
-        self.tenth = int(10 * frac)
-        bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
-        from btc.runtime.train.tabular import share_text
-
-        best = "—" if row["agreement"] is None else share_text(row["agreement"])
-        text = f"{'fit':>8} [{bar}] {row['step']:>8,}/{row['of']:,} Adam steps  fit {row['fit']}, best agreement {best}  {row['seconds']:5.0f}s"
+            if final:
+                extra = f"{row['step']:,} steps"
+            elif stage == "search":
+                extra = f"ω entropy {row['arch_entropy']:.3f}"
+            elif stage == "finetune":
+                extra = f"temperature {row['temperature']:.3f}"
+            else:
+                extra = f"best {number(row['best_return'], '.2f')}"
+            middle = f"{'episodes' if final else 'steps'}  mean return {number(row['mean_return'])}  {extra}"
+        text = f"{stage:>8} [{bar}] {done:>8,}/{total:,} {middle}  {row['seconds']:5.0f}s"
         self.stream.write("\r" + text if self.live else text + "\n")
         self.stream.flush()
 

@@ -290,17 +290,13 @@ def _setting_values(texts: dict) -> dict:
         except SettingError as e:
             raise click.BadParameter(e.message, param_hint="'--set'") from None
         if s.type is Extract:
-            try:
-                Extract.parse(text)
-            except SettingError as e:
-                raise click.BadParameter(e.message, param_hint="'--set'") from None
             values[key] = text
-            continue
-        number = text.replace("_", "")
-        try:
-            values[key] = int(number) if number.lstrip("+-").isdigit() else float(number)
-        except ValueError:
-            raise click.BadParameter(f"synth setting '{key}' takes a number, not '{text}'", param_hint="'--set'") from None
+        else:
+            number = text.replace("_", "")
+            try:
+                values[key] = int(number) if number.lstrip("+-").isdigit() else float(number)
+            except ValueError:
+                raise click.BadParameter(f"synth setting '{key}' takes a number, not '{text}'", param_hint="'--set'") from None
         try:  # a value out of its range is a usage error too (exit 2), as it is for --search
             check_setting(key, values[key])
         except SettingError as e:
@@ -433,12 +429,10 @@ def synth(file, out, force, resume, seed, search, finetune, polish, depth, extra
             )
         btc._api.check_output_dir(out, force, "--force")  # before any training: the checkpoint goes there
     program = btc.load(file)
-    if program.task is not None:
-        from ._outputs import blocked_output
+    if program.task is not None:  # before training; Synthesis.save checks it again
+        from ._outputs import check_outputs_writable
 
-        blocked = blocked_output(out, program, (CHECKPOINT,))
-        if blocked is not None:
-            raise CompileError(None, f"{blocked} is a directory, where btc synth writes a file: move it, or choose another -o")
+        check_outputs_writable(out, program, (CHECKPOINT,))
     overrides = _setting_values(sets)
     named = {"search": search, "finetune": finetune, "polish": polish, "depth": depth, "extract": extract, "eval_episodes": episodes}
     for key, given in {**named, "seed": seed}.items():

@@ -37,6 +37,7 @@ EPSILON = (1.0, 0.05)  # exploration, annealed linearly from the first to the se
 EXPLORE = 0.5  # ... over this fraction of the steps, then held
 REPORT_EVERY = 2048  # steps between progress rows
 FIT_STEPS = (400, 800, 300)  # Adam steps of the fit: soft, annealing to hard, hard
+STEPS_PER_FIT = FIT_STEPS[0] + 2 * FIT_STEPS[1] + FIT_STEPS[2]  # the annealing runs again once ω is committed
 FIT_LR = 0.05
 HARD = 0.01  # the gate temperature and ω's softmax temperature the fit ends at
 MAX_STATES = 4096  # the most-visited observations the graph is fitted on
@@ -176,7 +177,7 @@ def fit_graph(
     weight = weight / weight.sum()
     inputs = task.input_values(obs, torch_ops())
     best: tuple[SoftGraph, Fit] | None = None
-    per_fit = FIT_STEPS[0] + 2 * FIT_STEPS[1] + FIT_STEPS[2]
+    per_fit = STEPS_PER_FIT
     start = time.time()
     for attempt in range(RESTARTS + 1):
         model = make_model(seed + attempt)
